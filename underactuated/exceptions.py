@@ -1,0 +1,49 @@
+"""Typed errors. Each names the bad value and what is allowed."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class UnderactuatedError(ValueError):
+    """Base class of every error the toolkit raises on bad input."""
+
+
+class SpecError(UnderactuatedError):
+    """An arm specification value is out of range or inconsistent."""
+
+
+class URDFError(UnderactuatedError):
+    """A URDF does not parse, or is not the kind of model that is needed."""
+
+
+class PassiveJointError(UnderactuatedError):
+    """The declared passive joints are unknown, duplicated or leave no valid split."""
+
+
+class ResourceNotFound(UnderactuatedError, FileNotFoundError):
+    """A robot or scenario file was not found; the message lists every place looked at."""
+
+    def __init__(self, what: str, places: Iterable[str]):
+        self.places = list(places)
+        lines = "\n  ".join(self.places) or "(no places configured)"
+        super().__init__(f"{what} not found. Looked in:\n  {lines}")
+
+
+class UnknownName(UnderactuatedError, KeyError):
+    """A name (robot, scenario, setting) is not one of the valid names."""
+
+    def __init__(self, kind: str, name: str, valid: Iterable[str]):
+        self.kind, self.name, self.valid = kind, name, sorted(valid)
+        super().__init__(f"unknown {kind} {name!r}; valid: {', '.join(self.valid)}")
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return self.args[0]
+
+
+class SimulationError(UnderactuatedError):
+    """Bad simulation input: shapes, gains, genes, time grid or states."""
+
+
+class ScenarioError(UnderactuatedError):
+    """A scenario file or override is invalid."""

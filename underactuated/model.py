@@ -1,0 +1,370 @@
+"""``Arm``: a Pinocchio model of a serial revolute arm with its active/passive split.
+
+Pinocchio is the source of truth for the dynamics: M(q) from CRBA, h(q, v) from RNEA with zero
+acceleration (Coriolis, centrifugal and gravity), forward dynamics from ABA. Joint viscous
+damping and Coulomb friction, which Pinocchio parses from the URDF but does not apply, are added
+here: h(q, v) = RNEA(q, v, 0) + D v + F sign(v).
+
+Batched arguments carry the batch on the leading axis: ``q`` is ``(n,)`` or ``(B, n)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import PassiveJointError, SimulationError, URDFError
+from .spec import ArmSpec
+from .urdf import ParsedURDF, generate_urdf, parse_urdf
+
+_REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
+
+
+@dataclass(frozen=True, eq=False)
+class Arm:
+    """A serial chain of n revolute joints, m of them actuated.
+
+    Build one with ``Arm.from_urdf`` or ``Arm.from_spec``; ``underactuated.robots.load`` gives
+    the shipped arms. The Pinocchio ``model`` is constant; ``data`` is scratch space, so one
+    ``Arm`` must not be used from several threads at once.
+
+    Attributes:
+        name: robot name.
+        model: Pinocchio model (nq = nv = n).
+        collision_model: Pinocchio/coal collision geometry.
+        visual_model: Pinocchio visual geometry.
+        passive: 0-based indices of the passive joints (τ = 0 there).
+        joint_names: joint names in chain order.
+        damping: viscous damping per joint (n,), N m s/rad.
+        friction: Coulomb friction per joint (n,), N m.
+        tip_frame: name of the end-effector frame.
+        urdf: the URDF text the model was built from.
+        spec: the generating spec, for generated arms; None otherwise.
+        passive_source: how the split was found (``"argument"`` or ``"urdf"``).
+    """
+
+    name: str
+    model: pin.Model
+    collision_model: pin.GeometryModel
+    visual_model: pin.GeometryModel
+    passive: tuple[int, ...]
+    joint_names: tuple[str, ...]
+    damping: np.ndarray
+    friction: np.ndarray
+    tip_frame: str
+    urdf: str
+    spec: ArmSpec | None = None
+    passive_source: str = "urdf"
+    data: pin.Data = field(init=False, repr=False)
+    plane_frame: pin.SE3 | None = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "data", self.model.createData())
+        object.__setattr__(self, "plane_frame", _plane_frame(self.model))
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        source: str | Path,
+        passive: Sequence[str | int] | None = None,
+        tip: str | None = None,
+        package_dirs: Sequence[str | Path] | None = None,
+        gravity: float | None = None,
+    ) -> Arm:
+        """Load an arm from a URDF path, a ``robots/`` registry name, or URDF XML text.
+
+        Args:
+            source: a file path, a registry name (see ``underactuated.robots.names()``) or XML.
+            passive: passive joints as names or 0-based chain indices; wins over the URDF.
+                Without it, joints with ``effort="0"`` (or with no ``<transmission>`` where
+                other joints have one) are passive.
+            tip: end-effector frame; default ``tip`` if present, else the last frame.
+            package_dirs: folders for ``package://`` mesh paths (default: the URDF's folder
+                and its parents).
+            gravity: gravity magnitude override, m/s² (default: Pinocchio's 9.81, along −z).
+
+        Raises:
+            URDFError: missing file, malformed URDF, or not a serial revolute chain.
+            PassiveJointError: bad or missing passive joints.
+        """
+        text = str(source)
+        if not isinstance(source, Path) and not text.lstrip().startswith("<") and not Path(text).exists():
+            from ._resources import robot_urdf_path, robot_names
+
+            if text in robot_names():
+                source = robot_urdf_path(text)
+        parsed = parse_urdf(source)
+        return cls._from_parsed(parsed, passive, tip, package_dirs, gravity, spec=None)
+
+    @classmethod
+    def from_spec(cls, spec: ArmSpec) -> Arm:
+        """Generate the URDF of ``spec`` and load it."""
+        parsed = parse_urdf(generate_urdf(spec))
+        return cls._from_parsed(parsed, None, "tip", None, spec.gravity, spec=spec)
+
+    @classmethod
+    def from_example_robot_data(cls, name: str, passive: Sequence[str | int] | None = None, **kw: Any) -> Arm:
+        """Load a robot shipped by ``example-robot-data`` (e.g. ``double_pendulum``, ``ur5``)."""
+        from example_robot_data.robots_loader import ROBOTS
+
+        from .exceptions import UnknownName
+
+        if name not in ROBOTS:
+            raise UnknownName("example-robot-data robot", name, ROBOTS)
+        loader = ROBOTS[name]()
+        root = Path(loader.model_path)
+        urdf = root / loader.path / loader.urdf_subpath / loader.urdf_filename
+        dirs = [str(root.resolve()), *(str(p) for p in list(root.resolve().parents)[:2])]
+        return cls.from_urdf(urdf, passive=passive, package_dirs=dirs, **kw)
+
+    @classmethod
+    def _from_parsed(
+        cls,
+        parsed: ParsedURDF,
+        passive: Sequence[str | int] | None,
+        tip: str | None,
+        package_dirs: Sequence[str | Path] | None,
+        gravity: float | None,
+        spec: ArmSpec | None,
+    ) -> Arm:
+        names = tuple(j.name for j in parsed.joints)
+        if passive is None:
+            split, source = _resolve_passive(parsed.detected_passive, names), "urdf"
+            if not split:
+                raise PassiveJointError(
+                    "the URDF marks no joint as passive (effort=\"0\" or no <transmission>); "
+                    f"declare them with passive=[...] from {list(names)} or indices 0..{len(names) - 1}"
+                )
+        else:
+            split, source = _resolve_passive(passive, names), "argument"
+        if len(split) >= len(names):
+            raise PassiveJointError(
+                f"all joints {list(names)} would be passive; at least one must be active "
+                + ("(the URDF gives every joint effort=\"0\": pass passive=[...])" if source == "urdf" else "")
+            )
+        try:
+            model = pin.buildModelFromXML(parsed.xml)
+        except Exception as exc:
+            raise URDFError(f"Pinocchio cannot build a model from this URDF: {exc}") from exc
+        kinds = [j.shortname() for j in model.joints[1:]]
+        if model.nq != model.nv or any(k not in _REVOLUTE for k in kinds):
+            raise URDFError(f"not a chain of 1-DoF revolute joints: Pinocchio joint types {kinds}")
+        if tuple(model.names[1:]) != names:
+            raise URDFError(f"joint order differs between parsers: {list(model.names[1:])} vs {list(names)}")
+        dirs = [str(p) for p in (package_dirs or [])]
+        if parsed.base_dir is not None and not dirs:
+            dirs = [str(parsed.base_dir), *(str(p) for p in list(parsed.base_dir.parents)[:3])]
+        try:
+            collision = pin.buildGeomFromUrdfString(model, parsed.xml, pin.GeometryType.COLLISION, package_dirs=dirs)
+            visual = pin.buildGeomFromUrdfString(model, parsed.xml, pin.GeometryType.VISUAL, package_dirs=dirs)
+        except Exception as exc:
+            raise URDFError(f"cannot load the URDF's geometry (a mesh file is missing?): {exc}") from exc
+        if gravity is not None:
+            if not (math.isfinite(gravity) and gravity >= 0):
+                raise URDFError(f"gravity = {gravity}: must be finite and >= 0 (m/s²)")
+            model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        frames = [f.name for f in model.frames]
+        if tip is None:
+            tip = "tip" if "tip" in frames else frames[-1]
+        elif tip not in frames:
+            from .exceptions import UnknownName
+
+            raise UnknownName("tip frame", tip, frames)
+        return cls(
+            name=parsed.robot.name,
+            model=model,
+            collision_model=collision,
+            visual_model=visual,
+            passive=split,
+            joint_names=names,
+            damping=np.array(model.damping, dtype=float).copy(),
+            friction=np.array(model.friction, dtype=float).copy(),
+            tip_frame=tip,
+            urdf=parsed.xml,
+            spec=spec,
+            passive_source=source,
+        )
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.model.nv)
+
+    @property
+    def active(self) -> tuple[int, ...]:
+        """0-based indices of the actuated joints."""
+        return tuple(i for i in range(self.n) if i not in self.passive)
+
+    @property
+    def n_psc(self) -> int:
+        """Number of partly stable controllers, C(n, m)."""
+        return math.comb(self.n, len(self.active))
+
+    @property
+    def planar(self) -> bool:
+        """True if every joint axis is normal to one plane (the arm moves in it)."""
+        return self.plane_frame is not None
+
+    @property
+    def gravity_in_plane(self) -> bool:
+        """True if gravity has a component in the plane of motion (or the arm is not planar)."""
+        g = np.asarray(self.model.gravity.linear)
+        if self.plane_frame is None:
+            return bool(np.linalg.norm(g) > 0)
+        normal = self.plane_frame.rotation[:, 2]
+        return bool(np.linalg.norm(g - normal * (normal @ g)) > 1e-12)
+
+    # ------------------------------------------------------------------ dynamics
+    def _states(self, *arrays: np.ndarray) -> tuple[tuple[np.ndarray, ...], bool]:
+        out, batched = [], None
+        for a in arrays:
+            a = np.asarray(a, dtype=float)
+            if a.shape[-1:] != (self.n,) or a.ndim not in (1, 2):
+                raise SimulationError(f"expected shape ({self.n},) or (B, {self.n}), got {a.shape}")
+            if batched is None:
+                batched = a.ndim == 2
+            elif batched != (a.ndim == 2):
+                raise SimulationError("mix of single and batched arguments")
+            out.append(np.atleast_2d(a))
+        if len({a.shape[0] for a in out}) > 1:
+            raise SimulationError(f"batch sizes differ: {[a.shape for a in out]}")
+        return tuple(out), bool(batched)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia M(q) by CRBA: ``(n,)``→``(n, n)``, ``(B, n)``→``(B, n, n)``, kg m²."""
+        (qs,), batched = self._states(q)
+        out = np.empty((qs.shape[0], self.n, self.n))
+        for b, qb in enumerate(qs):
+            M = pin.crba(self.model, self.data, qb)
+            out[b] = np.triu(M) + np.triu(M, 1).T
+        return out if batched else out[0]
+
+    def joint_friction(self, v: np.ndarray) -> np.ndarray:
+        """Joint friction torque D v + F sign(v), same shape as v, N m."""
+        v = np.asarray(v, dtype=float)
+        return self.damping * v + self.friction * np.sign(v)
+
+    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """h(q, v) = RNEA(q, v, 0) + joint friction: ``(n,)`` or ``(B, n)``, N m."""
+        (qs, vs), batched = self._states(q, v)
+        zero = np.zeros(self.n)
+        out = np.empty_like(qs)
+        for b in range(qs.shape[0]):
+            out[b] = pin.rnea(self.model, self.data, qs[b], vs[b], zero)
+        out += self.joint_friction(vs)
+        return out if batched else out[0]
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """q̈ from M q̈ + h = τ by ABA (friction included): ``(n,)`` or ``(B, n)``, rad/s²."""
+        (qs, vs, ts), batched = self._states(q, v, tau)
+        out = np.empty_like(qs)
+        eff = ts - self.joint_friction(vs)
+        for b in range(qs.shape[0]):
+            out[b] = pin.aba(self.model, self.data, qs[b], vs[b], eff[b])
+        return out if batched else out[0]
+
+    # ------------------------------------------------------------------ kinematics
+    def frame_positions(self, q: np.ndarray, frames: Sequence[str] | None = None) -> np.ndarray:
+        """World positions of frames ``(…, F, 3)`` (default: each joint, then the tip), m."""
+        (qs,), batched = self._states(q)
+        ids = [self.model.getFrameId(f) for f in (frames or [*self.joint_names, self.tip_frame])]
+        out = np.empty((qs.shape[0], len(ids), 3))
+        for b, qb in enumerate(qs):
+            pin.framesForwardKinematics(self.model, self.data, qb)
+            for k, fid in enumerate(ids):
+                out[b, k] = self.data.oMf[fid].translation
+        return out if batched else out[0]
+
+    def to_plane(self, points: np.ndarray) -> np.ndarray:
+        """World points ``(…, 3)`` in plane coordinates ``(…, 2)`` (planar arms), or unchanged."""
+        if self.plane_frame is None:
+            return np.asarray(points)
+        R, p = self.plane_frame.rotation, self.plane_frame.translation
+        return ((np.asarray(points) - p) @ R)[..., :2]
+
+    def from_plane(self, points: np.ndarray) -> np.ndarray:
+        """Plane coordinates ``(…, 2)`` to world points ``(…, 3)`` (planar arms)."""
+        pts = np.asarray(points, dtype=float)
+        if self.plane_frame is None or pts.shape[-1] == 3:
+            return pts
+        full = np.concatenate([pts, np.zeros(pts.shape[:-1] + (1,))], axis=-1)
+        return full @ self.plane_frame.rotation.T + self.plane_frame.translation
+
+    def tip_position(self, q: np.ndarray) -> np.ndarray:
+        """Tip position: ``(…, 2)`` in plane coordinates for planar arms, else ``(…, 3)``, m."""
+        return self.to_plane(self.frame_positions(q, [self.tip_frame])[..., 0, :])
+
+    def describe(self) -> str:
+        """A human-readable summary: joints, split, masses, number of PSCs."""
+        masses = [self.model.inertias[i + 1].mass for i in range(self.n)]
+        lines = [f"robot: {self.name}  (n = {self.n} joints, m = {len(self.active)} active)"]
+        for i, name in enumerate(self.joint_names):
+            kind = "passive" if i in self.passive else "active"
+            lines.append(
+                f"  [{i}] {name:<24} {kind:<8} link mass {masses[i]:.4g} kg  "
+                f"damping {self.damping[i]:.3g}  friction {self.friction[i]:.3g}"
+            )
+        lines.append(f"active:  {[self.joint_names[i] for i in self.active]}")
+        lines.append(f"passive: {[self.joint_names[i] for i in self.passive]}  (from {self.passive_source})")
+        lines.append(f"total mass: {sum(masses):.4g} kg")
+        lines.append(f"plane: {'planar' if self.planar else 'spatial'}"
+                     + (f", gravity {'in' if self.gravity_in_plane else 'normal to'} the plane" if self.planar else ""))
+        lines.append(f"partly stable controllers: C({self.n}, {len(self.active)}) = {self.n_psc}")
+        return "\n".join(lines)
+
+
+def _resolve_passive(passive: Sequence[str | int] | str | int, names: Sequence[str]) -> tuple[int, ...]:
+    items = [passive] if isinstance(passive, (str, int, np.integer)) else list(passive)
+    out: list[int] = []
+    for item in items:
+        if isinstance(item, str):
+            if item not in names:
+                raise PassiveJointError(f"unknown passive joint {item!r}; valid names: {', '.join(names)}")
+            idx = list(names).index(item)
+        elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
+            idx = int(item)
+            if not 0 <= idx < len(names):
+                raise PassiveJointError(f"passive joint index {idx} out of range; allowed 0..{len(names) - 1}")
+        else:
+            raise PassiveJointError(f"passive joint {item!r} must be a joint name or a 0-based index")
+        if idx in out:
+            raise PassiveJointError(f"passive joint {item!r} is listed twice")
+        out.append(idx)
+    return tuple(sorted(out))
+
+
+def _plane_frame(model: pin.Model) -> pin.SE3 | None:
+    """Frame of the plane of motion at q = neutral, or None if the axes are not parallel.
+
+    Points are projected along the axes onto it (links may sit at axial offsets). Origin at joint 1, z along the joint axes; x along joint 1's own x axis projected into the
+    plane (for generated arms: the frame of joint 1, links along x).
+    """
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    axes, origins = [], []
+    for j in range(1, model.njoints):
+        kind = model.joints[j].shortname()
+        local = {"JointModelRX": [1, 0, 0], "JointModelRY": [0, 1, 0], "JointModelRZ": [0, 0, 1]}.get(kind)
+        if local is None:
+            local = np.asarray(model.joints[j].extract().axis) if hasattr(model.joints[j].extract(), "axis") else None
+        if local is None:
+            return None
+        axes.append(data.oMi[j].rotation @ np.asarray(local, dtype=float))
+        origins.append(data.oMi[j].translation.copy())
+    z = axes[0] / np.linalg.norm(axes[0])
+    if any(np.linalg.norm(np.cross(z, a)) > 1e-9 for a in axes):
+        return None
+    x = data.oMi[1].rotation[:, 0]
+    x = x - z * (z @ x)
+    if np.linalg.norm(x) < 1e-9:
+        x = data.oMi[1].rotation[:, 1] - z * (z @ data.oMi[1].rotation[:, 1])
+    x /= np.linalg.norm(x)
+    return pin.SE3(np.column_stack([x, np.cross(z, x), z]), origins[0])

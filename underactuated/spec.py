@@ -1,0 +1,263 @@
+"""Arm specification: the parameters of a planar n-link revolute arm, validated.
+
+All values are SI: lengths in m, masses in kg, inertias in kg m², damping in N m s/rad,
+Coulomb friction and effort in N m, angles in rad. Per-link/per-joint tuples have length n.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import SpecError
+
+PLANES = ("horizontal", "vertical")
+
+
+def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
+    """Broadcast a scalar or a length-n sequence to a tuple of n finite floats."""
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or arr.size not in (1, n):
+        raise SpecError(f"{name} must be one value or {n} values (one per link), got {value!r}")
+    if not np.all(np.isfinite(arr)):
+        raise SpecError(f"{name} must be finite, got {value!r}")
+    return tuple(float(x) for x in np.broadcast_to(arr, (n,)))
+
+
+def _inertia_tensor(name: str, value: Any) -> tuple[float, ...]:
+    """An inertia given as izz alone or as (ixx, ixy, ixz, iyy, iyz, izz)."""
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size not in (1, 6):
+        raise SpecError(f"{name} must be izz or (ixx, ixy, ixz, iyy, iyz, izz), got {value!r}")
+    if not np.all(np.isfinite(arr)):
+        raise SpecError(f"{name} must be finite, got {value!r}")
+    return tuple(float(x) for x in arr)
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """A planar serial arm of n ≥ 2 revolute joints with z axes, links along x.
+
+    Attributes:
+        lengths: link lengths (n,), m, > 0.
+        masses: link masses (n,), kg, > 0.
+        coms: distance of each link's centre of mass from its joint along the link (n,), m,
+            within [0, length].
+        inertias: per link, izz about the COM (kg m²) or the full tensor
+            (ixx, ixy, ixz, iyy, iyz, izz) about the COM; ``None`` means a uniform rod,
+            izz = iyy = m l²/12 and ixx = m r²/2 with r the link radius.
+        passive: 0-based indices of the passive (unactuated) joints; at least one joint active.
+        damping: viscous joint damping (n,), N m s/rad, ≥ 0.
+        friction: Coulomb joint friction (n,), N m, ≥ 0.
+        lower, upper: joint position limits (n,), rad (metadata: simulation does not enforce).
+        effort: torque limit of each active joint (n,), N m, > 0 (passive joints get 0).
+        velocity: joint velocity limit (n,), rad/s (metadata).
+        plane: ``"horizontal"`` (gravity normal to the plane, no effect: the paper's case) or
+            ``"vertical"`` (gravity −g along the plane's y axis; q = 0 is horizontal).
+        gravity: magnitude of gravity, m/s².
+        radius: link radius for the capsule collision shape and the visuals (n,), m, > 0.
+        name: robot name written into the URDF.
+    """
+
+    lengths: tuple[float, ...]
+    masses: tuple[float, ...]
+    coms: tuple[float, ...]
+    passive: tuple[int, ...]
+    inertias: tuple[tuple[float, ...], ...] | None = None
+    damping: tuple[float, ...] | None = None
+    friction: tuple[float, ...] | None = None
+    lower: tuple[float, ...] | None = None
+    upper: tuple[float, ...] | None = None
+    effort: tuple[float, ...] | None = None
+    velocity: tuple[float, ...] | None = None
+    plane: str = "horizontal"
+    gravity: float = 9.81
+    radius: tuple[float, ...] | None = None
+    name: str = "arm"
+
+    def __post_init__(self) -> None:
+        n_raw = np.atleast_1d(np.asarray(self.lengths, dtype=float)).size
+        n = max(
+            n_raw,
+            np.atleast_1d(np.asarray(self.masses, dtype=float)).size,
+            np.atleast_1d(np.asarray(self.coms, dtype=float)).size,
+        )
+        if n < 2:
+            raise SpecError(f"an arm needs n >= 2 links, got n = {n}")
+        s = object.__setattr__
+        s(self, "lengths", _floats("lengths", self.lengths, n))
+        s(self, "masses", _floats("masses", self.masses, n))
+        s(self, "coms", _floats("coms", self.coms, n))
+        for key, default in (
+            ("damping", 0.0),
+            ("friction", 0.0),
+            ("lower", -math.pi),
+            ("upper", math.pi),
+            ("effort", 10.0),
+            ("velocity", 10.0),
+            ("radius", 0.01),
+        ):
+            value = getattr(self, key)
+            s(self, key, _floats(key, default if value is None else value, n))
+        for i, (length, mass, com) in enumerate(zip(self.lengths, self.masses, self.coms)):
+            if length <= 0:
+                raise SpecError(f"lengths[{i}] = {length} m: link lengths must be > 0")
+            if mass <= 0:
+                raise SpecError(f"masses[{i}] = {mass} kg: link masses must be > 0")
+            if not 0.0 <= com <= length:
+                raise SpecError(
+                    f"coms[{i}] = {com} m lies outside link {i + 1} (allowed: 0 to {length} m)"
+                )
+        for key in ("damping", "friction"):
+            bad = [i for i, x in enumerate(getattr(self, key)) if x < 0]
+            if bad:
+                raise SpecError(f"{key}[{bad[0]}] = {getattr(self, key)[bad[0]]}: must be >= 0")
+        for i, (lo, hi) in enumerate(zip(self.lower, self.upper)):
+            if not lo < hi:
+                raise SpecError(f"joint {i + 1}: lower limit {lo} must be < upper limit {hi}")
+        for key in ("velocity", "radius"):
+            bad = [i for i, x in enumerate(getattr(self, key)) if x <= 0]
+            if bad:
+                raise SpecError(f"{key}[{bad[0]}] = {getattr(self, key)[bad[0]]}: must be > 0")
+        s(self, "passive", _passive_indices(self.passive, n))
+        bad = [i for i in range(n) if i not in self.passive and self.effort[i] <= 0]
+        if bad:
+            raise SpecError(
+                f"effort[{bad[0]}] = {self.effort[bad[0]]} N m for active joint{bad[0] + 1}: "
+                "active joints need an effort limit > 0"
+            )
+        s(self, "inertias", self._resolve_inertias(n))
+        if self.plane not in PLANES:
+            raise SpecError(f"plane = {self.plane!r}; allowed: {', '.join(PLANES)}")
+        if not (math.isfinite(self.gravity) and self.gravity >= 0):
+            raise SpecError(f"gravity = {self.gravity}: must be finite and >= 0 (m/s²)")
+        if not self.name or not str(self.name).replace("_", "").replace("-", "").isalnum():
+            raise SpecError(f"name = {self.name!r}: use letters, digits, '-' and '_'")
+
+    def _resolve_inertias(self, n: int) -> tuple[tuple[float, ...], ...]:
+        if self.inertias is None:
+            raw: Sequence[Any] = [None] * n
+        else:
+            raw = list(self.inertias) if not np.isscalar(self.inertias) else [self.inertias] * n
+            if len(raw) == 1:
+                raw = raw * n
+            if len(raw) != n:
+                raise SpecError(f"inertias must have {n} entries (one per link), got {len(raw)}")
+        out = []
+        for i, value in enumerate(raw):
+            m, length, r = self.masses[i], self.lengths[i], self.radius[i]
+            rod = m * length**2 / 12.0
+            if value is None:
+                full = (m * r**2 / 2.0, 0.0, 0.0, rod, 0.0, rod)
+            else:
+                t = _inertia_tensor(f"inertias[{i}]", value)
+                full = (m * r**2 / 2.0, 0.0, 0.0, t[0], 0.0, t[0]) if len(t) == 1 else t
+            tensor = np.array(
+                [
+                    [full[0], full[1], full[2]],
+                    [full[1], full[3], full[4]],
+                    [full[2], full[4], full[5]],
+                ]
+            )
+            if np.linalg.eigvalsh(tensor).min() <= 0:
+                raise SpecError(
+                    f"inertias[{i}] = {value!r} gives a tensor that is not positive definite "
+                    f"(eigenvalues {np.linalg.eigvalsh(tensor).round(12).tolist()}); "
+                    "all eigenvalues must be > 0"
+                )
+            out.append(tuple(float(x) for x in full))
+        return tuple(out)
+
+    @property
+    def n(self) -> int:
+        """Number of links (= joints)."""
+        return len(self.lengths)
+
+    @property
+    def active(self) -> tuple[int, ...]:
+        """0-based indices of the actuated joints."""
+        return tuple(i for i in range(self.n) if i not in self.passive)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(f"joint{i + 1}" for i in range(self.n))
+
+    @classmethod
+    def uniform(
+        cls,
+        n: int,
+        passive: Sequence[int | str],
+        length: float = 0.3,
+        mass: float = 0.3,
+        com: float | None = None,
+        **kwargs: Any,
+    ) -> ArmSpec:
+        """An arm of n identical links (COM at mid-link unless given)."""
+        if int(n) != n or n < 2:
+            raise SpecError(f"an arm needs n >= 2 links, got n = {n}")
+        n = int(n)
+        return cls(
+            lengths=(length,) * n,
+            masses=(mass,) * n,
+            coms=(length / 2.0 if com is None else com,) * n,
+            passive=tuple(passive),  # type: ignore[arg-type]
+            **kwargs,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict that ``from_dict`` turns back into an equal spec."""
+        d = dataclasses.asdict(self)
+        d["inertias"] = [list(x) for x in self.inertias]  # type: ignore[union-attr]
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ArmSpec:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise SpecError(f"unknown spec keys {unknown}; allowed: {sorted(known)}")
+        missing = sorted({"lengths", "masses", "coms", "passive"} - set(data))
+        if missing:
+            raise SpecError(f"spec is missing required keys {missing}")
+        return cls(**dict(data))
+
+    def save(self, path: str | Path) -> None:
+        body = ",\n".join(f"  {json.dumps(k)}: {json.dumps(v)}" for k, v in self.to_dict().items())
+        Path(path).write_text("{\n" + body + "\n}\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> ArmSpec:
+        return cls.from_dict(json.loads(Path(path).read_text()))
+
+
+def _passive_indices(passive: Any, n: int) -> tuple[int, ...]:
+    """Resolve passive joints given as 0-based indices or names ``jointK`` (K = 1..n)."""
+    names = [f"joint{i + 1}" for i in range(n)]
+    items = [passive] if isinstance(passive, (int, str, np.integer)) else list(passive)
+    out: list[int] = []
+    for item in items:
+        if isinstance(item, str):
+            if item not in names:
+                raise SpecError(f"unknown passive joint {item!r}; valid names: {', '.join(names)}")
+            idx = names.index(item)
+        elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
+            idx = int(item)
+            if not 0 <= idx < n:
+                raise SpecError(f"passive joint index {idx} out of range; allowed 0..{n - 1}")
+        else:
+            raise SpecError(f"passive joint {item!r} must be a 0-based index or a joint name")
+        if idx in out:
+            raise SpecError(f"passive joint {item!r} is listed twice")
+        out.append(idx)
+    if not out:
+        raise SpecError("an underactuated arm needs at least one passive joint; got none")
+    if len(out) >= n:
+        raise SpecError(f"all {n} joints are passive; at least one joint must be active")
+    return tuple(sorted(out))

@@ -1,0 +1,296 @@
+"""URDF generation (from an ``ArmSpec``) and reading (any URDF), through yourdfpy's object model.
+
+Conventions of generated arms: joints ``joint1..jointN`` (revolute, z axis), links
+``link1..linkN`` along x, a massless end-effector link ``tip`` on a fixed joint ``tip_joint``.
+Passive joints carry ``effort="0"`` and no ``<transmission>``; active joints get a
+``SimpleTransmission``, so any URDF consumer sees which joints are actuated.
+Each link's collision shape is a capsule written as a cylinder plus two end spheres (URDF has
+no capsule); their union is exactly the capsule.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yourdfpy as yd
+from lxml import etree
+
+from .exceptions import URDFError
+from .spec import ArmSpec
+
+PASSIVE_RGBA = (0.85, 0.20, 0.15, 1.0)
+ACTIVE_RGBA = (0.15, 0.35, 0.80, 1.0)
+LINK_RGBA = (0.62, 0.64, 0.68, 1.0)
+_EFFORT_INTERFACE = "hardware_interface/EffortJointInterface"
+
+
+def _origin(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Homogeneous 4x4 transform from xyz and roll-pitch-yaw (URDF convention)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    T = _translation(xyz)
+    T[:3, :3] = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+    return T
+
+
+def _translation(xyz) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = xyz
+    return T
+
+
+def _link(spec: ArmSpec, i: int) -> yd.Link:
+    length, radius = spec.lengths[i], spec.radius[i]
+    ixx, ixy, ixz, iyy, iyz, izz = spec.inertias[i]  # type: ignore[index]
+    inertial = yd.Inertial(
+        origin=_translation((spec.coms[i], 0.0, 0.0)),
+        mass=spec.masses[i],
+        inertia=np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]),
+    )
+    along_x = _origin((length / 2.0, 0.0, 0.0), (0.0, math.pi / 2.0, 0.0))
+    passive = i in spec.passive
+    visuals = [
+        yd.Visual(
+            name=f"link{i + 1}_body",
+            origin=along_x,
+            geometry=yd.Geometry(cylinder=yd.Cylinder(radius=radius, length=length)),
+            material=yd.Material(name="link"),
+        ),
+        yd.Visual(
+            name=f"joint{i + 1}_{'passive' if passive else 'active'}",
+            origin=np.eye(4),
+            geometry=yd.Geometry(cylinder=yd.Cylinder(radius=2.0 * radius, length=3.0 * radius)),
+            material=yd.Material(name="passive" if passive else "active"),
+        ),
+    ]
+    collisions = [
+        yd.Collision(
+            name=f"link{i + 1}_capsule_body",
+            origin=along_x,
+            geometry=yd.Geometry(cylinder=yd.Cylinder(radius=radius, length=length)),
+        ),
+        yd.Collision(
+            name=f"link{i + 1}_capsule_cap0",
+            origin=np.eye(4),
+            geometry=yd.Geometry(sphere=yd.Sphere(radius=radius)),
+        ),
+        yd.Collision(
+            name=f"link{i + 1}_capsule_cap1",
+            origin=_translation((length, 0.0, 0.0)),
+            geometry=yd.Geometry(sphere=yd.Sphere(radius=radius)),
+        ),
+    ]
+    return yd.Link(name=f"link{i + 1}", inertial=inertial, visuals=visuals, collisions=collisions)
+
+
+def build_robot(spec: ArmSpec) -> yd.Robot:
+    """The yourdfpy object model of the arm described by ``spec``."""
+    links = [yd.Link(name="base_link")]
+    joints = []
+    # Vertical plane: turn the arm's xy plane into the world xz plane so that URDF gravity
+    # (−z in the world) acts along the arm's −y axis. Horizontal: gravity is normal to the plane.
+    base_rpy = (math.pi / 2.0, 0.0, 0.0) if spec.plane == "vertical" else (0.0, 0.0, 0.0)
+    for i in range(spec.n):
+        links.append(_link(spec, i))
+        passive = i in spec.passive
+        joints.append(
+            yd.Joint(
+                name=f"joint{i + 1}",
+                type="revolute",
+                parent="base_link" if i == 0 else f"link{i}",
+                child=f"link{i + 1}",
+                origin=_origin(rpy=base_rpy) if i == 0 else _translation((spec.lengths[i - 1], 0, 0)),
+                axis=np.array([0.0, 0.0, 1.0]),
+                dynamics=yd.Dynamics(damping=spec.damping[i], friction=spec.friction[i]),  # type: ignore[index]
+                limit=yd.Limit(
+                    effort=0.0 if passive else spec.effort[i],  # type: ignore[index]
+                    velocity=spec.velocity[i],  # type: ignore[index]
+                    lower=spec.lower[i],  # type: ignore[index]
+                    upper=spec.upper[i],  # type: ignore[index]
+                ),
+            )
+        )
+    links.append(yd.Link(name="tip"))
+    joints.append(
+        yd.Joint(
+            name="tip_joint",
+            type="fixed",
+            parent=f"link{spec.n}",
+            child="tip",
+            origin=_translation((spec.lengths[-1], 0.0, 0.0)),
+        )
+    )
+    transmissions = [
+        yd.Transmission(
+            name=f"joint{i + 1}_transmission",
+            type="transmission_interface/SimpleTransmission",
+            joints=[yd.TransmissionJoint(name=f"joint{i + 1}", hardware_interfaces=[_EFFORT_INTERFACE])],
+            actuators=[
+                yd.Actuator(
+                    name=f"joint{i + 1}_motor",
+                    mechanical_reduction=1.0,
+                    hardware_interfaces=[_EFFORT_INTERFACE],
+                )
+            ],
+        )
+        for i in spec.active
+    ]
+    materials = [
+        yd.Material(name="link", color=yd.Color(rgba=np.array(LINK_RGBA))),
+        yd.Material(name="active", color=yd.Color(rgba=np.array(ACTIVE_RGBA))),
+        yd.Material(name="passive", color=yd.Color(rgba=np.array(PASSIVE_RGBA))),
+    ]
+    return yd.Robot(
+        name=spec.name,
+        links=links,
+        joints=joints,
+        materials=materials,
+        transmission=transmissions,
+    )
+
+
+def generate_urdf(spec: ArmSpec, path: str | Path | None = None) -> str:
+    """Write the arm's URDF; return it as a string (and save it to ``path`` if given).
+
+    The result is validated by loading it back with yourdfpy (Pinocchio loads it in ``Arm``).
+    """
+    robot = build_robot(spec)
+    urdf = yd.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
+    root = urdf._write_robot(robot)
+    # yourdfpy models <transmission> but does not write it with the robot (and its writer
+    # drops <type> and <mechanicalReduction>): append it here, following the ROS schema.
+    for transmission in robot.transmission:
+        _write_transmission(root, transmission)
+    etree.indent(root, space="  ")
+    xml = etree.tostring(root, xml_declaration=True, encoding="utf-8").decode() + "\n"
+    parsed = parse_urdf(xml)
+    if [j.name for j in parsed.joints] != [f"joint{i + 1}" for i in range(spec.n)]:
+        raise URDFError("generated URDF did not round-trip through yourdfpy")  # pragma: no cover
+    if path is not None:
+        Path(path).write_text(xml)
+    return xml
+
+
+def _write_transmission(root: etree._Element, transmission: yd.Transmission) -> None:
+    element = etree.SubElement(root, "transmission", name=transmission.name)
+    etree.SubElement(element, "type").text = transmission.type
+    for joint in transmission.joints:
+        j = etree.SubElement(element, "joint", name=joint.name)
+        for interface in joint.hardware_interfaces:
+            etree.SubElement(j, "hardwareInterface").text = interface
+    for actuator in transmission.actuators:
+        a = etree.SubElement(element, "actuator", name=actuator.name)
+        for interface in actuator.hardware_interfaces:
+            etree.SubElement(a, "hardwareInterface").text = interface
+        if actuator.mechanical_reduction is not None:
+            etree.SubElement(a, "mechanicalReduction").text = str(actuator.mechanical_reduction)
+
+
+@dataclass(frozen=True)
+class ParsedURDF:
+    """What the toolkit needs from a URDF before Pinocchio sees it.
+
+    Attributes:
+        xml: the URDF text.
+        base_dir: folder of the file (for relative mesh paths), or None for a string.
+        robot: yourdfpy's object model.
+        joints: the movable joints in chain order (root to tip).
+        detected_passive: names of joints that the URDF marks unactuated (``effort="0"``, or no
+            ``<transmission>`` where other joints have one).
+    """
+
+    xml: str
+    base_dir: Path | None
+    robot: yd.Robot
+    joints: tuple[yd.Joint, ...]
+    detected_passive: tuple[str, ...]
+
+
+def parse_urdf(source: str | Path) -> ParsedURDF:
+    """Parse a URDF given as a file path or an XML string; check it is a serial revolute chain.
+
+    Raises:
+        URDFError: the file is missing, does not parse, or is not a serial chain of revolute
+            joints.
+    """
+    base_dir: Path | None = None
+    text = str(source)
+    if isinstance(source, Path) or not text.lstrip().startswith("<"):
+        path = Path(source)
+        if not path.is_file():
+            raise URDFError(f"URDF file {str(path)!r} does not exist (expected a path or XML text)")
+        text, base_dir = path.read_text(), path.resolve().parent
+    try:
+        urdf = yd.URDF.load(
+            io.BytesIO(text.encode()),
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
+        )
+    except Exception as exc:  # lxml and yourdfpy raise many types; none must escape unexplained
+        raise URDFError(f"URDF does not parse: {type(exc).__name__}: {exc}") from exc
+    robot = urdf.robot
+    # yourdfpy models <transmission> but does not read it with the robot: read the joint names.
+    root = etree.fromstring(text.encode())
+    tx_joints = {j.get("name") for t in root.iter("transmission") for j in t.iter("joint")}
+    movable = [j for j in robot.joints if j.type != "fixed"]
+    bad = [f"{j.name} ({j.type})" for j in movable if j.type != "revolute"]
+    if bad:
+        raise URDFError(
+            f"only revolute joints are supported (continuous, prismatic, floating ... are not); "
+            f"found {', '.join(bad)}"
+        )
+    if not movable:
+        raise URDFError("URDF has no revolute joint")
+    chain = _serial_order(robot, movable)
+    has_tx = bool(tx_joints)
+    passive = tuple(
+        j.name
+        for j in chain
+        if (j.limit is not None and j.limit.effort == 0.0) or (has_tx and j.name not in tx_joints)
+    )
+    return ParsedURDF(text, base_dir, robot, tuple(chain), passive)
+
+
+def _serial_order(robot: yd.Robot, movable: list[yd.Joint]) -> list[yd.Joint]:
+    """Movable joints ordered root to tip; error if they branch."""
+    children: dict[str, list[yd.Joint]] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+    child_links = {j.child for j in robot.joints}
+    roots = [link.name for link in robot.links if link.name not in child_links]
+    if len(roots) != 1:
+        raise URDFError(f"URDF must have one root link, found {roots}")
+    order: list[yd.Joint] = []
+    stack = [roots[0]]
+    while stack:
+        link = stack.pop()
+        kids = children.get(link, [])
+        moving_below = [j for j in kids if _has_movable_below(j, children)]
+        if len(moving_below) > 1:
+            raise URDFError(
+                f"not a serial chain: link {link!r} has several moving branches "
+                f"({', '.join(j.name for j in moving_below)})"
+            )
+        for j in kids:
+            if j.type != "fixed":
+                order.append(j)
+            stack.append(j.child)
+    if len(order) != len(movable):  # pragma: no cover - defensive
+        raise URDFError("URDF joints do not form one tree")
+    return order
+
+
+def _has_movable_below(joint: yd.Joint, children: dict[str, list[yd.Joint]]) -> bool:
+    if joint.type != "fixed":
+        return True
+    return any(_has_movable_below(j, children) for j in children.get(joint.child, []))
