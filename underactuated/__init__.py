@@ -11,7 +11,9 @@ from .exceptions import (
     UnknownName,
     URDFError,
 )
+from .controllers import PSC, PSCFamily, partly_stable_controllers
 from .model import Arm
+from .simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
 from .spec import ArmSpec
 from .urdf import generate_urdf
 
@@ -20,6 +22,10 @@ __version__ = "0.1.0"
 __all__ = [
     "Arm",
     "ArmSpec",
+    "BatchTrajectory",
+    "PSC",
+    "PSCFamily",
+    "Trajectory",
     "PassiveJointError",
     "ResourceNotFound",
     "ScenarioError",
@@ -29,4 +35,7 @@ __all__ = [
     "UnderactuatedError",
     "UnknownName",
     "generate_urdf",
+    "partly_stable_controllers",
+    "simulate",
+    "simulate_batch",
 ]
