@@ -132,7 +132,7 @@ class PSCFamily:
             pd = pd + a_goal
         qdd = np.empty((B, n))
         singular = np.zeros(B, dtype=bool)
-        norm = np.linalg.norm(M_P, ord=2, axis=(1, 2)) if M_P.shape[1] > 1 else np.abs(M_P[:, 0, :]).max(axis=1)
+        norm = np.linalg.norm(M_P, ord=2, axis=(1, 2)) if M_P.shape[1] > 1 else np.linalg.norm(M_P[:, 0, :], axis=1)
         use = np.asarray(index, dtype=np.intp)
         for c in self.controllers:
             rows = np.flatnonzero(use == c.index)
@@ -229,6 +229,8 @@ def partly_stable_controllers(
         limit = np.asarray(torque_limit, dtype=float)
         if limit.shape != (arm.n,) or np.any(np.isnan(limit)) or np.any(limit[list(arm.active)] <= 0):
             raise SimulationError(f"torque_limit must be {arm.n} bounds > 0 for active joints, got {torque_limit!r}")
+        limit = limit.copy()
+        limit[list(arm.passive)] = 0.0  # τ_P = 0 always; a negative passive entry must not clip 0 away from 0
     active, m = arm.active, len(arm.active)
     sets = [active] + [S for S in itertools.combinations(range(arm.n), m) if S != active]
     controllers = tuple(
