@@ -52,12 +52,12 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         name=args.name,
     )
     xml = generate_urdf(spec)
+    if args.spec_out:
+        spec.save(args.spec_out)
     if args.output in (None, "-"):
         sys.stdout.write(xml)
     else:
         Path(args.output).write_text(xml)
-        if args.spec_out:
-            spec.save(args.spec_out)
         print(f"wrote {args.output} ({spec.n} links, passive {[f'joint{i + 1}' for i in spec.passive]})")
     return 0
 
@@ -70,6 +70,55 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_set(items: list[str]) -> dict:
+    import tomllib
+
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UnderactuatedError(f"--set {item!r}: expected key=value (e.g. --set segments=20)")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value  # a bare string
+    return out
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from .scenario import builtin_names, load_scenario
+
+    for name in builtin_names():
+        sc = load_scenario(name)
+        print(f"{name:<22} {sc.description}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .results import check_output_dir
+    from .scenario import load_scenario
+    from .search import optimize
+
+    scenario = load_scenario(args.scenario, **_parse_set(args.set))
+    seed = scenario.seed if args.seed is None else args.seed
+    if seed < 0:
+        raise UnderactuatedError(f"--seed {seed}: must be >= 0")
+    out = Path(args.out or f"runs/{scenario.name}-seed{seed}")
+    check_output_dir(out, force=args.force, resume=args.resume)
+    show = None if not args.quiet else False
+    print(f"running {scenario.name}: {scenario.arm.n} joints, {scenario.n_psc} PSCs, K = {scenario.segments}, "
+          f"population {scenario.population} x {scenario.generations} generations, seed {seed} -> {out}")
+    result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show)
+    result.save(out, force=True, figures=not args.no_figures)
+    m = result.metrics
+    fmt = lambda x: "null" if x is None else f"{x:.4g}"  # noqa: E731
+    print(f"final q {[round(x, 4) for x in m['final_q']]}  final error {m['final_error']:.4g} rad  "
+          f"min clearance {fmt(m['min_clearance'])} m  max path deviation {fmt(m['max_path_deviation'])} m  "
+          f"feasible {m['feasible']}  {m['rollouts']} rollouts in {m['wall_time_s']:.1f} s")
+    print(f"wrote {out / 'result.json'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="underactuated",
@@ -79,11 +128,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("generate", help="write the URDF of a planar n-link arm")
     g.add_argument("--links", type=int, required=True, help="number of links n >= 2")
-    g.add_argument("--passive", type=_joints, required=True, help="passive joints: names (joint3) or 0-based indices, comma separated")
+    g.add_argument(
+        "--passive", type=_joints, required=True,
+        help="passive joints: names (joint3) or 0-based indices, comma separated",
+    )
     g.add_argument("--length", type=_floats, default=[0.3], help="link length(s), m (one value or n)")
     g.add_argument("--mass", type=_floats, default=[0.3], help="link mass(es), kg")
-    g.add_argument("--com", type=_floats, default=None, help="COM distance(s) from the joint, m (default: mid-link)")
-    g.add_argument("--inertia", type=_floats, default=None, help="izz about the COM, kg m² (default: rod m l²/12)")
+    g.add_argument(
+        "--com", type=_floats, default=None, help="COM distance(s) from the joint, m (default: mid-link)",
+    )
+    g.add_argument(
+        "--inertia", type=_floats, default=None, help="izz about the COM, kg m² (default: rod m l²/12)"
+    )
     g.add_argument("--damping", type=_floats, default=None, help="viscous joint damping, N m s/rad")
     g.add_argument("--friction", type=_floats, default=None, help="Coulomb joint friction, N m")
     g.add_argument("--effort", type=_floats, default=None, help="effort limit of active joints, N m")
@@ -99,6 +155,21 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("source", help="URDF file or shipped robot name")
     i.add_argument("--passive", type=_joints, default=None, help="override the passive joints")
     i.set_defaults(func=_cmd_info)
+
+    s = sub.add_parser("scenarios", help="list the built-in scenarios")
+    s.set_defaults(func=_cmd_scenarios)
+
+    r = sub.add_parser("run", help="find the switching sequence of a scenario with the GA and save the result")
+    r.add_argument("scenario", help="built-in scenario name (see 'scenarios') or a TOML file")
+    r.add_argument("--out", default=None, help="run directory (default: runs/SCENARIO-seedS)")
+    r.add_argument("--seed", type=int, default=None, help="GA seed (default: the scenario's)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario setting, e.g. --set segments=20 --set generations=50")
+    r.add_argument("--force", action="store_true", help="write into an existing run directory")
+    r.add_argument("--resume", action="store_true", help="continue the run from its checkpoint")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.set_defaults(func=_cmd_run)
     return parser
 
 
@@ -108,5 +179,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except UnderactuatedError as exc:
+        print(f"underactuated {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # e.g. an output folder that does not exist
         print(f"underactuated {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -239,6 +239,11 @@ class Scenario:
                 v = [o.to_dict() for o in v]
             elif isinstance(v, tuple):
                 v = [list(x) if isinstance(x, tuple) else x for x in v]
+            elif f.name == "robot" and self.base_dir and not Path(v).is_absolute():
+                from ._resources import robot_names
+
+                if v not in robot_names():  # a file next to the TOML: keep it findable
+                    v = str(Path(self.base_dir) / v)
             out[f.name] = v
         return out
 

@@ -24,11 +24,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.algorithms.soo.nonconvex.ga import GA, comp_by_cv_and_fitness
 from pymoo.core.mutation import Mutation
 from pymoo.core.problem import Problem
 from pymoo.operators.crossover.ux import UniformCrossover
 from pymoo.operators.sampling.rnd import IntegerRandomSampling
+from pymoo.operators.selection.tournament import TournamentSelection
 
 from .exceptions import UnderactuatedError
 from .objectives import Evaluation
@@ -130,10 +131,16 @@ class Result:
         return load_result(out)
 
 
+def _compare(pop, P, random_state=None, **kwargs):
+    """pymoo's GA tournament (feasibility first, then objective), as a picklable function."""
+    return comp_by_cv_and_fitness(pop, P, random_state=random_state, **kwargs)
+
+
 def _algorithm(scenario: Scenario) -> GA:
     return GA(
         pop_size=scenario.population,
         sampling=IntegerRandomSampling(),
+        selection=TournamentSelection(func_comp=_compare),
         crossover=UniformCrossover(prob=scenario.crossover),
         mutation=CategoricalMutation(scenario.n_psc, scenario.mutation or 1.0 / scenario.segments),
         eliminate_duplicates=True,
