@@ -13,6 +13,8 @@ from .exceptions import (
 )
 from .controllers import PSC, PSCFamily, partly_stable_controllers
 from .model import Arm
+from .scenario import Scenario, load_scenario
+from .search import Result, optimize
 from .simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
 from .spec import ArmSpec
 from .urdf import generate_urdf
@@ -27,6 +29,8 @@ __all__ = [
     "PSCFamily",
     "Trajectory",
     "PassiveJointError",
+    "Result",
+    "Scenario",
     "ResourceNotFound",
     "ScenarioError",
     "SimulationError",
@@ -35,6 +39,8 @@ __all__ = [
     "UnderactuatedError",
     "UnknownName",
     "generate_urdf",
+    "load_scenario",
+    "optimize",
     "partly_stable_controllers",
     "simulate",
     "simulate_batch",

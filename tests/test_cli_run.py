@@ -1,0 +1,69 @@
+"""`underactuated run` end to end with a small budget: every result.json field and the figures."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from underactuated.cli import main
+
+SMALL = ["--set", "T=2.0", "--set", "segments=4", "--set", "population=6", "--set", "generations=2", "--quiet"]
+
+
+@pytest.mark.parametrize("scenario", ["paper-4.1-obstacle", "paper-4.2-tracking"])
+def test_run_writes_every_field_and_figure(scenario, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", scenario, "--out", str(out), "--seed", "2", *SMALL]) == 0
+    doc = json.loads((out / "result.json").read_text())
+    assert doc["seed"] == 2 and doc["scenario"] == scenario
+    assert doc["config"]["segments"] == 4 and doc["config"]["T"] == 2.0
+    assert {"python", "pin", "coal", "numpy", "pymoo"} <= set(doc["versions"])
+    m = doc["metrics"]
+    for key in ("final_q", "final_qd", "final_error", "fitness", "E", "min_clearance", "max_path_deviation",
+                "switches", "peak_torque", "wall_time_s", "rollouts", "diverged_fraction"):
+        assert key in m, key
+    assert len(m["final_q"]) == 3 and len(m["final_qd"]) == 3 and len(m["peak_torque"]) == 3
+    assert m["final_error"] == pytest.approx(max(abs(a - b) for a, b in zip(m["final_q"], doc["config"]["goal"])))
+    assert m["peak_torque"][2] == 0.0  # passive joint
+    assert 0 <= m["diverged_fraction"] <= 1 and m["rollouts"] >= 6 and m["wall_time_s"] > 0
+    assert 0 <= m["switches"] <= 3 and m["switches"] == int(np.count_nonzero(np.diff(doc["genes"])))
+    if scenario == "paper-4.1-obstacle":
+        assert isinstance(m["min_clearance"], float) and m["max_path_deviation"] is None
+    else:
+        assert m["min_clearance"] is None and isinstance(m["max_path_deviation"], float)
+    assert all(math.isfinite(x) for x in (m["fitness"], m["E"]))
+    data = np.load(out / "trajectory.npz")
+    assert set(data.files) >= {"t", "q", "v", "tau", "genes", "active", "tip"}
+    assert data["q"].shape == (201, 3) and data["tip"].shape == (201, 2)
+    np.testing.assert_allclose(data["q"][-1], m["final_q"])
+    for fig in ("ga_history.png", "joints.png", "motion.png", "psc_timeline.png"):
+        assert (out / fig).stat().st_size > 5000, fig
+    assert len(doc["history"]) == 2
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_run_refuses_existing_dir_and_bad_input(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    assert main(["run", "paper-4.1-free", "--out", str(out), *SMALL]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["run", "paper-4.1-free", "--out", str(out), "--force", *SMALL]) == 0
+    assert (out / "notes.txt").read_text() == "keep me"  # never delete a user's files
+    assert main(["run", "paper-9", "--out", str(tmp_path / "x")]) == 2
+    assert "paper-4.1-obstacle" in capsys.readouterr().err
+    assert main(["run", "paper-4.1-free", "--out", str(tmp_path / "y"), "--set", "segmnts=3"]) == 2
+    assert "segmnts" in capsys.readouterr().err
+    assert main(["run", "paper-4.1-free", "--out", str(tmp_path / "z"), "--set", "goal=[1, 1]"]) == 2
+    assert "goal" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_scenarios_lists_builtins(capsys):
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    for name in ("paper-4.1-free", "paper-4.1-obstacle", "paper-4.2-tracking"):
+        assert name in out

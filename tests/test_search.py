@@ -1,0 +1,137 @@
+"""GA search: determinism, resume, agreement with exhaustive enumeration, the scoring hook."""
+
+from __future__ import annotations
+
+import itertools
+import pickle
+
+import numpy as np
+import pytest
+
+from underactuated import Result, load_scenario, optimize
+from underactuated.exceptions import ScenarioError, UnderactuatedError, UnknownName
+from underactuated.objectives import INFEASIBLE
+
+
+@pytest.fixture(scope="module")
+def small():
+    # a short horizon and few genes keep the GA cheap; the physics is the paper's
+    return load_scenario("paper-4.1-obstacle", T=4.0, segments=5, population=16, generations=12)
+
+
+def test_same_seed_same_result(small):
+    a = optimize(small, seed=3, progress=False)
+    b = optimize(small, seed=3, progress=False)
+    np.testing.assert_array_equal(a.genes, b.genes)
+    assert a.fitness == b.fitness
+    assert [h.best_objective for h in a.history] == [h.best_objective for h in b.history]
+    np.testing.assert_array_equal(a.trajectory.q, b.trajectory.q)
+
+
+def test_ga_finds_the_enumerated_optimum(small):
+    genes = np.array(list(itertools.product(range(small.n_psc), repeat=small.segments)))
+    fitness = small.evaluate(genes)
+    best = genes[np.argmin(fitness)]
+    result = optimize(small, seed=0, progress=False)
+    assert result.fitness == pytest.approx(fitness.min(), rel=1e-12)
+    np.testing.assert_array_equal(result.genes, best)
+    assert result.metrics["rollouts"] < len(genes)  # it did not just enumerate
+
+
+def test_resume_equals_uninterrupted(small, tmp_path):
+    sc = small.replace(checkpoint_every=3)
+    full = optimize(sc, seed=1, progress=False)
+
+    class Killed(Exception):
+        pass
+
+    def kill_at_7(line):
+        if line.generation == 7:
+            raise Killed
+
+    with pytest.raises(Killed):
+        optimize(sc, seed=1, checkpoint_dir=tmp_path, callback=kill_at_7, progress=False)
+    saved = pickle.loads((tmp_path / "checkpoint.pkl").read_bytes())
+    assert len(saved["history"]) == 6  # the last checkpoint before the kill
+    resumed = optimize(sc, seed=1, checkpoint_dir=tmp_path, resume=True, progress=False)
+    np.testing.assert_array_equal(resumed.genes, full.genes)
+    assert resumed.fitness == full.fitness
+    assert [h.best_objective for h in resumed.history] == [h.best_objective for h in full.history]
+    assert resumed.metrics["rollouts"] == full.metrics["rollouts"]
+
+
+def test_resume_refuses_a_corrupt_or_foreign_checkpoint(small, tmp_path):
+    (tmp_path / "checkpoint.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(UnderactuatedError, match="corrupt"):
+        optimize(small, seed=0, checkpoint_dir=tmp_path, resume=True, progress=False)
+    optimize(small.replace(generations=2), seed=0, checkpoint_dir=tmp_path, progress=False)
+    with pytest.raises(UnderactuatedError, match="another run"):
+        optimize(small.replace(generations=2), seed=5, checkpoint_dir=tmp_path, resume=True, progress=False)
+    with pytest.raises(UnderactuatedError, match="nothing to resume"):
+        optimize(small, seed=0, checkpoint_dir=tmp_path / "empty", resume=True, progress=False)
+
+
+def test_evaluate_hook_orders_feasible_first(small):
+    rng = np.random.default_rng(0)
+    genes = rng.integers(0, small.n_psc, (40, small.segments))
+    ev = small.score(genes)
+    fitness = small.evaluate(genes)
+    assert fitness.shape == (40,) and np.all(np.isfinite(fitness))
+    assert ev.feasible.any() and (~ev.feasible).any()
+    assert fitness[ev.feasible].max() < fitness[~ev.feasible].min()
+    assert np.all(fitness[~ev.feasible] >= INFEASIBLE)
+    with pytest.raises(ScenarioError, match="K = segments = 5"):
+        small.evaluate(genes[:, :3])
+    with pytest.raises(UnderactuatedError, match="not a PSC index"):
+        small.evaluate(np.full((1, 5), 7))
+
+
+def test_result_round_trip(small, tmp_path):
+    r = optimize(small.replace(generations=2), seed=0, progress=False)
+    r.save(tmp_path / "run")
+    back = Result.load(tmp_path / "run")
+    np.testing.assert_array_equal(back.genes, r.genes)
+    np.testing.assert_allclose(back.trajectory.q, r.trajectory.q)
+    assert back.metrics == r.metrics
+    assert back.scenario.to_dict() == r.scenario.to_dict()
+    with pytest.raises(UnderactuatedError, match="exists"):
+        r.save(tmp_path / "run")
+
+
+def test_load_scenario_overrides_and_errors():
+    sc = load_scenario("paper-4.1-free", segments=8)
+    assert sc.segments == 8 and sc.generations == 300 and sc.population == 100
+    assert load_scenario("paper-4.1-free", **{"ga.population": 7}).population == 7
+    with pytest.raises(UnknownName, match="paper-4.1-free"):
+        load_scenario("paper-9")
+    with pytest.raises(UnknownName, match="segments"):
+        load_scenario("paper-4.1-free", segmets=8)
+    with pytest.raises(ScenarioError, match="2n = 6"):
+        load_scenario("paper-4.1-free", goal=[1.0, 1.0, 1.0])
+    with pytest.raises(ScenarioError, match="radius"):
+        load_scenario("paper-4.1-free", obstacles=[{"shape": "circle", "center": [0.5, 0.5], "radius": -0.1}])
+    with pytest.raises(ScenarioError, match="path"):
+        load_scenario("paper-4.1-free", path=[[0.0, 0.0, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0]])
+    with pytest.raises(ScenarioError, match="path"):
+        load_scenario("paper-4.1-free", path=[[0.0, 0.0]])
+    with pytest.raises(ScenarioError, match="constraint"):
+        load_scenario("paper-4.1-free", constraint="hope")
+
+
+def test_scenario_toml_file(tmp_path):
+    from underactuated import robots
+
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(robots.path("paper-3r").read_text())
+    toml = tmp_path / "mine.toml"
+    toml.write_text(
+        'robot = "arm.urdf"\nx0 = [0,0,0,0,0,0]\ngoal = [0.5,0.5,0.5,0,0,0]\nT = 1.0\nsegments = 4\n'
+        "weights = [1,1,1,0.1,0.1,0.1]\n[[obstacles]]\nshape = \"box\"\ncenter = [0.5, -0.5]\nsize = [0.1, 0.1]\n"
+        "[ga]\npopulation = 4\ngenerations = 1\n"
+    )
+    sc = load_scenario(toml)
+    assert sc.name == "mine" and sc.arm.n == 3 and sc.obstacles[0].shape == "box"
+    assert sc.evaluate(np.zeros((2, 4), dtype=int)).shape == (2,)
+    toml.write_text("robot = [")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(toml)
