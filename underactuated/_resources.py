@@ -53,13 +53,15 @@ def robot_names() -> list[str]:
 
 def robot_urdf_path(name: str) -> Path:
     """Path of a shipped robot's URDF."""
-    path = robots_dir() / f"{name}.urdf"
-    if not path.is_file():
-        raise UnknownName("robot", name, robot_names())
-    return path
+    names = robot_names()
+    if name not in names:  # also keeps names like "../x" from reaching outside the folder
+        raise UnknownName("robot", name, names)
+    return robots_dir() / f"{name}.urdf"
 
 
 def robot_spec_path(name: str) -> Path:
     """Path of the spec (JSON) a shipped robot was generated from."""
-    robot_urdf_path(name)
-    return robots_dir() / f"{name}.json"
+    path = robot_urdf_path(name).with_suffix(".json")
+    if not path.is_file():
+        raise ResourceNotFound(f"the spec of robot {name!r}", [str(path)])
+    return path

@@ -11,7 +11,7 @@ Batched arguments carry the batch on the leading axis: ``q`` is ``(n,)`` or ``(B
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import PassiveJointError, SimulationError, URDFError
+from .exceptions import PassiveJointError, ResourceNotFound, SimulationError, URDFError
 from .spec import ArmSpec
-from .urdf import ParsedURDF, generate_urdf, parse_urdf
+from .urdf import ParsedURDF, _is_file, _short, generate_urdf, parse_urdf
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 
@@ -94,12 +94,21 @@ class Arm:
             URDFError: missing file, malformed URDF, or not a serial revolute chain.
             PassiveJointError: bad or missing passive joints.
         """
-        text = str(source)
-        if not isinstance(source, Path) and not text.lstrip().startswith("<") and not Path(text).exists():
-            from ._resources import robot_urdf_path, robot_names
+        text = str(source).lstrip("\ufeff")
+        if isinstance(source, str) and not text.lstrip().startswith("<") and not _is_file(Path(text)):
+            from ._resources import robot_names, robot_urdf_path
 
-            if text in robot_names():
+            try:
+                shipped = robot_names()
+            except ResourceNotFound:  # no robots folder: the source can only be a path
+                shipped = []
+            if text in shipped:
                 source = robot_urdf_path(text)
+            else:
+                raise URDFError(
+                    f"URDF {_short(text)} is neither a file, nor URDF XML text, nor a shipped robot name "
+                    f"(shipped: {', '.join(shipped) or 'none found'})"
+                )
         parsed = parse_urdf(source)
         return cls._from_parsed(parsed, passive, tip, package_dirs, gravity, spec=None)
 
@@ -144,10 +153,15 @@ class Arm:
                 )
         else:
             split, source = _resolve_passive(passive, names), "argument"
+            if not split:
+                raise PassiveJointError(
+                    f"passive={passive!r} names no joint; an underactuated arm needs at least one "
+                    f"passive joint from {list(names)} or indices 0..{len(names) - 1}"
+                )
         if len(split) >= len(names):
             raise PassiveJointError(
                 f"all joints {list(names)} would be passive; at least one must be active "
-                + ("(the URDF gives every joint effort=\"0\": pass passive=[...])" if source == "urdf" else "")
+                + ('(the URDF gives every joint effort="0": pass passive=[...])' if source == "urdf" else "")
             )
         try:
             model = pin.buildModelFromXML(parsed.xml)
@@ -162,8 +176,10 @@ class Arm:
         if parsed.base_dir is not None and not dirs:
             dirs = [str(parsed.base_dir), *(str(p) for p in list(parsed.base_dir.parents)[:3])]
         try:
-            collision = pin.buildGeomFromUrdfString(model, parsed.xml, pin.GeometryType.COLLISION, package_dirs=dirs)
-            visual = pin.buildGeomFromUrdfString(model, parsed.xml, pin.GeometryType.VISUAL, package_dirs=dirs)
+            collision, visual = (
+                pin.buildGeomFromUrdfString(model, parsed.xml, kind, package_dirs=dirs)
+                for kind in (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL)
+            )
         except Exception as exc:
             raise URDFError(f"cannot load the URDF's geometry (a mesh file is missing?): {exc}") from exc
         if gravity is not None:
@@ -315,14 +331,15 @@ class Arm:
         lines.append(f"active:  {[self.joint_names[i] for i in self.active]}")
         lines.append(f"passive: {[self.joint_names[i] for i in self.passive]}  (from {self.passive_source})")
         lines.append(f"total mass: {sum(masses):.4g} kg")
-        lines.append(f"plane: {'planar' if self.planar else 'spatial'}"
-                     + (f", gravity {'in' if self.gravity_in_plane else 'normal to'} the plane" if self.planar else ""))
+        where = "in" if self.gravity_in_plane else "normal to"
+        lines.append(f"plane: planar, gravity {where} the plane" if self.planar else "plane: spatial")
         lines.append(f"partly stable controllers: C({self.n}, {len(self.active)}) = {self.n_psc}")
         return "\n".join(lines)
 
 
 def _resolve_passive(passive: Sequence[str | int] | str | int, names: Sequence[str]) -> tuple[int, ...]:
-    items = [passive] if isinstance(passive, (str, int, np.integer)) else list(passive)
+    single = isinstance(passive, (str, int, np.integer)) or not isinstance(passive, Iterable)
+    items = [passive] if single else list(passive)
     out: list[int] = []
     for item in items:
         if isinstance(item, str):
@@ -332,7 +349,10 @@ def _resolve_passive(passive: Sequence[str | int] | str | int, names: Sequence[s
         elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
             idx = int(item)
             if not 0 <= idx < len(names):
-                raise PassiveJointError(f"passive joint index {idx} out of range; allowed 0..{len(names) - 1}")
+                raise PassiveJointError(
+                    f"passive joint index {idx} out of range; allowed 0..{len(names) - 1} "
+                    f"({', '.join(names)})"
+                )
         else:
             raise PassiveJointError(f"passive joint {item!r} must be a joint name or a 0-based index")
         if idx in out:
@@ -344,8 +364,9 @@ def _resolve_passive(passive: Sequence[str | int] | str | int, names: Sequence[s
 def _plane_frame(model: pin.Model) -> pin.SE3 | None:
     """Frame of the plane of motion at q = neutral, or None if the axes are not parallel.
 
-    Points are projected along the axes onto it (links may sit at axial offsets). Origin at joint 1, z along the joint axes; x along joint 1's own x axis projected into the
-    plane (for generated arms: the frame of joint 1, links along x).
+    Points are projected along the axes onto it (links may sit at axial offsets). Origin at
+    joint 1, z along the joint axes; x along joint 1's own x axis projected into the plane
+    (for generated arms: the frame of joint 1, links along x).
     """
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
@@ -354,7 +375,8 @@ def _plane_frame(model: pin.Model) -> pin.SE3 | None:
         kind = model.joints[j].shortname()
         local = {"JointModelRX": [1, 0, 0], "JointModelRY": [0, 1, 0], "JointModelRZ": [0, 0, 1]}.get(kind)
         if local is None:
-            local = np.asarray(model.joints[j].extract().axis) if hasattr(model.joints[j].extract(), "axis") else None
+            joint = model.joints[j].extract()
+            local = np.asarray(joint.axis) if hasattr(joint, "axis") else None
         if local is None:
             return None
         axes.append(data.oMi[j].rotation @ np.asarray(local, dtype=float))

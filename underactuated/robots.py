@@ -27,7 +27,9 @@ SPECS: dict[str, ArmSpec] = {
         lengths=(1.0, 2.0), masses=(1.0, 1.0), coms=(0.5, 1.0), passive=["joint2"],
         plane="vertical", radius=0.03, name="pendubot",
     ),
-    "4r-2passive": ArmSpec.uniform(4, passive=["joint2", "joint4"], length=0.25, mass=0.25, name="arm_4r_2passive"),
+    "4r-2passive": ArmSpec.uniform(
+        4, passive=["joint2", "joint4"], length=0.25, mass=0.25, name="arm_4r_2passive"
+    ),
     "5r": ArmSpec.uniform(5, passive=["joint5"], length=0.2, mass=0.2, name="arm_5r"),
 }
 

@@ -9,7 +9,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Mapping, Sequence
+import numbers
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,9 +22,17 @@ from .exceptions import SpecError
 PLANES = ("horizontal", "vertical")
 
 
+def _array(name: str, value: Any) -> np.ndarray:
+    """``value`` as a 1-d float array; a SpecError (not a bare numpy error) if it is not numeric."""
+    try:
+        return np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        raise SpecError(f"{name} must be a number or a list of numbers, got {value!r}") from None
+
+
 def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
     """Broadcast a scalar or a length-n sequence to a tuple of n finite floats."""
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    arr = _array(name, value)
     if arr.ndim != 1 or arr.size not in (1, n):
         raise SpecError(f"{name} must be one value or {n} values (one per link), got {value!r}")
     if not np.all(np.isfinite(arr)):
@@ -33,7 +42,7 @@ def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
 
 def _inertia_tensor(name: str, value: Any) -> tuple[float, ...]:
     """An inertia given as izz alone or as (ixx, ixy, ixz, iyy, iyz, izz)."""
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    arr = _array(name, value)
     if arr.size not in (1, 6):
         raise SpecError(f"{name} must be izz or (ixx, ixy, ixz, iyy, iyz, izz), got {value!r}")
     if not np.all(np.isfinite(arr)):
@@ -83,12 +92,7 @@ class ArmSpec:
     name: str = "arm"
 
     def __post_init__(self) -> None:
-        n_raw = np.atleast_1d(np.asarray(self.lengths, dtype=float)).size
-        n = max(
-            n_raw,
-            np.atleast_1d(np.asarray(self.masses, dtype=float)).size,
-            np.atleast_1d(np.asarray(self.coms, dtype=float)).size,
-        )
+        n = max(_array(key, getattr(self, key)).size for key in ("lengths", "masses", "coms"))
         if n < 2:
             raise SpecError(f"an arm needs n >= 2 links, got n = {n}")
         s = object.__setattr__
@@ -106,7 +110,7 @@ class ArmSpec:
         ):
             value = getattr(self, key)
             s(self, key, _floats(key, default if value is None else value, n))
-        for i, (length, mass, com) in enumerate(zip(self.lengths, self.masses, self.coms)):
+        for i, (length, mass, com) in enumerate(zip(self.lengths, self.masses, self.coms, strict=True)):
             if length <= 0:
                 raise SpecError(f"lengths[{i}] = {length} m: link lengths must be > 0")
             if mass <= 0:
@@ -119,7 +123,7 @@ class ArmSpec:
             bad = [i for i, x in enumerate(getattr(self, key)) if x < 0]
             if bad:
                 raise SpecError(f"{key}[{bad[0]}] = {getattr(self, key)[bad[0]]}: must be >= 0")
-        for i, (lo, hi) in enumerate(zip(self.lower, self.upper)):
+        for i, (lo, hi) in enumerate(zip(self.lower, self.upper, strict=True)):
             if not lo < hi:
                 raise SpecError(f"joint {i + 1}: lower limit {lo} must be < upper limit {hi}")
         for key in ("velocity", "radius"):
@@ -136,8 +140,10 @@ class ArmSpec:
         s(self, "inertias", self._resolve_inertias(n))
         if self.plane not in PLANES:
             raise SpecError(f"plane = {self.plane!r}; allowed: {', '.join(PLANES)}")
-        if not (math.isfinite(self.gravity) and self.gravity >= 0):
-            raise SpecError(f"gravity = {self.gravity}: must be finite and >= 0 (m/s²)")
+        gravity = _array("gravity", self.gravity)
+        if gravity.size != 1 or not (math.isfinite(gravity[0]) and gravity[0] >= 0):
+            raise SpecError(f"gravity = {self.gravity!r}: must be one finite value >= 0 (m/s²)")
+        s(self, "gravity", float(gravity[0]))
         if not self.name or not str(self.name).replace("_", "").replace("-", "").isalnum():
             raise SpecError(f"name = {self.name!r}: use letters, digits, '-' and '_'")
 
@@ -200,14 +206,15 @@ class ArmSpec:
         **kwargs: Any,
     ) -> ArmSpec:
         """An arm of n identical links (COM at mid-link unless given)."""
-        if int(n) != n or n < 2:
-            raise SpecError(f"an arm needs n >= 2 links, got n = {n}")
+        integral = isinstance(n, numbers.Real) and not isinstance(n, bool) and float(n).is_integer()
+        if not integral or n < 2:
+            raise SpecError(f"an arm needs an integer n >= 2 links, got n = {n!r}")
         n = int(n)
         return cls(
             lengths=(length,) * n,
             masses=(mass,) * n,
             coms=(length / 2.0 if com is None else com,) * n,
-            passive=tuple(passive),  # type: ignore[arg-type]
+            passive=passive,  # type: ignore[arg-type]  # resolved to indices in __post_init__
             **kwargs,
         )
 
@@ -234,13 +241,20 @@ class ArmSpec:
 
     @classmethod
     def load(cls, path: str | Path) -> ArmSpec:
-        return cls.from_dict(json.loads(Path(path).read_text()))
+        try:
+            data = json.loads(Path(path).read_text())
+        except json.JSONDecodeError as exc:
+            raise SpecError(f"spec file {str(path)!r} is not valid JSON: {exc}") from None
+        if not isinstance(data, Mapping):
+            raise SpecError(f"spec file {str(path)!r} must hold a JSON object, got {type(data).__name__}")
+        return cls.from_dict(data)
 
 
 def _passive_indices(passive: Any, n: int) -> tuple[int, ...]:
     """Resolve passive joints given as 0-based indices or names ``jointK`` (K = 1..n)."""
     names = [f"joint{i + 1}" for i in range(n)]
-    items = [passive] if isinstance(passive, (int, str, np.integer)) else list(passive)
+    single = isinstance(passive, (str, int, np.integer)) or not isinstance(passive, Iterable)
+    items = [passive] if single else list(passive)
     out: list[int] = []
     for item in items:
         if isinstance(item, str):

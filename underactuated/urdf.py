@@ -217,17 +217,38 @@ class ParsedURDF:
 def parse_urdf(source: str | Path) -> ParsedURDF:
     """Parse a URDF given as a file path or an XML string; check it is a serial revolute chain.
 
+    The XML is parsed strictly (no recovery) and checked before yourdfpy and Pinocchio see it:
+    required names and attributes, finite numbers, non-negative masses, non-zero axes, one tree.
+    (Pinocchio's URDF reader silently drops a link's inertial or geometry it cannot read.)
+
     Raises:
         URDFError: the file is missing, does not parse, or is not a serial chain of revolute
             joints.
     """
     base_dir: Path | None = None
-    text = str(source)
+    if isinstance(source, bytes):
+        raise URDFError("pass a URDF as a path or as XML text (str), not bytes")
+    text = str(source).lstrip("\ufeff")
     if isinstance(source, Path) or not text.lstrip().startswith("<"):
         path = Path(source)
-        if not path.is_file():
-            raise URDFError(f"URDF file {str(path)!r} does not exist (expected a path or XML text)")
-        text, base_dir = path.read_text(), path.resolve().parent
+        if not _is_file(path):
+            raise URDFError(f"URDF file {_short(str(source))} does not exist (expected a path or XML text)")
+        try:
+            text = path.read_bytes().decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise URDFError(f"URDF file {str(path)!r} is not UTF-8 text: {exc}") from None
+        except OSError as exc:
+            raise URDFError(f"cannot read URDF file {str(path)!r}: {exc}") from None
+        base_dir = path.resolve().parent
+    text = text.lstrip()  # whitespace before an XML declaration is an error to libxml2, harmless here
+    try:
+        parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
+        root = etree.fromstring(text.encode(), parser=parser)
+    except etree.XMLSyntaxError as exc:
+        raise URDFError(f"URDF is not well-formed XML: {exc}") from None
+    if root is None:  # pragma: no cover - lxml raises instead for strict parsers
+        raise URDFError("URDF is empty")
+    _check_xml(root)
     try:
         urdf = yd.URDF.load(
             io.BytesIO(text.encode()),
@@ -240,7 +261,6 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
         raise URDFError(f"URDF does not parse: {type(exc).__name__}: {exc}") from exc
     robot = urdf.robot
     # yourdfpy models <transmission> but does not read it with the robot: read the joint names.
-    root = etree.fromstring(text.encode())
     tx_joints = {j.get("name") for t in root.iter("transmission") for j in t.iter("joint")}
     movable = [j for j in robot.joints if j.type != "fixed"]
     bad = [f"{j.name} ({j.type})" for j in movable if j.type != "revolute"]
@@ -251,6 +271,9 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
         )
     if not movable:
         raise URDFError("URDF has no revolute joint")
+    mimic = [f"{j.name} (mimics {j.mimic.joint})" for j in movable if j.mimic is not None]
+    if mimic:
+        raise URDFError(f"mimic joints are not independent degrees of freedom: {', '.join(mimic)}")
     chain = _serial_order(robot, movable)
     has_tx = bool(tx_joints)
     passive = tuple(
@@ -259,6 +282,166 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
         if (j.limit is not None and j.limit.effort == 0.0) or (has_tx and j.name not in tx_joints)
     )
     return ParsedURDF(text, base_dir, robot, tuple(chain), passive)
+
+
+def _short(text: str, limit: int = 120) -> str:
+    """``repr(text)``, cut to about ``limit`` characters for error messages."""
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + f"... ({len(text)} characters)"
+
+
+def _is_file(path: Path) -> bool:
+    """``path.is_file()`` that is False (not an OSError) for names no file can have."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
+_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+_SHAPES = {"box": (("size", 3),), "cylinder": (("radius", 1), ("length", 1)), "sphere": (("radius", 1),)}
+
+
+def _numbers(element: etree._Element, attr: str, count: int, where: str, required: bool = False,
+             minimum: float | None = None) -> np.ndarray | None:
+    """The ``count`` finite numbers of ``element``'s attribute ``attr`` (None if absent)."""
+    raw = element.get(attr)
+    if raw is None:
+        if required:
+            raise URDFError(f"{where}: <{element.tag}> needs a {attr!r} attribute")
+        return None
+    try:
+        values = np.array([float(x) for x in raw.split()])
+    except ValueError:
+        raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> is not a number") from None
+    if values.size != count:
+        raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> must have {count} number(s)")
+    if not np.all(np.isfinite(values)):
+        raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> must be finite")
+    if minimum is not None and np.any(values < minimum):
+        raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> must be >= {minimum:g}")
+    return values
+
+
+def _check_origin(parent: etree._Element, where: str) -> None:
+    origin = parent.find("origin")
+    if origin is not None:
+        _numbers(origin, "xyz", 3, where)
+        _numbers(origin, "rpy", 3, where)
+
+
+def _check_geometry(element: etree._Element, where: str) -> None:
+    _check_origin(element, where)
+    geometry = element.find("geometry")
+    shapes = [] if geometry is None else [c for c in geometry if isinstance(c.tag, str)]
+    if len(shapes) != 1:
+        raise URDFError(f"{where}: <geometry> must hold exactly one shape, found {[c.tag for c in shapes]}")
+    shape = shapes[0]
+    if shape.tag == "mesh":
+        if not (shape.get("filename") or "").strip():
+            raise URDFError(f"{where}: <mesh> needs a 'filename' attribute")
+        _numbers(shape, "scale", 3, where)
+    elif shape.tag in _SHAPES:
+        for attr, count in _SHAPES[shape.tag]:
+            _numbers(shape, attr, count, where, required=True, minimum=0.0)
+    else:
+        raise URDFError(f"{where}: unsupported shape <{shape.tag}> (URDF has box, cylinder, sphere, mesh)")
+    material = element.find("material")
+    color = None if material is None else material.find("color")
+    if color is not None:
+        _numbers(color, "rgba", 4, where)
+
+
+def _check_xml(root: etree._Element) -> None:
+    """Names, references, numbers and tree structure of a URDF document; URDFError if wrong."""
+    if root.tag != "robot":
+        raise URDFError(f"the root element is <{root.tag}>; a URDF's root element is <robot>")
+    if not root.get("name"):
+        raise URDFError("<robot> needs a 'name' attribute")
+    links: list[str] = []
+    for link in root.findall("link"):
+        name = link.get("name")
+        if not name:
+            raise URDFError(f"a <link> has no 'name' attribute (after links {links})")
+        if name in links:
+            raise URDFError(f"link name {name!r} is used twice")
+        links.append(name)
+        where = f"link {name!r}"
+        inertial = link.find("inertial")
+        if inertial is not None:
+            _check_origin(inertial, where)
+            mass = inertial.find("mass")
+            if mass is None:
+                raise URDFError(f"{where}: <inertial> needs a <mass>")
+            _numbers(mass, "value", 1, where, required=True, minimum=0.0)
+            inertia = inertial.find("inertia")
+            if inertia is None:
+                raise URDFError(f"{where}: <inertial> needs an <inertia>")
+            for attr in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                _numbers(inertia, attr, 1, where, required=True)
+        for kind in ("visual", "collision"):
+            for element in link.findall(kind):
+                _check_geometry(element, f"{where} <{kind}>")
+    joints: list[str] = []
+    parent_of: dict[str, str] = {}
+    children: dict[str, list[str]] = {}
+    for joint in root.findall("joint"):
+        name = joint.get("name")
+        if not name:
+            raise URDFError(f"a <joint> has no 'name' attribute (after joints {joints})")
+        if name in joints:
+            raise URDFError(f"joint name {name!r} is used twice")
+        joints.append(name)
+        where = f"joint {name!r}"
+        kind = joint.get("type")
+        if kind not in _JOINT_TYPES:
+            raise URDFError(f"{where}: type {kind!r}; URDF joint types are {', '.join(_JOINT_TYPES)}")
+        ends = {}
+        for end in ("parent", "child"):
+            element = joint.find(end)
+            link = None if element is None else element.get("link")
+            if not link:
+                raise URDFError(f"{where}: needs <{end} link=...>")
+            if link not in links:
+                raise URDFError(f"{where}: {end} link {link!r} is not a <link> of this URDF")
+            ends[end] = link
+        if ends["child"] in parent_of:
+            raise URDFError(
+                f"not a tree: link {ends['child']!r} is the child of both joint "
+                f"{parent_of[ends['child']]!r} and joint {name!r}"
+            )
+        parent_of[ends["child"]] = name
+        children.setdefault(ends["parent"], []).append(ends["child"])
+        _check_origin(joint, where)
+        axis = joint.find("axis")
+        if axis is not None:
+            xyz = _numbers(axis, "xyz", 3, where)
+            if xyz is not None and kind != "fixed" and np.linalg.norm(xyz) < 1e-12:  # fixed: unused
+                raise URDFError(f"{where}: <axis xyz={axis.get('xyz')!r}> is the zero vector")
+        limit = joint.find("limit")
+        if limit is None and kind in ("revolute", "prismatic"):
+            raise URDFError(f"{where}: a {kind} joint needs a <limit effort=... velocity=...>")
+        if limit is not None:
+            _numbers(limit, "effort", 1, where, required=kind in ("revolute", "prismatic"), minimum=0.0)
+            _numbers(limit, "velocity", 1, where, required=kind in ("revolute", "prismatic"), minimum=0.0)
+            _numbers(limit, "lower", 1, where)
+            _numbers(limit, "upper", 1, where)
+        dynamics = joint.find("dynamics")
+        if dynamics is not None:
+            _numbers(dynamics, "damping", 1, where, minimum=0.0)
+            _numbers(dynamics, "friction", 1, where, minimum=0.0)
+    if not links:
+        raise URDFError("URDF has no <link>")
+    roots = [link for link in links if link not in parent_of]
+    if len(roots) != 1:
+        raise URDFError(f"URDF must have one root link, found {roots or 'none (the joints form a loop)'}")
+    seen, stack = {roots[0]}, [roots[0]]
+    while stack:
+        for child in children.get(stack.pop(), []):
+            seen.add(child)
+            stack.append(child)
+    unreached = [link for link in links if link not in seen]
+    if unreached:
+        raise URDFError(f"not a tree: links {unreached} form a loop not connected to the root {roots[0]!r}")
 
 
 def _serial_order(robot: yd.Robot, movable: list[yd.Joint]) -> list[yd.Joint]:
