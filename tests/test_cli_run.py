@@ -22,8 +22,20 @@ def test_run_writes_every_field_and_figure(scenario, tmp_path, capsys):
     assert doc["config"]["segments"] == 4 and doc["config"]["T"] == 2.0
     assert {"python", "pin", "coal", "numpy", "pymoo"} <= set(doc["versions"])
     m = doc["metrics"]
-    for key in ("final_q", "final_qd", "final_error", "fitness", "E", "min_clearance", "max_path_deviation",
-                "switches", "peak_torque", "wall_time_s", "rollouts", "diverged_fraction"):
+    for key in (
+        "final_q",
+        "final_qd",
+        "final_error",
+        "fitness",
+        "E",
+        "min_clearance",
+        "max_path_deviation",
+        "switches",
+        "peak_torque",
+        "wall_time_s",
+        "rollouts",
+        "diverged_fraction",
+    ):
         assert key in m, key
     assert len(m["final_q"]) == 3 and len(m["final_qd"]) == 3 and len(m["peak_torque"]) == 3
     assert m["final_error"] == pytest.approx(max(abs(a - b) for a, b in zip(m["final_q"], doc["config"]["goal"])))

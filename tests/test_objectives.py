@@ -97,11 +97,21 @@ def test_state_cost_is_eq9():
 def _combine(constraint, clearance, deviation=None, failed=None):
     B = len(clearance)
     return combine(
-        np.full(B, 1e6), np.zeros(B), np.asarray(clearance, float),
-        np.zeros(B) if deviation is None else np.asarray(deviation, float), np.zeros(B),
-        np.zeros(B, bool) if failed is None else np.asarray(failed), np.zeros(B, bool),
-        constraint=constraint, terminal_weight=0.0, has_obstacles=True, has_path=deviation is not None,
-        penalty=4000.0, path_penalty=800.0, path_tolerance=0.019, clearance_margin=0.0,
+        np.full(B, 1e6),
+        np.zeros(B),
+        np.asarray(clearance, float),
+        np.zeros(B) if deviation is None else np.asarray(deviation, float),
+        np.zeros(B),
+        np.zeros(B, bool) if failed is None else np.asarray(failed),
+        np.zeros(B, bool),
+        constraint=constraint,
+        terminal_weight=0.0,
+        has_obstacles=True,
+        has_path=deviation is not None,
+        penalty=4000.0,
+        path_penalty=800.0,
+        path_tolerance=0.019,
+        clearance_margin=0.0,
     )
 
 
@@ -116,10 +126,21 @@ def test_paper_penalty_with_corrected_sign():
 def test_paper_penalty_cannot_keep_the_arm_clear_but_feasibility_first_does():
     # an intersecting sequence with a lower E beats a clear one under the paper's penalty ...
     E = np.array([1.0e6, 1.2e6])
-    common = dict(terminal=np.zeros(2), clearance=np.array([-0.05, 0.02]), deviation=np.zeros(2),
-                  final_error=np.zeros(2), failed=np.zeros(2, bool), diverged=np.zeros(2, bool),
-                  terminal_weight=0.0, has_obstacles=True, has_path=False, penalty=4000.0,
-                  path_penalty=800.0, path_tolerance=0.019, clearance_margin=0.0)
+    common = dict(
+        terminal=np.zeros(2),
+        clearance=np.array([-0.05, 0.02]),
+        deviation=np.zeros(2),
+        final_error=np.zeros(2),
+        failed=np.zeros(2, bool),
+        diverged=np.zeros(2, bool),
+        terminal_weight=0.0,
+        has_obstacles=True,
+        has_path=False,
+        penalty=4000.0,
+        path_penalty=800.0,
+        path_tolerance=0.019,
+        clearance_margin=0.0,
+    )
     paper = combine(E, constraint="penalty", **common)
     assert paper.fitness[0] < paper.fitness[1]
     # ... while feasibility first ranks every clear sequence ahead

@@ -126,7 +126,7 @@ def test_scenario_toml_file(tmp_path):
     toml = tmp_path / "mine.toml"
     toml.write_text(
         'robot = "arm.urdf"\nx0 = [0,0,0,0,0,0]\ngoal = [0.5,0.5,0.5,0,0,0]\nT = 1.0\nsegments = 4\n'
-        "weights = [1,1,1,0.1,0.1,0.1]\n[[obstacles]]\nshape = \"box\"\ncenter = [0.5, -0.5]\nsize = [0.1, 0.1]\n"
+        'weights = [1,1,1,0.1,0.1,0.1]\n[[obstacles]]\nshape = "box"\ncenter = [0.5, -0.5]\nsize = [0.1, 0.1]\n'
         "[ga]\npopulation = 4\ngenerations = 1\n"
     )
     sc = load_scenario(toml)

@@ -1,6 +1,7 @@
 """underactuated: plan and track motions of serial arms with passive joints by switching
 partly stable controllers chosen by a genetic algorithm."""
 
+from .controllers import PSC, PSCFamily, partly_stable_controllers
 from .exceptions import (
     PassiveJointError,
     ResourceNotFound,
@@ -11,7 +12,6 @@ from .exceptions import (
     UnknownName,
     URDFError,
 )
-from .controllers import PSC, PSCFamily, partly_stable_controllers
 from .model import Arm
 from .scenario import Scenario, load_scenario
 from .search import Result, optimize

@@ -106,15 +106,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/{scenario.name}-seed{seed}")
     check_output_dir(out, force=args.force, resume=args.resume)
     show = None if not args.quiet else False
-    print(f"running {scenario.name}: {scenario.arm.n} joints, {scenario.n_psc} PSCs, K = {scenario.segments}, "
-          f"population {scenario.population} x {scenario.generations} generations, seed {seed} -> {out}")
+    print(
+        f"running {scenario.name}: {scenario.arm.n} joints, {scenario.n_psc} PSCs, K = {scenario.segments}, "
+        f"population {scenario.population} x {scenario.generations} generations, seed {seed} -> {out}"
+    )
     result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show)
     result.save(out, force=True, figures=not args.no_figures)
     m = result.metrics
     fmt = lambda x: "null" if x is None else f"{x:.4g}"  # noqa: E731
-    print(f"final q {[round(x, 4) for x in m['final_q']]}  final error {m['final_error']:.4g} rad  "
-          f"min clearance {fmt(m['min_clearance'])} m  max path deviation {fmt(m['max_path_deviation'])} m  "
-          f"feasible {m['feasible']}  {m['rollouts']} rollouts in {m['wall_time_s']:.1f} s")
+    print(
+        f"final q {[round(x, 4) for x in m['final_q']]}  final error {m['final_error']:.4g} rad  "
+        f"min clearance {fmt(m['min_clearance'])} m  max path deviation {fmt(m['max_path_deviation'])} m  "
+        f"feasible {m['feasible']}  {m['rollouts']} rollouts in {m['wall_time_s']:.1f} s"
+    )
     print(f"wrote {out / 'result.json'}")
     return 0
 
@@ -129,17 +133,20 @@ def build_parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", help="write the URDF of a planar n-link arm")
     g.add_argument("--links", type=int, required=True, help="number of links n >= 2")
     g.add_argument(
-        "--passive", type=_joints, required=True,
+        "--passive",
+        type=_joints,
+        required=True,
         help="passive joints: names (joint3) or 0-based indices, comma separated",
     )
     g.add_argument("--length", type=_floats, default=[0.3], help="link length(s), m (one value or n)")
     g.add_argument("--mass", type=_floats, default=[0.3], help="link mass(es), kg")
     g.add_argument(
-        "--com", type=_floats, default=None, help="COM distance(s) from the joint, m (default: mid-link)",
+        "--com",
+        type=_floats,
+        default=None,
+        help="COM distance(s) from the joint, m (default: mid-link)",
     )
-    g.add_argument(
-        "--inertia", type=_floats, default=None, help="izz about the COM, kg m² (default: rod m l²/12)"
-    )
+    g.add_argument("--inertia", type=_floats, default=None, help="izz about the COM, kg m² (default: rod m l²/12)")
     g.add_argument("--damping", type=_floats, default=None, help="viscous joint damping, N m s/rad")
     g.add_argument("--friction", type=_floats, default=None, help="Coulomb joint friction, N m")
     g.add_argument("--effort", type=_floats, default=None, help="effort limit of active joints, N m")
@@ -163,8 +170,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", help="built-in scenario name (see 'scenarios') or a TOML file")
     r.add_argument("--out", default=None, help="run directory (default: runs/SCENARIO-seedS)")
     r.add_argument("--seed", type=int, default=None, help="GA seed (default: the scenario's)")
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scenario setting, e.g. --set segments=20 --set generations=50")
+    r.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario setting, e.g. --set segments=20 --set generations=50",
+    )
     r.add_argument("--force", action="store_true", help="write into an existing run directory")
     r.add_argument("--resume", action="store_true", help="continue the run from its checkpoint")
     r.add_argument("--quiet", action="store_true", help="no progress bar")

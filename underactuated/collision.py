@@ -52,12 +52,16 @@ class Obstacle:
         if len(c) not in (2, 3) or not all(math.isfinite(x) for x in c):
             raise ScenarioError(f"obstacle center {self.center!r} must be 2 or 3 finite numbers (m)")
         object.__setattr__(self, "center", c)
-        object.__setattr__(self, "size", tuple(float(x) for x in np.atleast_1d(self.size)) if len(np.atleast_1d(self.size)) else ())
+        object.__setattr__(
+            self, "size", tuple(float(x) for x in np.atleast_1d(self.size)) if len(np.atleast_1d(self.size)) else ()
+        )
         if self.shape in ("circle", "sphere", "capsule") and not (math.isfinite(self.radius) and self.radius > 0):
             raise ScenarioError(f"{self.shape} obstacle radius = {self.radius}: must be > 0 (m)")
         if self.shape == "capsule" and not (math.isfinite(self.length) and self.length > 0):
             raise ScenarioError(f"capsule obstacle length = {self.length}: must be > 0 (m)")
-        if self.shape == "box" and (len(self.size) not in (2, 3) or not all(s > 0 and math.isfinite(s) for s in self.size)):
+        if self.shape == "box" and (
+            len(self.size) not in (2, 3) or not all(s > 0 and math.isfinite(s) for s in self.size)
+        ):
             raise ScenarioError(f"box obstacle size = {self.size!r}: 2 or 3 extents, each > 0 (m)")
         if not math.isfinite(self.angle):
             raise ScenarioError(f"obstacle angle = {self.angle}: must be finite (rad)")
@@ -173,15 +177,21 @@ class Scene:
                     gm.addCollisionPair(pin.CollisionPair(gid, oid))
                     pair_link.append(i)
                     pair_obs.append(k)
-        return cls(arm, tuple(obstacles), gm, np.array(pair_link, dtype=np.intp),
-                   np.array(pair_obs, dtype=np.intp), tuple(capsules))
+        return cls(
+            arm,
+            tuple(obstacles),
+            gm,
+            np.array(pair_link, dtype=np.intp),
+            np.array(pair_obs, dtype=np.intp),
+            tuple(capsules),
+        )
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Signed link–obstacle distances ``(M, n_links, n_obstacles)`` for states ``q (M, n)``, m."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        L, O = self.arm.n, len(self.obstacles)
-        out = np.full((q.shape[0], L, O), np.inf)
-        if O == 0:
+        n_links, n_obstacles = self.arm.n, len(self.obstacles)
+        out = np.full((q.shape[0], n_links, n_obstacles), np.inf)
+        if n_obstacles == 0:
             return out
         gdata = self.model.createData()
         for req in gdata.distanceRequests:

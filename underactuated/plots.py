@@ -30,8 +30,14 @@ def plot_history(history: Sequence[Generation]) -> Figure:
     feasible = [h.best_violation <= 0 for h in history]
     ax.semilogy(gen, best, color="C0", label="best objective")
     if not all(feasible):
-        ax.scatter([g for g, f in zip(gen, feasible) if not f], [b for b, f in zip(best, feasible) if not f],
-                   color="C3", s=8, label="best is infeasible", zorder=3)
+        ax.scatter(
+            [g for g, f in zip(gen, feasible) if not f],
+            [b for b, f in zip(best, feasible) if not f],
+            color="C3",
+            s=8,
+            label="best is infeasible",
+            zorder=3,
+        )
     ax.set_xlabel("generation")
     ax.set_ylabel("objective")
     ax2 = ax.twinx()
@@ -79,8 +85,15 @@ def _draw_obstacle(ax, ob: Obstacle) -> None:
         ax.plot(*np.stack([a, b]).T, color="0.3", alpha=0.6, lw=2, solid_capstyle="round")
         for p in (a, b):
             ax.add_patch(Circle(p, ob.radius, color="0.3", alpha=0.6))
-        ax.add_patch(Polygon(np.stack([a + R[:, 1] * ob.radius, b + R[:, 1] * ob.radius,
-                                       b - R[:, 1] * ob.radius, a - R[:, 1] * ob.radius]), color="0.3", alpha=0.6))
+        ax.add_patch(
+            Polygon(
+                np.stack(
+                    [a + R[:, 1] * ob.radius, b + R[:, 1] * ob.radius, b - R[:, 1] * ob.radius, a - R[:, 1] * ob.radius]
+                ),
+                color="0.3",
+                alpha=0.6,
+            )
+        )
 
 
 def plot_motion(
@@ -99,7 +112,15 @@ def plot_motion(
         ax.plot(p[:, 0], p[:, 1], "-", color=plt.cm.viridis(shade), lw=1.2, alpha=0.8)
         ax.plot(p[:-1, 0], p[:-1, 1], "o", color=plt.cm.viridis(shade), ms=2.5)
     for j in arm.passive:
-        ax.plot(pts[-1, j, 0], pts[-1, j, 1], "o", mfc="none", mec="C3", ms=7, label="passive joint" if j == arm.passive[0] else None)
+        ax.plot(
+            pts[-1, j, 0],
+            pts[-1, j, 1],
+            "o",
+            mfc="none",
+            mec="C3",
+            ms=7,
+            label="passive joint" if j == arm.passive[0] else None,
+        )
     tip = tr.tip if tr.tip is not None else arm.tip_position(tr.q)
     ax.plot(tip[:, 0], tip[:, 1], color="C1", lw=1, label="tip trace")
     if path is not None:

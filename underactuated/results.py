@@ -57,7 +57,13 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
     out.mkdir(parents=True, exist_ok=True)
     tr = result.trajectory
     np.savez_compressed(
-        out / "trajectory.npz", t=tr.t, q=tr.q, v=tr.v, tau=tr.tau, genes=result.genes, active=tr.active,
+        out / "trajectory.npz",
+        t=tr.t,
+        q=tr.q,
+        v=tr.v,
+        tau=tr.tau,
+        genes=result.genes,
+        active=tr.active,
         tip=tr.tip if tr.tip is not None else np.zeros((len(tr.t), 0)),
     )
     doc = {
@@ -98,9 +104,18 @@ def load_result(out: str | Path) -> Result:
     m = doc["metrics"]
     tip = data["tip"] if data["tip"].size else None
     tr = Trajectory(
-        t=data["t"], q=data["q"], v=data["v"], tau=data["tau"], active=data["active"], tip=tip,
-        genes=data["genes"], diverged=bool(m.get("diverged", False)), singular=False,
-        singular_events=int(m.get("singular_events", 0)), saturated_events=0, stop=len(data["t"]) - 1,
+        t=data["t"],
+        q=data["q"],
+        v=data["v"],
+        tau=data["tau"],
+        active=data["active"],
+        tip=tip,
+        genes=data["genes"],
+        diverged=bool(m.get("diverged", False)),
+        singular=False,
+        singular_events=int(m.get("singular_events", 0)),
+        saturated_events=0,
+        stop=len(data["t"]) - 1,
     )
     history = tuple(Generation(**h) for h in doc.get("history", []))
     return Result(scenario, int(doc["seed"]), np.asarray(doc["genes"]), float(m["fitness"]), m, tr, history)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -25,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from .collision import Obstacle, Scene, path_deviation
 from .controllers import PSCFamily, partly_stable_controllers
@@ -81,8 +81,17 @@ class Scenario:
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
-        for key in ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance",
-                    "clearance_margin", "singular_tol", "crossover"):
+        for key in (
+            "T",
+            "dt",
+            "terminal_weight",
+            "penalty",
+            "path_penalty",
+            "path_tolerance",
+            "clearance_margin",
+            "singular_tol",
+            "crossover",
+        ):
             value = getattr(self, key)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
                 raise ScenarioError(f"{key} = {value!r}: must be a finite number")
@@ -117,8 +126,8 @@ class Scenario:
         if w.shape != (2 * n,) or np.any(w < 0) or not np.all(np.isfinite(w)):
             raise ScenarioError(f"weights = {list(self.weights)}: need 2n = {2 * n} finite values >= 0")
         if self.path is not None:
-            self.path_points  # validates
-        self.controllers  # validates gains and policy
+            _ = self.path_points  # validates
+        _ = self.controllers  # validates gains and policy
 
     # ------------------------------------------------------------------ derived objects
     @cached_property
@@ -179,15 +188,18 @@ class Scenario:
     # ------------------------------------------------------------------ scoring
     def rollouts(self, genes: np.ndarray, kinematics: bool = False) -> BatchTrajectory:
         """Simulate ``genes (B, K)`` from x0 toward the goal."""
-        return simulate_batch(self.arm, self.controllers, genes, self.x0, self.goal, self.T, self.dt,
-                              kinematics=kinematics)
+        return simulate_batch(
+            self.arm, self.controllers, genes, self.x0, self.goal, self.T, self.dt, kinematics=kinematics
+        )
 
     def check_genes(self, genes: Any) -> np.ndarray:
         g = np.asarray(genes)
         if g.ndim == 1:
             g = g[None, :]
         if g.ndim != 2 or g.shape[1] != self.segments:
-            raise ScenarioError(f"genes must be (B, K) with K = segments = {self.segments}, got shape {np.shape(genes)}")
+            raise ScenarioError(
+                f"genes must be (B, K) with K = segments = {self.segments}, got shape {np.shape(genes)}"
+            )
         g, _, _ = check_inputs(self.arm, self.controllers, g, np.asarray(self.x0), np.asarray(self.goal), self.n_steps)
         return g
 
@@ -203,8 +215,7 @@ class Scenario:
         E, terminal = state_cost(bt.q, bt.v, goal, np.asarray(self.weights, dtype=float))
         B = bt.q.shape[0]
         flat = bt.q.reshape(-1, n)
-        clearance = (self.scene.clearance(flat).reshape(B, -1).min(axis=1) if self.obstacles
-                     else np.full(B, np.inf))
+        clearance = self.scene.clearance(flat).reshape(B, -1).min(axis=1) if self.obstacles else np.full(B, np.inf)
         if self.path_points is not None:
             tip = bt.tip if bt.tip is not None else self.arm.tip_position(flat).reshape(B, bt.q.shape[1], -1)
             deviation = path_deviation(tip, self.path_points).max(axis=1)
@@ -212,10 +223,20 @@ class Scenario:
             deviation = np.zeros(B)
         final_error = np.abs(bt.q[:, -1] - goal[:n]).max(axis=1)
         return combine(
-            E, terminal, clearance, deviation, final_error, bt.diverged | bt.singular, bt.diverged,
-            constraint=self.constraint, terminal_weight=self.terminal_weight,
-            has_obstacles=bool(self.obstacles), has_path=self.path_points is not None,
-            penalty=self.penalty, path_penalty=self.path_penalty, path_tolerance=self.path_tolerance,
+            E,
+            terminal,
+            clearance,
+            deviation,
+            final_error,
+            bt.diverged | bt.singular,
+            bt.diverged,
+            constraint=self.constraint,
+            terminal_weight=self.terminal_weight,
+            has_obstacles=bool(self.obstacles),
+            has_path=self.path_points is not None,
+            penalty=self.penalty,
+            path_penalty=self.path_penalty,
+            path_tolerance=self.path_tolerance,
             clearance_margin=self.clearance_margin,
         )
 
@@ -274,8 +295,17 @@ def _build(data: Mapping[str, Any], base_dir: str | None) -> Scenario:
         d["torque_limit"] = tuple(d["torque_limit"])
     if isinstance(d.get("path"), list):
         d["path"] = tuple(tuple(p) if isinstance(p, (list, tuple)) else p for p in d["path"])
-    for key in ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance", "clearance_margin",
-                "singular_tol", "crossover"):
+    for key in (
+        "T",
+        "dt",
+        "terminal_weight",
+        "penalty",
+        "path_penalty",
+        "path_tolerance",
+        "clearance_margin",
+        "singular_tol",
+        "crossover",
+    ):
         if isinstance(d.get(key), int) and not isinstance(d.get(key), bool):
             d[key] = float(d[key])
     if isinstance(d.get("mutation"), int) and not isinstance(d.get("mutation"), bool):

@@ -64,10 +64,14 @@ class SwitchingProblem(Problem):
         self.rollouts = 0
         self.diverged = 0
         self.last: Evaluation | None = None
-        n_constr = 1 + bool(scenario.obstacles and scenario.constraint == "feasibility") + bool(
-            scenario.path is not None and scenario.constraint == "feasibility")
-        super().__init__(n_var=scenario.segments, n_obj=1, n_ieq_constr=n_constr, xl=0,
-                         xu=scenario.n_psc - 1, vtype=int)
+        n_constr = (
+            1
+            + bool(scenario.obstacles and scenario.constraint == "feasibility")
+            + bool(scenario.path is not None and scenario.constraint == "feasibility")
+        )
+        super().__init__(
+            n_var=scenario.segments, n_obj=1, n_ieq_constr=n_constr, xl=0, xu=scenario.n_psc - 1, vtype=int
+        )
 
     def _evaluate(self, X, out, *args, **kwargs):
         ev = self.scenario.score(np.asarray(X).round().astype(np.intp))
@@ -173,8 +177,12 @@ class _Progress:
             return
         done = line.generation / self.total
         bar = "#" * int(30 * done)
-        state = f"best {line.best_objective:.4g}" + ("" if line.best_violation <= 0 else f" (infeasible, cv {line.best_violation:.3g})")
-        sys.stderr.write(f"\r[{bar:<30}] {line.generation}/{self.total} gen  {state}  {time.perf_counter() - self.start:.0f}s ")
+        state = f"best {line.best_objective:.4g}" + (
+            "" if line.best_violation <= 0 else f" (infeasible, cv {line.best_violation:.3g})"
+        )
+        sys.stderr.write(
+            f"\r[{bar:<30}] {line.generation}/{self.total} gen  {state}  {time.perf_counter() - self.start:.0f}s "
+        )
         sys.stderr.flush()
 
     def close(self) -> None:
@@ -226,8 +234,9 @@ def optimize(
         except UnderactuatedError:
             raise
         except Exception as exc:
-            raise UnderactuatedError(f"checkpoint {ckpt} is corrupt ({type(exc).__name__}: {exc}); "
-                                     "delete it to start afresh") from exc
+            raise UnderactuatedError(
+                f"checkpoint {ckpt} is corrupt ({type(exc).__name__}: {exc}); delete it to start afresh"
+            ) from exc
         restored = algorithm.problem
         restored.scenario = scenario
         problem = restored
@@ -246,9 +255,16 @@ def optimize(
                 ckpt.parent.mkdir(parents=True, exist_ok=True)
                 tmp = ckpt.with_suffix(".tmp")
                 with open(tmp, "wb") as fh:
-                    pickle.dump({"algorithm": algorithm, "history": history, "seed": seed,
-                                 "config": scenario.to_dict(),
-                                 "elapsed": elapsed_before + time.perf_counter() - start}, fh)
+                    pickle.dump(
+                        {
+                            "algorithm": algorithm,
+                            "history": history,
+                            "seed": seed,
+                            "config": scenario.to_dict(),
+                            "elapsed": elapsed_before + time.perf_counter() - start,
+                        },
+                        fh,
+                    )
                 os.replace(tmp, ckpt)
             if callback is not None:
                 callback(line)
