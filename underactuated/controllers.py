@@ -132,7 +132,10 @@ class PSCFamily:
             pd = pd + a_goal
         qdd = np.empty((B, n))
         singular = np.zeros(B, dtype=bool)
-        norm = np.linalg.norm(M_P, ord=2, axis=(1, 2)) if M_P.shape[1] > 1 else np.linalg.norm(M_P[:, 0, :], axis=1)
+        if M_P.shape[1] > 1:
+            norm = np.linalg.norm(M_P, ord=2, axis=(1, 2))
+        else:  # one passive row: its 2-norm as a matrix is its Euclidean norm
+            norm = np.linalg.norm(M_P[:, 0, :], axis=1)
         use = np.asarray(index, dtype=np.intp)
         for c in self.controllers:
             rows = np.flatnonzero(use == c.index)

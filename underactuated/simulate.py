@@ -191,7 +191,9 @@ def check_inputs(
     n = arm.n
     g = np.asarray(genes)
     if g.ndim != 2 or g.shape[1] < 1:
-        raise SimulationError(f"genes must be (K,) or (B, K) with K >= 1, got shape {g.shape}")
+        raise SimulationError(f"genes must be (B, K) with K >= 1 (simulate takes (K,)), got shape {g.shape}")
+    if g.dtype.kind not in "iuf":
+        raise SimulationError(f"genes must be integer PSC indices, got dtype {g.dtype}")
     if not np.issubdtype(g.dtype, np.integer):
         if not (np.all(np.isfinite(g)) and np.all(g == np.round(g))):
             raise SimulationError("genes must be integer PSC indices")
@@ -204,6 +206,10 @@ def check_inputs(
     x0 = np.asarray(x0, dtype=float)
     if x0.shape[-1] != 2 * n or x0.ndim not in (1, 2):
         raise SimulationError(f"x0 must be (2n,) = ({2 * n},) [q; v] or (B, {2 * n}), got shape {x0.shape}")
+    if x0.ndim == 2 and x0.shape[0] != g.shape[0]:
+        raise SimulationError(
+            f"x0 has {x0.shape[0]} states but genes have {g.shape[0]} rows: give one x0 (2n,) or (B, 2n)"
+        )
     x0 = np.broadcast_to(x0, (g.shape[0], 2 * n))
     x_goal = np.asarray(x_goal, dtype=float)
     if x_goal.shape != (2 * n,):
