@@ -242,7 +242,8 @@ def test_batched_and_single_agree_with_gravity_and_friction(spec):
         assert single.stop == batch.stop[b]
         np.testing.assert_allclose(single.q, batch.q[b], rtol=0, atol=1e-12)
         np.testing.assert_allclose(single.v, batch.v[b], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(single.tau, batch.tau[b], rtol=1e-12, atol=1e-12)
+        # τ is formed as M q̈ + h (single) and RNEA(q, v, q̈) (batch): rounding differs by ~1e-12 N m
+        np.testing.assert_allclose(single.tau, batch.tau[b], rtol=1e-12, atol=1e-11)
         assert np.abs(single.tau[:, list(arm.active)]).max() > 0.1  # gravity is being held
 
 

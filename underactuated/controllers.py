@@ -10,8 +10,11 @@ joints to regulate; there are C(n, m). With U the other n − m joints (DESIGN.m
 The regulated joints then obey ë + K_v ė + K_p e = 0 (e = q_d − q). The collocated PSC
 (S = A) only needs M[P,P], a principal block of a positive definite matrix, so it always exists.
 The others need M[P,U] well conditioned: a step is *singular* when
-σ_min(M[P,U]) < ``singular_tol`` · ‖M[P,:]‖₂ (for the paper's arm, law 2 divides by m32, which
-vanishes at |q3| ≈ 2.30 rad). Policy (``singular_policy``):
+σ_min(M[P,U]) < ``singular_tol`` · σ_min(M[P,P]), i.e. when the PSC's passive-row solve is more
+than 1/``singular_tol`` times worse conditioned than the collocated one (which never fails);
+the measure is independent of the arm's scale. For the paper's arm, law 2 divides by
+m32 = a3 + b3 cos q3, which vanishes at |q3| ≈ 2.30 rad: with the default 1e-2 it is singular
+for |m32| < 0.01 · m33. Policy (``singular_policy``):
 
 - ``"infeasible"`` (default): the rollout is flagged singular and stopped; the GA scores it as
   infeasible. The step itself uses the collocated PSC so that every number stays finite.
@@ -70,7 +73,7 @@ class PSCFamily:
         kp, kv: PD gains per joint (n,), s⁻² and s⁻¹ (entries of joints a PSC does not regulate
             are unused by it).
         controllers: the PSCs; index 0 is the collocated one.
-        singular_tol: relative conditioning threshold of M[P,U] (see module doc).
+        singular_tol: σ_min(M[P,U]) below this fraction of σ_min(M[P,P]) is singular (module doc).
         singular_policy: ``"infeasible"`` or ``"collocated"``.
         torque_limit: per-joint |τ| bound (n,), N m, applied to τ_A by saturation; None = off.
     """
@@ -132,10 +135,8 @@ class PSCFamily:
             pd = pd + a_goal
         qdd = np.empty((B, n))
         singular = np.zeros(B, dtype=bool)
-        if M_P.shape[1] > 1:
-            norm = np.linalg.norm(M_P, ord=2, axis=(1, 2))
-        else:  # one passive row: its 2-norm as a matrix is its Euclidean norm
-            norm = np.linalg.norm(M_P[:, 0, :], axis=1)
+        P = list(self.arm.passive)
+        ref: np.ndarray | None = None  # σ_min(M[P,P]) per state, computed when first needed
         use = np.asarray(index, dtype=np.intp)
         for c in self.controllers:
             rows = np.flatnonzero(use == c.index)
@@ -148,7 +149,10 @@ class PSCFamily:
                     smin = np.abs(A[:, 0, 0])
                 else:
                     smin = np.linalg.svd(A, compute_uv=False)[:, -1]
-                bad = smin < self.singular_tol * norm[rows]
+                if ref is None:
+                    MPP = M_P[:, :, P]
+                    ref = MPP[:, 0, 0] if len(P) == 1 else np.linalg.eigvalsh(MPP)[:, 0]
+                bad = smin < self.singular_tol * ref[rows]
                 if bad.any():
                     singular[rows[bad]] = True
                     use = use.copy()

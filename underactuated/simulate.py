@@ -20,7 +20,6 @@ of M from RNEA with unit accelerations, τ from RNEA with the PSC's q̈).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -137,7 +136,7 @@ class _PoolEngine:
 
     def __init__(self, arm: Arm, threads: int | None = None):
         self.arm, self.P = arm, list(arm.passive)
-        self.threads = int(threads or min(os.cpu_count() or 1, 8))
+        self.threads = int(threads or 1)
         self.pool = pin.ModelPool(arm.model, self.threads)
         flat = arm.model.copy()
         flat.gravity.linear = np.zeros(3)
@@ -361,7 +360,9 @@ def simulate_batch(
         genes: ``(B, K)`` PSC indices; x0 ``(2n,)`` or ``(B, 2n)``; x_goal ``(2n,)``.
         kinematics: also compute the tip positions (skipped by the optimiser, which needs its
             own kinematics).
-        threads: Pinocchio threads (default: the machine's cores, at most 8).
+        threads: Pinocchio OpenMP threads (default 1: on a shared machine OpenMP's busy waiting
+            makes more threads much slower; set ``OMP_WAIT_POLICY=passive`` before starting
+            Python if you raise it).
 
     Returns:
         A ``BatchTrajectory``; ``result[b]`` is the ``Trajectory`` of individual b, equal to
