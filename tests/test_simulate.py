@@ -233,13 +233,15 @@ def test_batched_and_single_agree_with_gravity_and_friction(spec):
     arm = Arm.from_spec(spec)
     n = arm.n
     fam = partly_stable_controllers(arm, singular_policy="collocated")
-    genes = np.array([[0, 1, 0, 2], [len(fam) - 1, 0, 0, 0]])
+    # sequences that stay bounded (several PSCs of the 4-link arm have unstable zero dynamics
+    # and blow up within a second; near a blow-up the two engines' rounding is amplified)
+    genes = np.array([[0, 1, 0, 2] if n == 3 else [4, 0, 2, 0], [len(fam) - 1, 0, 0, 0]])
     x0 = np.r_[np.linspace(0.4, -0.4, n), np.linspace(-0.2, 0.3, n)]
     x_goal = np.r_[np.linspace(0.6, 0.2, n), np.zeros(n)]
     batch = simulate_batch(arm, fam, genes, x0, x_goal, T=1.0, threads=1)
     for b in range(2):
         single = simulate(arm, fam, genes[b], x0, x_goal, T=1.0)
-        assert single.stop == batch.stop[b]
+        assert single.stop == batch.stop[b] == 100 and not single.diverged
         np.testing.assert_allclose(single.q, batch.q[b], rtol=0, atol=1e-12)
         np.testing.assert_allclose(single.v, batch.v[b], rtol=0, atol=1e-12)
         # τ is formed as M q̈ + h (single) and RNEA(q, v, q̈) (batch): rounding differs by ~1e-12 N m
