@@ -242,8 +242,9 @@ def test_batched_and_single_agree_with_gravity_and_friction(spec):
     for b in range(2):
         single = simulate(arm, fam, genes[b], x0, x_goal, T=1.0)
         assert single.stop == batch.stop[b] == 100 and not single.diverged
-        np.testing.assert_allclose(single.q, batch.q[b], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(single.v, batch.v[b], rtol=0, atol=1e-12)
+        # relative: some of these runs reach |v| ≈ 30 rad/s (measured agreement ≈ 1e-13 relative)
+        np.testing.assert_allclose(single.q, batch.q[b], rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(single.v, batch.v[b], rtol=1e-11, atol=1e-12)
         # τ is formed as M q̈ + h (single) and RNEA(q, v, q̈) (batch): rounding differs by ~1e-12 N m
         np.testing.assert_allclose(single.tau, batch.tau[b], rtol=1e-12, atol=1e-11)
         assert np.abs(single.tau[:, list(arm.active)]).max() > 0.1  # gravity is being held
