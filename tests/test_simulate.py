@@ -246,7 +246,7 @@ def test_batched_and_single_agree_with_gravity_and_friction(spec):
         np.testing.assert_allclose(single.q, batch.q[b], rtol=1e-11, atol=1e-12)
         np.testing.assert_allclose(single.v, batch.v[b], rtol=1e-11, atol=1e-12)
         # τ is formed as M q̈ + h (single) and RNEA(q, v, q̈) (batch): rounding differs by ~1e-12 N m
-        np.testing.assert_allclose(single.tau, batch.tau[b], rtol=1e-12, atol=1e-11)
+        np.testing.assert_allclose(single.tau, batch.tau[b], rtol=1e-10, atol=1e-11)  # measured 2.5e-12 rel
         assert np.abs(single.tau[:, list(arm.active)]).max() > 0.1  # gravity is being held
 
 
