@@ -79,3 +79,17 @@ def test_scenarios_lists_builtins(capsys):
     out = capsys.readouterr().out
     for name in ("paper-4.1-free", "paper-4.1-obstacle", "paper-4.2-tracking"):
         assert name in out
+
+
+def test_run_html_and_show(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "paper-4.1-free", "--out", str(out), "--no-figures", "--html", *SMALL]) == 0
+    page = (out / "animation.html").read_text()
+    assert "<html" in page.lower() and "animation" in page.lower()
+    capsys.readouterr()
+    assert main(["show", str(out), "--html", str(tmp_path / "again.html")]) == 0
+    assert "wrote" in capsys.readouterr().out and (tmp_path / "again.html").stat().st_size > 10000
+    assert main(["show", str(out), "--hold", "0.2"]) == 0
+    assert "http://127.0.0.1:" in capsys.readouterr().out
+    assert main(["show", str(tmp_path / "missing")]) == 2
+    assert "result.json" in capsys.readouterr().err

@@ -112,6 +112,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show)
     result.save(out, force=True, figures=not args.no_figures)
+    if args.html:
+        from .viz import export_html
+
+        export_html(result, out / "animation.html")
     m = result.metrics
     fmt = lambda x: "null" if x is None else f"{x:.4g}"  # noqa: E731
     print(
@@ -120,6 +124,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"feasible {m['feasible']}  {m['rollouts']} rollouts in {m['wall_time_s']:.1f} s"
     )
     print(f"wrote {out / 'result.json'}")
+    return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from .viz import show_command
+
+    show_command(args.result_dir, args.html, speed=args.speed, hold=args.hold)
     return 0
 
 
@@ -181,7 +192,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--resume", action="store_true", help="continue the run from its checkpoint")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--html", action="store_true", help="also write DIR/animation.html (self-contained)")
     r.set_defaults(func=_cmd_run)
+
+    w = sub.add_parser("show", help="animate a saved result in meshcat (prints the URL) or write an HTML file")
+    w.add_argument("result_dir", help="a run directory written by 'run'")
+    w.add_argument("--html", default=None, metavar="FILE", help="write a self-contained HTML animation instead")
+    w.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")
+    w.add_argument("--hold", type=float, default=None, help="keep the viewer this many seconds (default: Ctrl-C)")
+    w.set_defaults(func=_cmd_show)
     return parser
 
 
