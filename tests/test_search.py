@@ -92,6 +92,8 @@ def test_result_round_trip(small, tmp_path):
     back = Result.load(tmp_path / "run")
     np.testing.assert_array_equal(back.genes, r.genes)
     np.testing.assert_allclose(back.trajectory.q, r.trajectory.q)
+    for flag in ("stop", "diverged", "singular", "singular_events", "saturated_events"):
+        assert getattr(back.trajectory, flag) == getattr(r.trajectory, flag), flag
     assert back.metrics == r.metrics
     assert back.scenario.to_dict() == r.scenario.to_dict()
     with pytest.raises(UnderactuatedError, match="exists"):

@@ -3,7 +3,8 @@
 ``DIR/result.json``: ``scenario`` (name), ``config`` (every scenario setting), ``seed``,
 ``genes``, ``versions`` (package versions), ``metrics`` (see ``search.result_metrics``) and
 ``history`` (one object per generation). ``DIR/trajectory.npz``: ``t, q, v, tau, genes,
-active, tip``. Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
+active, tip`` and the rollout's flags ``stop, diverged, singular, singular_events,
+saturated_events``. Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
 ``psc_timeline.png``. ``DIR/checkpoint.pkl`` is the GA checkpoint of a run in progress.
 """
 
@@ -65,6 +66,11 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
         genes=result.genes,
         active=tr.active,
         tip=tr.tip if tr.tip is not None else np.zeros((len(tr.t), 0)),
+        stop=tr.stop,
+        diverged=tr.diverged,
+        singular=tr.singular,
+        singular_events=tr.singular_events,
+        saturated_events=tr.saturated_events,
     )
     doc = {
         "scenario": result.scenario.name,
@@ -111,11 +117,11 @@ def load_result(out: str | Path) -> Result:
         active=data["active"],
         tip=tip,
         genes=data["genes"],
-        diverged=bool(m.get("diverged", False)),
-        singular=False,
-        singular_events=int(m.get("singular_events", 0)),
-        saturated_events=0,
-        stop=len(data["t"]) - 1,
+        diverged=bool(data["diverged"]),
+        singular=bool(data["singular"]),
+        singular_events=int(data["singular_events"]),
+        saturated_events=int(data["saturated_events"]),
+        stop=int(data["stop"]),
     )
     history = tuple(Generation(**h) for h in doc.get("history", []))
     return Result(scenario, int(doc["seed"]), np.asarray(doc["genes"]), float(m["fitness"]), m, tr, history)
