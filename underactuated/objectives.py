@@ -16,6 +16,10 @@ Constraint handling (``constraint``):
 - ``"penalty"``: the paper's penalties exactly, eq. (12) with its sign corrected (ERRATA):
   E + λ|d| if d ≤ 0, and eq. (13): E + λ₁|δ| if |δ| > ε.
 
+Option ``final_tolerance`` (rad): the constraint max_j |q_j(T) − q_j,goal| ≤ tolerance, in both
+modes. The paper's E sums over all samples and is dominated by the first seconds, so it does not
+by itself make the arm end at the goal; this makes the end state a requirement.
+
 In both modes a diverged or singular rollout is infeasible (a constraint violation of 1 + …),
 never NaN.
 """
@@ -92,6 +96,7 @@ def combine(
     path_penalty: float,
     path_tolerance: float,
     clearance_margin: float,
+    final_tolerance: float | None = None,
 ) -> Evaluation:
     """Objective, constraints and scalar fitness from the raw scores (module doc)."""
     F = E + terminal_weight * terminal
@@ -106,6 +111,8 @@ def combine(
             F = F + np.where(clearance <= 0, penalty * np.abs(clearance), 0.0)
         if has_path:
             F = F + np.where(np.abs(deviation) > path_tolerance, path_penalty * np.abs(deviation), 0.0)
+    if final_tolerance is not None:  # an option in both modes: final error <= tolerance
+        cols.append(final_error - final_tolerance)
     G = np.stack(cols, axis=1)
     G[failed, 1:] = np.maximum(G[failed, 1:], 0.0)  # a failed rollout's partial scores still count
     F = np.where(np.isfinite(F), F, INFEASIBLE)

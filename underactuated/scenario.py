@@ -5,6 +5,7 @@ to the file), ``passive`` [from the URDF], ``kp``, ``kv`` [``default_gains``], `
 ((2n,) [q; v], rad, rad/s), ``T`` [10 s], ``dt`` [0.01 s], ``segments`` K [50], ``weights``
 W (2n,), ``terminal_weight`` [0], ``constraint`` ["feasibility" | "penalty"], ``penalty`` λ
 [4000], ``path_penalty`` λ₁ [800], ``path_tolerance`` ε [0.019 m], ``clearance_margin`` [0 m],
+``final_tolerance`` [none; rad, a constraint on max |q(T) − q_goal|],
 ``[[obstacles]]`` (see ``collision.Obstacle``), ``path`` (``"tip-line"`` or a list of points),
 ``singular_policy`` ["infeasible"], ``singular_tol`` [1e-2], ``torque_limit`` [none],
 ``backend`` ["auto"], ``seed`` [0], and a ``[ga]`` table: ``population`` [100],
@@ -64,6 +65,7 @@ class Scenario:
     path_penalty: float = 800.0
     path_tolerance: float = 0.019
     clearance_margin: float = 0.0
+    final_tolerance: float | None = None
     obstacles: tuple[Obstacle, ...] = ()
     path: str | tuple[tuple[float, ...], ...] | None = None
     singular_policy: str = "infeasible"
@@ -109,6 +111,11 @@ class Scenario:
         for key in ("terminal_weight", "penalty", "path_penalty", "path_tolerance"):
             if getattr(self, key) < 0:
                 raise ScenarioError(f"{key} = {getattr(self, key)}: must be >= 0")
+        if self.final_tolerance is not None and not (
+            isinstance(self.final_tolerance, (int, float)) and math.isfinite(self.final_tolerance)
+            and self.final_tolerance > 0
+        ):
+            raise ScenarioError(f"final_tolerance = {self.final_tolerance!r}: must be > 0 rad (or absent)")
         if self.mutation is not None and not 0 < self.mutation <= 1:
             raise ScenarioError(f"mutation = {self.mutation}: a per-gene probability in (0, 1]")
         if not 0 <= self.crossover <= 1:
@@ -177,6 +184,31 @@ class Scenario:
             raise ScenarioError(f"path must be a list of >= 2 points of {d} coordinates (m), got {self.path!r}")
         return pts
 
+    @cached_property
+    def _compiled(self):
+        """(backend name, CompiledBackend or None, reason the compiled path is not used)."""
+        if self.backend == "pinocchio":
+            return "pinocchio", None, "backend = 'pinocchio' was asked for"
+        from .fast import CompiledBackend, FastPathUnavailable
+
+        try:
+            return "compiled", CompiledBackend.from_scenario(self), ""
+        except FastPathUnavailable as exc:
+            if self.backend == "compiled":
+                raise ScenarioError(f"backend = 'compiled' is not available: {exc.reason}") from exc
+            return "pinocchio", None, exc.reason
+
+    @property
+    def backend_used(self) -> str:
+        """``"compiled"`` or ``"pinocchio"``: what ``score`` runs (``backend="auto"`` picks the
+        compiled kernel for planar revolute chains with primitive obstacles)."""
+        return self._compiled[0]
+
+    @property
+    def backend_reason(self) -> str:
+        """Why the compiled kernel is not used ("" when it is)."""
+        return self._compiled[2]
+
     @property
     def n_steps(self) -> int:
         return time_grid(self.T, self.dt)
@@ -206,8 +238,12 @@ class Scenario:
     def score(self, genes: Any) -> Evaluation:
         """Every score of a population ``genes (B, K)`` (``objectives.Evaluation``)."""
         g = self.check_genes(genes)
-        bt = self.rollouts(g)
-        return self.score_trajectories(bt)
+        fast = self._compiled[1]
+        if fast is None:
+            return self.score_trajectories(self.rollouts(g))
+        raw = fast.score_raw(g)
+        return self._combine(raw["E"], raw["terminal"], raw["clearance"], raw["deviation"], raw["final_error"],
+                             raw["failed"], raw["diverged"])
 
     def score_trajectories(self, bt: BatchTrajectory) -> Evaluation:
         n = self.arm.n
@@ -222,14 +258,11 @@ class Scenario:
         else:
             deviation = np.zeros(B)
         final_error = np.abs(bt.q[:, -1] - goal[:n]).max(axis=1)
+        return self._combine(E, terminal, clearance, deviation, final_error, bt.diverged | bt.singular, bt.diverged)
+
+    def _combine(self, E, terminal, clearance, deviation, final_error, failed, diverged) -> Evaluation:
         return combine(
-            E,
-            terminal,
-            clearance,
-            deviation,
-            final_error,
-            bt.diverged | bt.singular,
-            bt.diverged,
+            E, terminal, clearance, deviation, final_error, failed, diverged,
             constraint=self.constraint,
             terminal_weight=self.terminal_weight,
             has_obstacles=bool(self.obstacles),
@@ -238,6 +271,7 @@ class Scenario:
             path_penalty=self.path_penalty,
             path_tolerance=self.path_tolerance,
             clearance_margin=self.clearance_margin,
+            final_tolerance=self.final_tolerance,
         )
 
     def evaluate(self, genes: Any) -> np.ndarray:
@@ -308,6 +342,8 @@ def _build(data: Mapping[str, Any], base_dir: str | None) -> Scenario:
     ):
         if isinstance(d.get(key), int) and not isinstance(d.get(key), bool):
             d[key] = float(d[key])
+    if isinstance(d.get("final_tolerance"), int) and not isinstance(d.get("final_tolerance"), bool):
+        d["final_tolerance"] = float(d["final_tolerance"])
     if isinstance(d.get("mutation"), int) and not isinstance(d.get("mutation"), bool):
         d["mutation"] = float(d["mutation"])
     return Scenario(**d, base_dir=base_dir)

@@ -68,6 +68,7 @@ class SwitchingProblem(Problem):
             1
             + bool(scenario.obstacles and scenario.constraint == "feasibility")
             + bool(scenario.path is not None and scenario.constraint == "feasibility")
+            + (scenario.final_tolerance is not None)
         )
         super().__init__(
             n_var=scenario.segments, n_obj=1, n_ieq_constr=n_constr, xl=0, xu=scenario.n_psc - 1, vtype=int
@@ -307,5 +308,6 @@ def result_metrics(
         "singular_events": int(tr.singular_events),
         "diverged": bool(tr.diverged),
         "constraint": scenario.constraint,
-        "backend": "pinocchio",
+        "backend": scenario.backend_used,
+        "backend_reason": scenario.backend_reason,
     }
