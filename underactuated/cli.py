@@ -127,6 +127,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from . import bench
+
+    report = bench.run(quick=args.quick)
+    print(json.dumps(report, indent=2) if args.json else bench.format_report(report))
+    return 0
+
+
 def _cmd_show(args: argparse.Namespace) -> int:
     from .viz import show_command
 
@@ -194,6 +204,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--html", action="store_true", help="also write DIR/animation.html (self-contained)")
     r.set_defaults(func=_cmd_run)
+
+    b = sub.add_parser("bench", help="rollouts/s of the naive, batched and compiled paths, side by side")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.add_argument("--quick", action="store_true", help="a seconds-long smoke version")
+    b.set_defaults(func=_cmd_bench)
 
     w = sub.add_parser("show", help="animate a saved result in meshcat (prints the URL) or write an HTML file")
     w.add_argument("result_dir", help="a run directory written by 'run'")
