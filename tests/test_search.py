@@ -137,3 +137,48 @@ def test_scenario_toml_file(tmp_path):
     toml.write_text("robot = [")
     with pytest.raises(ScenarioError, match="not valid TOML"):
         load_scenario(toml)
+
+
+def test_the_obstacle_constraint_changes_the_answer():
+    budget = dict(population=30, generations=30)
+    free = load_scenario("paper-4.1-free", **budget)
+    obstacle = load_scenario("paper-4.1-obstacle", **budget)
+    unconstrained = optimize(free, seed=0, progress=False)
+    # the best motion without the obstacle sweeps a link through it ...
+    assert obstacle.score(unconstrained.genes[None]).clearance[0] < -0.05
+    constrained = optimize(obstacle, seed=0, progress=False)
+    # ... and with it the GA answers differently, and clear of it over the whole run
+    assert not np.array_equal(constrained.genes, unconstrained.genes)
+    assert constrained.metrics["min_clearance"] > 0
+    # the paper's penalty (sign corrected) does not keep it clear at the paper's weights
+    penalised = optimize(obstacle.replace(constraint="penalty"), seed=0, progress=False)
+    d = penalised.metrics["min_clearance"]
+    assert d < 0  # through the obstacle: λ|d| ≈ 280 is nothing next to E ≈ 4.5e6
+    assert penalised.metrics["objective"] == pytest.approx(penalised.metrics["E"] + 4000.0 * abs(d), rel=1e-12)
+
+
+def test_final_tolerance_is_a_constraint():
+    sc = load_scenario("paper-4.1-free", population=20, generations=10, final_tolerance=0.05)
+    r = optimize(sc, seed=0, progress=False)
+    ev = sc.score(r.genes[None])
+    assert ev.G.shape[1] == 2  # failure + final error
+    assert (r.metrics["final_error"] <= 0.05) == bool(ev.feasible[0])
+    with pytest.raises(ScenarioError, match="final_tolerance"):
+        load_scenario("paper-4.1-free", final_tolerance=-1.0)
+
+
+def test_backends_give_the_same_scores():
+    sc = load_scenario("paper-4.1-obstacle")
+    assert sc.backend_used == "compiled" and sc.backend_reason == ""
+    ref = sc.replace(backend="pinocchio")
+    assert ref.backend_used == "pinocchio"
+    genes = np.random.default_rng(5).integers(0, 3, (30, sc.segments))
+    a, b = sc.score(genes), ref.score(genes)
+    np.testing.assert_array_equal(a.feasible, b.feasible)
+    ok = ~a.failed
+    np.testing.assert_allclose(a.E[ok], b.E[ok], rtol=1e-9)
+    np.testing.assert_allclose(a.clearance[ok], b.clearance[ok], atol=1e-9)
+    np.testing.assert_allclose(a.final_error[ok], b.final_error[ok], atol=1e-9)
+    spatial = load_scenario("paper-4.1-free").replace(robot="5r", x0=[0.0] * 10, goal=[0.5] * 5 + [0.0] * 5,
+                                                      weights=[1.0] * 10, kp=None, kv=None)
+    assert spatial.backend_used == "compiled"

@@ -32,7 +32,7 @@ from pymoo.operators.sampling.rnd import IntegerRandomSampling
 from pymoo.operators.selection.tournament import TournamentSelection
 
 from .exceptions import UnderactuatedError
-from .objectives import Evaluation
+from .objectives import INFEASIBLE, Evaluation
 from .scenario import Scenario
 from .simulate import Trajectory
 
@@ -161,7 +161,7 @@ def _history_line(algorithm: GA, generation: int) -> Generation:
     return Generation(
         generation=generation,
         evaluations=int(algorithm.evaluator.n_eval),
-        best_fitness=float(best.F[0] if best.CV[0] <= 0 else 1e20 * (1 + best.CV[0])),
+        best_fitness=float(best.F[0] if best.CV[0] <= 0 else INFEASIBLE * (1 + best.CV[0])),
         best_objective=float(best.F[0]),
         best_violation=float(best.CV[0]),
         feasible_fraction=float(feas.mean()),
