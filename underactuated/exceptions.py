@@ -17,7 +17,7 @@ class URDFError(UnderactuatedError):
     """A URDF does not parse, or is not the kind of model that is needed."""
 
 
-class PassiveJointError(UnderactuatedError):
+class PassiveJointError(SpecError):
     """The declared passive joints are unknown, duplicated or leave no valid split."""
 
 

@@ -11,7 +11,7 @@ Batched arguments carry the batch on the leading axis: ``q`` is ``(n,)`` or ``(B
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import PassiveJointError, ResourceNotFound, SimulationError, URDFError
-from .spec import ArmSpec
+from .spec import ArmSpec, resolve_joints
 from .urdf import ParsedURDF, _is_file, _short, generate_urdf, parse_urdf
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
@@ -145,14 +145,14 @@ class Arm:
     ) -> Arm:
         names = tuple(j.name for j in parsed.joints)
         if passive is None:
-            split, source = _resolve_passive(parsed.detected_passive, names), "urdf"
+            split, source = resolve_joints(parsed.detected_passive, names), "urdf"
             if not split:
                 raise PassiveJointError(
                     "the URDF marks no joint as passive (effort=\"0\" or no <transmission>); "
                     f"declare them with passive=[...] from {list(names)} or indices 0..{len(names) - 1}"
                 )
         else:
-            split, source = _resolve_passive(passive, names), "argument"
+            split, source = resolve_joints(passive, names), "argument"
             if not split:
                 raise PassiveJointError(
                     f"passive={passive!r} names no joint; an underactuated arm needs at least one "
@@ -335,30 +335,6 @@ class Arm:
         lines.append(f"plane: planar, gravity {where} the plane" if self.planar else "plane: spatial")
         lines.append(f"partly stable controllers: C({self.n}, {len(self.active)}) = {self.n_psc}")
         return "\n".join(lines)
-
-
-def _resolve_passive(passive: Sequence[str | int] | str | int, names: Sequence[str]) -> tuple[int, ...]:
-    single = isinstance(passive, (str, int, np.integer)) or not isinstance(passive, Iterable)
-    items = [passive] if single else list(passive)
-    out: list[int] = []
-    for item in items:
-        if isinstance(item, str):
-            if item not in names:
-                raise PassiveJointError(f"unknown passive joint {item!r}; valid names: {', '.join(names)}")
-            idx = list(names).index(item)
-        elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
-            idx = int(item)
-            if not 0 <= idx < len(names):
-                raise PassiveJointError(
-                    f"passive joint index {idx} out of range; allowed 0..{len(names) - 1} "
-                    f"({', '.join(names)})"
-                )
-        else:
-            raise PassiveJointError(f"passive joint {item!r} must be a joint name or a 0-based index")
-        if idx in out:
-            raise PassiveJointError(f"passive joint {item!r} is listed twice")
-        out.append(idx)
-    return tuple(sorted(out))
 
 
 def _plane_frame(model: pin.Model) -> pin.SE3 | None:

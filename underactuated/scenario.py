@@ -35,6 +35,9 @@ from .objectives import CONSTRAINTS, Evaluation, combine, state_cost
 from .simulate import BatchTrajectory, Trajectory, check_inputs, simulate_batch, time_grid
 
 BACKENDS = ("auto", "pinocchio", "compiled")
+#: Settings that must be finite numbers (TOML integers are taken as floats).
+_FLOAT_KEYS = ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance", "clearance_margin",
+               "singular_tol", "crossover")
 _GA_KEYS = ("population", "generations", "mutation", "crossover", "checkpoint_every")
 
 
@@ -83,17 +86,7 @@ class Scenario:
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
-        for key in (
-            "T",
-            "dt",
-            "terminal_weight",
-            "penalty",
-            "path_penalty",
-            "path_tolerance",
-            "clearance_margin",
-            "singular_tol",
-            "crossover",
-        ):
+        for key in _FLOAT_KEYS:
             value = getattr(self, key)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
                 raise ScenarioError(f"{key} = {value!r}: must be a finite number")
@@ -329,17 +322,7 @@ def _build(data: Mapping[str, Any], base_dir: str | None) -> Scenario:
         d["torque_limit"] = tuple(d["torque_limit"])
     if isinstance(d.get("path"), list):
         d["path"] = tuple(tuple(p) if isinstance(p, (list, tuple)) else p for p in d["path"])
-    for key in (
-        "T",
-        "dt",
-        "terminal_weight",
-        "penalty",
-        "path_penalty",
-        "path_tolerance",
-        "clearance_margin",
-        "singular_tol",
-        "crossover",
-    ):
+    for key in _FLOAT_KEYS:
         if isinstance(d.get(key), int) and not isinstance(d.get(key), bool):
             d[key] = float(d[key])
     if isinstance(d.get("final_tolerance"), int) and not isinstance(d.get("final_tolerance"), bool):

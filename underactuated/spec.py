@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import SpecError
+from .exceptions import PassiveJointError, SpecError
 
 PLANES = ("horizontal", "vertical")
 
@@ -250,28 +250,39 @@ class ArmSpec:
         return cls.from_dict(data)
 
 
-def _passive_indices(passive: Any, n: int) -> tuple[int, ...]:
-    """Resolve passive joints given as 0-based indices or names ``jointK`` (K = 1..n)."""
-    names = [f"joint{i + 1}" for i in range(n)]
+def resolve_joints(passive: Any, names: Sequence[str]) -> tuple[int, ...]:
+    """Sorted 0-based indices of joints given as names or 0-based indices (a single one too).
+
+    Raises:
+        PassiveJointError: unknown name, index out of range, duplicate, or a non-joint value.
+    """
     single = isinstance(passive, (str, int, np.integer)) or not isinstance(passive, Iterable)
     items = [passive] if single else list(passive)
     out: list[int] = []
     for item in items:
         if isinstance(item, str):
             if item not in names:
-                raise SpecError(f"unknown passive joint {item!r}; valid names: {', '.join(names)}")
-            idx = names.index(item)
+                raise PassiveJointError(f"unknown passive joint {item!r}; valid names: {', '.join(names)}")
+            idx = list(names).index(item)
         elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
             idx = int(item)
-            if not 0 <= idx < n:
-                raise SpecError(f"passive joint index {idx} out of range; allowed 0..{n - 1}")
+            if not 0 <= idx < len(names):
+                raise PassiveJointError(
+                    f"passive joint index {idx} out of range; allowed 0..{len(names) - 1} ({', '.join(names)})"
+                )
         else:
-            raise SpecError(f"passive joint {item!r} must be a 0-based index or a joint name")
+            raise PassiveJointError(f"passive joint {item!r} must be a joint name or a 0-based index")
         if idx in out:
-            raise SpecError(f"passive joint {item!r} is listed twice")
+            raise PassiveJointError(f"passive joint {item!r} is listed twice")
         out.append(idx)
-    if not out:
-        raise SpecError("an underactuated arm needs at least one passive joint; got none")
-    if len(out) >= n:
-        raise SpecError(f"all {n} joints are passive; at least one joint must be active")
     return tuple(sorted(out))
+
+
+def _passive_indices(passive: Any, n: int) -> tuple[int, ...]:
+    """Passive joints of an n-link spec: ``resolve_joints`` plus at least one passive and one active."""
+    out = resolve_joints(passive, [f"joint{i + 1}" for i in range(n)])
+    if not out:
+        raise PassiveJointError("an underactuated arm needs at least one passive joint; got none")
+    if len(out) >= n:
+        raise PassiveJointError(f"all {n} joints are passive; at least one joint must be active")
+    return out
