@@ -31,6 +31,7 @@ Nothing in this module blocks except ``show_command`` without ``hold``, which is
 from __future__ import annotations
 
 import base64
+import contextlib
 import html as _html
 import json
 import math
@@ -275,7 +276,7 @@ class _RecordingWindow:
         raise ViewerError("a static HTML scene has no browser to capture from")
 
     def close(self) -> None:
-        pass
+        """Nothing to close: a recording holds no server or socket."""
 
 
 _HTML_TEMPLATE = """<!DOCTYPE html>
@@ -398,10 +399,8 @@ def _stop_server(proc: subprocess.Popen, log: Path | None = None, window: _Serve
     if proc.stdout is not None:
         proc.stdout.close()
     if log is not None:
-        try:
+        with contextlib.suppress(OSError):
             log.unlink()
-        except OSError:
-            pass
 
 
 # ------------------------------------------------------------------------------ scene content
