@@ -179,6 +179,6 @@ def test_backends_give_the_same_scores():
     np.testing.assert_allclose(a.E[ok], b.E[ok], rtol=1e-9)
     np.testing.assert_allclose(a.clearance[ok], b.clearance[ok], atol=1e-9)
     np.testing.assert_allclose(a.final_error[ok], b.final_error[ok], atol=1e-9)
-    spatial = load_scenario("paper-4.1-free").replace(robot="5r", x0=[0.0] * 10, goal=[0.5] * 5 + [0.0] * 5,
+    five = load_scenario("paper-4.1-free").replace(robot="5r", x0=[0.0] * 10, goal=[0.5] * 5 + [0.0] * 5,
                                                       weights=[1.0] * 10, kp=None, kv=None)
-    assert spatial.backend_used == "compiled"
+    assert five.backend_used == "compiled"  # any planar chain takes the kernel
