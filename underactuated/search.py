@@ -216,6 +216,12 @@ def optimize(
     if seed < 0:
         raise UnderactuatedError(f"seed = {seed}: must be an integer >= 0")
     ckpt = Path(checkpoint_dir) / CHECKPOINT if checkpoint_dir is not None else None
+    setup_start = time.perf_counter()
+    if scenario.backend_used == "compiled":  # compile (or load from numba's cache) before the clock
+        from .fast import warmup
+
+        warmup()
+    setup = time.perf_counter() - setup_start
     start = time.perf_counter()
     problem = SwitchingProblem(scenario)
     history: list[Generation] = []
@@ -277,6 +283,7 @@ def optimize(
     trajectory = scenario.trajectory(genes)
     wall = elapsed_before + time.perf_counter() - start
     metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged)
+    metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
     return Result(scenario, seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(history))
 
 
