@@ -12,26 +12,19 @@ import zlib
 
 import numpy as np
 import pytest
+from errata import PAPER_A, PAPER_B
+from errata import bias as errata_h
+from errata import mass_matrix as errata_M
 
 from underactuated import Arm, ArmSpec, SimulationError, partly_stable_controllers, robots, simulate
 
-# ERRATA.md constants (Tab. 1, rod inertia)
-A1, A2, A3 = 0.063, 0.036, 0.009
-B1, B2, B3, B4 = 0.0135, 0.027, 0.0135, 0.0135
+A1, A2, A3 = PAPER_A
+B1, B2, B3, B4 = PAPER_B
 Q3_SINGULAR = math.acos(-A3 / B3)  # m32 = a3 + b3 cos q3 = 0 at |q3| = 2.3005 rad
 
 
-def errata_M(q):
-    c2, c3, c23 = math.cos(q[1]), math.cos(q[2]), math.cos(q[1] + q[2])
-    m11 = A1 + A2 + A3 + 2 * (B1 + B2) * c2 + 2 * B3 * c3 + 2 * B4 * c23
-    m12 = A2 + A3 + (B1 + B2) * c2 + 2 * B3 * c3 + B4 * c23
-    m13 = A3 + B3 * c3 + B4 * c23
-    m22, m23, m33 = A2 + A3 + 2 * B3 * c3, A3 + B3 * c3, A3
-    return np.array([[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]])
-
-
 def errata_h3(q, v):
-    return v[0] ** 2 * B4 * math.sin(q[1] + q[2]) + B3 * (v[0] + v[1]) ** 2 * math.sin(q[2])
+    return errata_h(q, v)[2]
 
 
 def arm_4r2p():

@@ -13,62 +13,16 @@ import math
 
 import numpy as np
 import pytest
+from errata import PAPER_A, PAPER_B
+from errata import bias as errata_h
+from errata import coefficients as errata_ab
+from errata import gravity as errata_G
+from errata import mass_matrix as errata_M
 
 from underactuated import Arm, ArmSpec, SimulationError, robots
 
-# ERRATA.md, Tab. 1 with rod inertia: a = (a1, a2, a3), b = (b1, b2, b3, b4).
-PAPER_A = (0.063, 0.036, 0.009)
-PAPER_B = (0.0135, 0.027, 0.0135, 0.0135)
-G0 = 9.81
-
 
 # ------------------------------------------------------------------------------------ oracles
-def errata_ab(m, lens, r, inertia):
-    """ERRATA's a1..a3, b1..b4 from link masses, lengths, COM distances and izz."""
-    a = (
-        m[0] * r[0] ** 2 + (m[1] + m[2]) * lens[0] ** 2 + inertia[0],
-        m[1] * r[1] ** 2 + m[2] * lens[1] ** 2 + inertia[1],
-        m[2] * r[2] ** 2 + inertia[2],
-    )
-    b = (m[1] * lens[0] * r[1], m[2] * lens[0] * lens[1], m[2] * lens[1] * r[2], m[2] * lens[0] * r[2])
-    return a, b
-
-
-def errata_M(q, a=PAPER_A, b=PAPER_B):
-    a1, a2, a3 = a
-    b1, b2, b3, b4 = b
-    c2, c3, c23 = math.cos(q[1]), math.cos(q[2]), math.cos(q[1] + q[2])
-    m11 = a1 + a2 + a3 + 2 * (b1 + b2) * c2 + 2 * b3 * c3 + 2 * b4 * c23
-    m12 = a2 + a3 + (b1 + b2) * c2 + 2 * b3 * c3 + b4 * c23
-    m13 = a3 + b3 * c3 + b4 * c23
-    m22 = a2 + a3 + 2 * b3 * c3
-    m23 = a3 + b3 * c3
-    m33 = a3
-    return np.array([[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]])
-
-
-def errata_h(q, v, a=PAPER_A, b=PAPER_B):
-    b1, b2, b3, b4 = b
-    s2, s3, s23 = math.sin(q[1]), math.sin(q[2]), math.sin(q[1] + q[2])
-    d1, d2, d3 = v
-    h1 = (
-        -b4 * (d2 + d3) * (2 * d1 + d2 + d3) * s23
-        - (b1 + b2) * (2 * d1 + d2) * d2 * s2
-        - b3 * (2 * d1 + 2 * d2 + d3) * d3 * s3
-    )
-    h2 = d1**2 * ((b1 + b2) * s2 + b4 * s23) - b3 * (2 * d1 + 2 * d2 + d3) * d3 * s3
-    h3 = d1**2 * b4 * s23 + b3 * (d1 + d2) ** 2 * s3
-    return np.array([h1, h2, h3])
-
-
-def errata_G(q, m, lens, r, g0=G0):
-    c1, c12, c123 = math.cos(q[0]), math.cos(q[0] + q[1]), math.cos(q[0] + q[1] + q[2])
-    G3 = g0 * m[2] * r[2] * c123
-    G2 = g0 * (m[1] * r[1] + m[2] * lens[1]) * c12 + G3
-    G1 = g0 * (m[0] * r[0] + (m[1] + m[2]) * lens[0]) * c1 + G2
-    return np.array([G1, G2, G3])
-
-
 def planar_M_h(q, v, m, lens, r, izz, g0=0.0):
     """Jacobian-form M(q) and h(q, v) of a planar chain (gravity g0 along −y of the plane)."""
     n = len(q)
@@ -151,7 +105,7 @@ def test_vertical_three_link_matches_errata_with_gravity():
     for q, v in zip(rng.uniform(-np.pi, np.pi, (100, 3)), rng.uniform(-4, 4, (100, 3)), strict=True):
         G = errata_G(q, m, lens, r)
         np.testing.assert_allclose(arm.bias(q, np.zeros(3)), G, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(arm.bias(q, v), errata_h(q, v, a, b) + G, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(arm.bias(q, v), errata_h(q, v, b) + G, rtol=0, atol=1e-12)
         np.testing.assert_allclose(arm.mass_matrix(q), errata_M(q, a, b), rtol=0, atol=1e-12)
     # at q = 0 (horizontal) gravity pulls every joint clockwise: G > 0 holds the arm up
     assert np.all(arm.bias(np.zeros(3), np.zeros(3)) > 0.5)

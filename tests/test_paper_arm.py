@@ -9,48 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from errata import bias as bias_closed_form
+from errata import coefficients
+from errata import mass_matrix as mass_matrix_closed_form
 
 from underactuated import Arm, ArmSpec, robots
-
-
-def coefficients(m, lk, r, inertia):
-    """a1..a3 and b1..b4 of ERRATA.md (printed correctly in the paper)."""
-    m1, m2, m3 = m
-    l1, l2, _ = lk
-    r1, r2, r3 = r
-    i1, i2, i3 = inertia
-    a = (m1 * r1**2 + (m2 + m3) * l1**2 + i1, m2 * r2**2 + m3 * l2**2 + i2, m3 * r3**2 + i3)
-    b = (m2 * l1 * r2, m3 * l1 * l2, m3 * l2 * r3, m3 * l1 * r3)
-    return a, b
-
-
-def mass_matrix_closed_form(q, a, b):
-    """Corrected M(q): m22 = a2 + a3 + 2 b3 cos q3 (the paper prints b3 without the factor 2)."""
-    a1, a2, a3 = a
-    b1, b2, b3, b4 = b
-    c2, c3, c23 = np.cos(q[1]), np.cos(q[2]), np.cos(q[1] + q[2])
-    m11 = a1 + a2 + a3 + 2 * (b1 + b2) * c2 + 2 * b3 * c3 + 2 * b4 * c23
-    m12 = a2 + a3 + (b1 + b2) * c2 + 2 * b3 * c3 + b4 * c23
-    m13 = a3 + b3 * c3 + b4 * c23
-    m22 = a2 + a3 + 2 * b3 * c3
-    m23 = a3 + b3 * c3
-    m33 = a3
-    return np.array([[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]])
-
-
-def bias_closed_form(q, v, b):
-    """Corrected h(q, v) (the last term of h1 has q̇3 where the paper prints a3)."""
-    b1, b2, b3, b4 = b
-    d1, d2, d3 = v
-    s2, s3, s23 = np.sin(q[1]), np.sin(q[2]), np.sin(q[1] + q[2])
-    h1 = (
-        -b4 * (d2 + d3) * (2 * d1 + d2 + d3) * s23
-        - (b1 + b2) * (2 * d1 + d2) * d2 * s2
-        - b3 * (2 * d1 + 2 * d2 + d3) * d3 * s3
-    )
-    h2 = d1**2 * ((b1 + b2) * s2 + b4 * s23) - b3 * (2 * d1 + 2 * d2 + d3) * d3 * s3
-    h3 = d1**2 * b4 * s23 + b3 * (d1 + d2) ** 2 * s3
-    return np.array([h1, h2, h3])
 
 
 def crba(arm: Arm, q: np.ndarray) -> np.ndarray:
