@@ -351,6 +351,17 @@ def _check_geometry(element: etree._Element, where: str) -> None:
         _numbers(color, "rgba", 4, where)
 
 
+def _unique_name(element: etree._Element, seen: list[str]) -> str:
+    """The element's ``name``, appended to ``seen``; URDFError if missing or used twice."""
+    name = element.get("name")
+    if not name:
+        raise URDFError(f"a <{element.tag}> has no 'name' attribute (after {element.tag}s {seen})")
+    if name in seen:
+        raise URDFError(f"{element.tag} name {name!r} is used twice")
+    seen.append(name)
+    return name
+
+
 def _check_xml(root: etree._Element) -> None:
     """Names, references, numbers and tree structure of a URDF document; URDFError if wrong."""
     if root.tag != "robot":
@@ -359,12 +370,7 @@ def _check_xml(root: etree._Element) -> None:
         raise URDFError("<robot> needs a 'name' attribute")
     links: list[str] = []
     for link in root.findall("link"):
-        name = link.get("name")
-        if not name:
-            raise URDFError(f"a <link> has no 'name' attribute (after links {links})")
-        if name in links:
-            raise URDFError(f"link name {name!r} is used twice")
-        links.append(name)
+        name = _unique_name(link, links)
         where = f"link {name!r}"
         inertial = link.find("inertial")
         if inertial is not None:
@@ -385,12 +391,7 @@ def _check_xml(root: etree._Element) -> None:
     parent_of: dict[str, str] = {}
     children: dict[str, list[str]] = {}
     for joint in root.findall("joint"):
-        name = joint.get("name")
-        if not name:
-            raise URDFError(f"a <joint> has no 'name' attribute (after joints {joints})")
-        if name in joints:
-            raise URDFError(f"joint name {name!r} is used twice")
-        joints.append(name)
+        name = _unique_name(joint, joints)
         where = f"joint {name!r}"
         kind = joint.get("type")
         if kind not in _JOINT_TYPES:

@@ -385,10 +385,8 @@ def _start_server(timeout: float) -> tuple[subprocess.Popen, str, str, Path]:
 
 def _stop_server(proc: subprocess.Popen, log: Path | None = None, window: _ServerWindow | None = None) -> None:
     if window is not None:
-        try:
+        with contextlib.suppress(Exception):  # closing must not fail at exit
             window.close()
-        except Exception:  # pragma: no cover - closing must not fail at exit
-            pass
     if proc.poll() is None:
         proc.terminate()
         try:
@@ -1198,12 +1196,10 @@ def show_command(
         viewer.animate(result, speed, loop=True)
         line = f"viewer: {viewer.url}  (Ctrl-C to stop)"
         echo(line)
-        try:
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C ends the show, then the viewer closes
             if hold is None:
                 while viewer._proc.poll() is None:
                     time.sleep(0.5)
             else:
                 time.sleep(max(0.0, float(hold)))
-        except KeyboardInterrupt:
-            pass
     return line
