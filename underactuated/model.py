@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from .exceptions import PassiveJointError, ResourceNotFound, SimulationError, URDFError
 from .spec import ArmSpec, resolve_joints
-from .urdf import ParsedURDF, _is_file, _short, generate_urdf, parse_urdf
+from .urdf import ParsedURDF, generate_urdf, is_file, parse_urdf, short_repr
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 
@@ -95,7 +95,7 @@ class Arm:
             PassiveJointError: bad or missing passive joints.
         """
         text = str(source).lstrip("\ufeff")
-        if isinstance(source, str) and not text.lstrip().startswith("<") and not _is_file(Path(text)):
+        if isinstance(source, str) and not text.lstrip().startswith("<") and not is_file(Path(text)):
             from ._resources import robot_names, robot_urdf_path
 
             try:
@@ -106,7 +106,7 @@ class Arm:
                 source = robot_urdf_path(text)
             else:
                 raise URDFError(
-                    f"URDF {_short(text)} is neither a file, nor URDF XML text, nor a shipped robot name "
+                    f"URDF {short_repr(text)} is neither a file, nor URDF XML text, nor a shipped robot name "
                     f"(shipped: {', '.join(shipped) or 'none found'})"
                 )
         parsed = parse_urdf(source)
@@ -337,6 +337,20 @@ class Arm:
         return "\n".join(lines)
 
 
+def joint_axis(model: pin.Model, j: int) -> np.ndarray | None:
+    """Unit axis of joint ``j`` (1-based Pinocchio index) in its own frame, or None if the joint
+    has no fixed axis (a free-flyer, spherical or planar joint)."""
+    local = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
+             "JointModelRZ": (0.0, 0.0, 1.0)}.get(model.joints[j].shortname())
+    if local is not None:
+        return np.array(local)
+    inner = model.joints[j].extract()
+    if not hasattr(inner, "axis"):
+        return None
+    axis = np.asarray(inner.axis, dtype=float)
+    return axis / np.linalg.norm(axis)
+
+
 def _plane_frame(model: pin.Model) -> pin.SE3 | None:
     """Frame of the plane of motion at q = neutral, or None if the axes are not parallel.
 
@@ -348,14 +362,10 @@ def _plane_frame(model: pin.Model) -> pin.SE3 | None:
     pin.forwardKinematics(model, data, pin.neutral(model))
     axes, origins = [], []
     for j in range(1, model.njoints):
-        kind = model.joints[j].shortname()
-        local = {"JointModelRX": [1, 0, 0], "JointModelRY": [0, 1, 0], "JointModelRZ": [0, 0, 1]}.get(kind)
-        if local is None:
-            joint = model.joints[j].extract()
-            local = np.asarray(joint.axis) if hasattr(joint, "axis") else None
+        local = joint_axis(model, j)
         if local is None:
             return None
-        axes.append(data.oMi[j].rotation @ np.asarray(local, dtype=float))
+        axes.append(data.oMi[j].rotation @ local)
         origins.append(data.oMi[j].translation.copy())
     z = axes[0] / np.linalg.norm(axes[0])
     if any(np.linalg.norm(np.cross(z, a)) > 1e-9 for a in axes):

@@ -231,8 +231,8 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
     text = str(source).lstrip("\ufeff")
     if isinstance(source, Path) or not text.lstrip().startswith("<"):
         path = Path(source)
-        if not _is_file(path):
-            raise URDFError(f"URDF file {_short(str(source))} does not exist (expected a path or XML text)")
+        if not is_file(path):
+            raise URDFError(f"URDF file {short_repr(str(source))} does not exist (expected a path or XML text)")
         try:
             text = path.read_bytes().decode("utf-8-sig")
         except UnicodeDecodeError as exc:
@@ -284,12 +284,12 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
     return ParsedURDF(text, base_dir, robot, tuple(chain), passive)
 
 
-def _short(text: str, limit: int = 120) -> str:
+def short_repr(text: str, limit: int = 120) -> str:
     """``repr(text)``, cut to about ``limit`` characters for error messages."""
     return repr(text) if len(text) <= limit else repr(text[:limit]) + f"... ({len(text)} characters)"
 
 
-def _is_file(path: Path) -> bool:
+def is_file(path: Path) -> bool:
     """``path.is_file()`` that is False (not an OSError) for names no file can have."""
     try:
         return path.is_file()
