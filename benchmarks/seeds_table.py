@@ -13,7 +13,7 @@ import sys
 import time
 
 from underactuated import load_scenario, optimize
-from underactuated.cli import _parse_set
+from underactuated.scenario import parse_overrides
 
 
 def main(argv=None) -> int:
@@ -26,7 +26,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     lo, _, hi = a.seeds.partition("-")
     seeds = range(int(lo), int(hi or lo) + 1)
-    overrides = _parse_set(a.set)
+    overrides = parse_overrides(a.set)
     print(
         "| scenario | K | seed | final error (rad) | min clearance (m) | max deviation (m) | feasible | E "
         "| switches | wall (s) |"

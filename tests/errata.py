@@ -1,6 +1,6 @@
-"""The corrected closed-form 3R model of ../shared/ERRATA.md: the tests' independent oracle.
+"""The corrected closed-form 3R model of docs/errata.md: the tests' independent oracle.
 
-Written out from ERRATA.md, independently of the toolkit (which computes everything through
+Written out from docs/errata.md, independently of the toolkit (which computes everything through
 Pinocchio). Angles are relative; r_i is the COM distance of link i from its joint.
 """
 
@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-#: Tab. 1 with rod inertia I = m l²/12: a = (a1, a2, a3), b = (b1, b2, b3, b4) (ERRATA.md).
+#: Tab. 1 with rod inertia I = m l²/12: a = (a1, a2, a3), b = (b1, b2, b3, b4) (docs/errata.md).
 PAPER_A = (0.063, 0.036, 0.009)
 PAPER_B = (0.0135, 0.027, 0.0135, 0.0135)
 G0 = 9.81

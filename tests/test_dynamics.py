@@ -1,7 +1,7 @@
 """Physics of ``Arm``: Pinocchio's M, h and forward dynamics against independent oracles.
 
 Oracles (written here, not taken from the library):
-- the corrected closed form of ../shared/ERRATA.md for 3 links (M, h, vertical-plane gravity);
+- the corrected closed form of docs/errata.md for 3 links (M, h, vertical-plane gravity);
 - for any planar n-link arm, the textbook Jacobian form
   M = Σ_i m_i J_iᵀ J_i + I_i j_iᵀ j_i and h = Σ_i m_i J_iᵀ (J̇_i v + g ŷ), with J_i the COM
   Jacobian in the plane and j_i = [1 … 1 0 … 0] the link's angular-velocity row.
@@ -96,7 +96,7 @@ def test_paper_typos_are_not_reproduced(paper):
 
 
 def test_vertical_three_link_matches_errata_with_gravity():
-    """Distinct masses, lengths and COMs: M, h and G1..G3 of ERRATA (q = 0 horizontal, g along −y)."""
+    """Distinct masses, lengths and COMs: M, h and G1..G3 of docs/errata.md (q = 0 horizontal, g along −y)."""
     m, lens, r = (1.0, 0.7, 0.5), (0.4, 0.3, 0.25), (0.15, 0.1, 0.2)
     spec = ArmSpec(lengths=lens, masses=m, coms=r, passive=[2], plane="vertical")
     arm = Arm.from_spec(spec)

@@ -9,7 +9,7 @@ import pytest
 from underactuated import robots
 from underactuated.collision import Obstacle, Scene, path_deviation
 from underactuated.exceptions import ScenarioError
-from underactuated.objectives import INFEASIBLE, combine, state_cost
+from underactuated.objectives import INFEASIBLE, ObjectiveSettings, RawScores, evaluate, state_cost
 
 
 def _segment_point_distance(p, a, b):
@@ -94,25 +94,25 @@ def test_state_cost_is_eq9():
         assert terminal[b] == pytest.approx(e @ (W * e), rel=1e-13)
 
 
-def _combine(constraint, clearance, deviation=None, failed=None):
+def _raw(E, clearance, deviation=None, failed=None, final_error=None):
     B = len(clearance)
-    return combine(
-        np.full(B, 1e6),
-        np.zeros(B),
-        np.asarray(clearance, float),
-        np.zeros(B) if deviation is None else np.asarray(deviation, float),
-        np.zeros(B),
-        np.zeros(B, bool) if failed is None else np.asarray(failed),
-        np.zeros(B, bool),
-        constraint=constraint,
-        terminal_weight=0.0,
-        has_obstacles=True,
-        has_path=deviation is not None,
-        penalty=4000.0,
-        path_penalty=800.0,
-        path_tolerance=0.019,
-        clearance_margin=0.0,
+    failed = np.zeros(B, bool) if failed is None else np.asarray(failed)
+    return RawScores(
+        E=np.asarray(E, float) * np.ones(B), terminal=np.zeros(B), clearance=np.asarray(clearance, float),
+        deviation=np.zeros(B) if deviation is None else np.asarray(deviation, float),
+        final_error=np.zeros(B) if final_error is None else np.asarray(final_error, float),
+        final_q=np.zeros((B, 3)), final_v=np.zeros((B, 3)), diverged=failed, singular=np.zeros(B, bool),
+        stop=np.full(B, 1000), singular_events=np.zeros(B, int), saturated_events=np.zeros(B, int),
     )
+
+
+def _settings(constraint, has_path=False, **kw):
+    return ObjectiveSettings(constraint=constraint, has_obstacles=True, has_path=has_path, penalty=4000.0,
+                             path_penalty=800.0, path_tolerance=0.019, clearance_margin=0.0, **kw)
+
+
+def _combine(constraint, clearance, deviation=None, failed=None):
+    return evaluate(_raw(1e6, clearance, deviation, failed), _settings(constraint, deviation is not None))
 
 
 def test_paper_penalty_with_corrected_sign():
@@ -125,29 +125,26 @@ def test_paper_penalty_with_corrected_sign():
 
 def test_paper_penalty_cannot_keep_the_arm_clear_but_feasibility_first_does():
     # an intersecting sequence with a lower E beats a clear one under the paper's penalty ...
-    E = np.array([1.0e6, 1.2e6])
-    common = dict(
-        terminal=np.zeros(2),
-        clearance=np.array([-0.05, 0.02]),
-        deviation=np.zeros(2),
-        final_error=np.zeros(2),
-        failed=np.zeros(2, bool),
-        diverged=np.zeros(2, bool),
-        terminal_weight=0.0,
-        has_obstacles=True,
-        has_path=False,
-        penalty=4000.0,
-        path_penalty=800.0,
-        path_tolerance=0.019,
-        clearance_margin=0.0,
-    )
-    paper = combine(E, constraint="penalty", **common)
+    raw = _raw([1.0e6, 1.2e6], [-0.05, 0.02])
+    paper = evaluate(raw, _settings("penalty"))
     assert paper.fitness[0] < paper.fitness[1]
     # ... while feasibility first ranks every clear sequence ahead
-    feas = combine(E, constraint="feasibility", **common)
+    feas = evaluate(raw, _settings("feasibility"))
     assert feas.fitness[1] < feas.fitness[0]
     assert feas.feasible.tolist() == [False, True]
     assert feas.fitness[0] >= INFEASIBLE
+
+
+def test_constraint_columns_and_final_tolerance():
+    s = _settings("feasibility", has_path=True, final_tolerance=0.042)
+    assert s.columns == ("failed", "clearance", "deviation", "final_error") and s.n_constraints == 4
+    assert _settings("penalty", has_path=True).columns == ("failed",)
+    ev = evaluate(_raw(1e6, [0.1, 0.1], [0.0, 0.0], final_error=[0.01, 0.05]), s)
+    assert ev.feasible.tolist() == [True, False]
+    np.testing.assert_allclose(ev.G[:, 3], [0.01 - 0.042, 0.05 - 0.042])
+    assert ev.fitness[1] == pytest.approx(INFEASIBLE * (1 + 0.05 - 0.042))
+    with pytest.raises(ScenarioError, match="constraint = 'soft'"):
+        ObjectiveSettings(constraint="soft")
 
 
 def test_failed_rollouts_are_infeasible_and_finite():

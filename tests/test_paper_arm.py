@@ -1,6 +1,6 @@
-"""The generated paper arm against the corrected closed form of ERRATA.md (the test oracle).
+"""The generated paper arm against the corrected closed form of docs/errata.md (the test oracle).
 
-The closed form is written out here from ERRATA.md, independently of the toolkit; Pinocchio's M(q)
+The closed form is written out here from docs/errata.md, independently of the toolkit; Pinocchio's M(q)
 (CRBA) and h(q, v) (RNEA with zero acceleration) of the generated URDF must equal it to 1e-12.
 """
 
@@ -22,7 +22,7 @@ def crba(arm: Arm, q: np.ndarray) -> np.ndarray:
 
 
 def test_oracle_reproduces_errata_numbers():
-    # ERRATA.md: with Tab. 1 and I = m l²/12, a = (0.063, 0.036, 0.009), b = (0.0135, 0.027, 0.0135, 0.0135)
+    # docs/errata.md: with Tab. 1 and I = m l²/12, a = (0.063, 0.036, 0.009), b = (0.0135, 0.027, 0.0135, 0.0135)
     a, b = coefficients((0.3,) * 3, (0.3,) * 3, (0.15,) * 3, (0.00225,) * 3)
     np.testing.assert_allclose(a, (0.063, 0.036, 0.009), rtol=1e-13)
     np.testing.assert_allclose(b, (0.0135, 0.027, 0.0135, 0.0135), rtol=1e-13)

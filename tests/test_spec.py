@@ -37,7 +37,7 @@ def test_valid_spec_has_documented_defaults():
     assert spec.passive == (2,)
     assert spec.active == (0, 1)
     assert spec.joint_names == ("joint1", "joint2", "joint3")
-    # Uniform rod: m l^2 / 12 = 0.3 * 0.09 / 12 = 0.00225 kg m² about the COM (ERRATA.md, Tab. 1).
+    # Uniform rod: m l^2 / 12 = 0.3 * 0.09 / 12 = 0.00225 kg m² about the COM (docs/errata.md, Tab. 1).
     for ixx, ixy, ixz, iyy, iyz, izz in spec.inertias:
         assert izz == pytest.approx(0.00225, rel=1e-15)
         assert iyy == pytest.approx(0.00225, rel=1e-15)

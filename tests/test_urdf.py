@@ -189,7 +189,7 @@ def test_pinocchio_inertias_match_spec(urdf_file):
 
 
 def gravity_closed_form(m, lk, r, q, g0):
-    """ERRATA.md, vertical plane: G1, G2, G3 for a 3-link arm, q = 0 horizontal, gravity along -y."""
+    """docs/errata.md, vertical plane: G1, G2, G3 for a 3-link arm, q = 0 horizontal, gravity along -y."""
     c1, c12, c123 = np.cos(q[0]), np.cos(q[0] + q[1]), np.cos(q.sum())
     g3 = g0 * m[2] * r[2] * c123
     g2 = g0 * (m[1] * r[1] + m[2] * lk[1]) * c12 + g3

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from underactuated import Arm, load_scenario, partly_stable_controllers, robots, simulate, viz
-from underactuated.search import Result, result_metrics
+from underactuated.results import Result
+from underactuated.search import result_metrics
 from underactuated.urdf import ACTIVE_RGBA, LINK_RGBA, PASSIVE_RGBA
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -150,17 +151,21 @@ def test_viewer_error_messages(scenario, trajectory):
             viewer.show(scenario.arm, [0.0, 0.0])
 
 
-def test_show_command_writes_html_and_serves(scenario, trajectory, tmp_path):
+def test_show_command_writes_html_and_serves(scenario, trajectory, tmp_path, capsys):
+    from underactuated import cli
+
     genes = np.array(GENES)
     ev = scenario.score(genes[None, :])
     metrics = result_metrics(scenario, genes, ev, trajectory, 0.0, 1, 0)
     result = Result(scenario, 0, genes, float(ev.fitness[0]), metrics, trajectory, ())
     run = result.save(tmp_path / "run", figures=False)
-    lines: list[str] = []
-    line = viz.show_command(run, html=tmp_path / "out" / "show.html", echo=lines.append)
-    assert lines == [line] and (tmp_path / "out" / "show.html").stat().st_size > 100_000
-    line = viz.show_command(run, hold=0.0, echo=lines.append)
-    assert "http://127.0.0.1:" in line and lines[-1] == line
+    out = tmp_path / "out" / "show.html"
+    assert cli.main(["show", str(run), "--html", str(out)]) == 0
+    assert capsys.readouterr().out == f"wrote {out}\n" and out.stat().st_size > 100_000
+    assert cli.main(["show", str(run), "--hold", "0"]) == 0
+    assert capsys.readouterr().out.startswith("viewer: http://127.0.0.1:")
+    assert cli.main(["show", str(tmp_path / "nothing")]) == 2
+    assert "not a run directory" in capsys.readouterr().err
 
 
 # ------------------------------------------------------------------------------ static HTML

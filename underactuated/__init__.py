@@ -1,8 +1,12 @@
 """underactuated: plan and track motions of serial arms with passive joints by switching
 partly stable controllers chosen by a genetic algorithm."""
 
+from .collision import Obstacle
 from .controllers import PSC, PSCFamily, partly_stable_controllers
+from .engines import PinocchioEngine, make_engine
 from .exceptions import (
+    EngineMismatch,
+    FastPathUnavailable,
     PassiveJointError,
     ResourceNotFound,
     ScenarioError,
@@ -11,12 +15,16 @@ from .exceptions import (
     UnderactuatedError,
     UnknownName,
     URDFError,
+    ViewerError,
 )
 from .model import Arm
-from .scenario import Scenario, load_scenario
-from .search import Result, optimize
+from .objectives import Evaluation, ObjectiveSettings, RawScores, evaluate
+from .results import Generation, Result
+from .scenario import GASettings, Scenario, ScenarioConfig, load_scenario
+from .search import optimize
 from .simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
 from .spec import ArmSpec
+from .task import Task
 from .urdf import generate_urdf
 
 __version__ = "0.1.0"
@@ -25,21 +33,35 @@ __all__ = [
     "Arm",
     "ArmSpec",
     "BatchTrajectory",
+    "EngineMismatch",
+    "Evaluation",
+    "FastPathUnavailable",
+    "GASettings",
+    "Generation",
+    "ObjectiveSettings",
+    "Obstacle",
     "PSC",
     "PSCFamily",
-    "Trajectory",
     "PassiveJointError",
+    "PinocchioEngine",
+    "RawScores",
+    "ResourceNotFound",
     "Result",
     "Scenario",
-    "ResourceNotFound",
+    "ScenarioConfig",
     "ScenarioError",
     "SimulationError",
     "SpecError",
+    "Task",
+    "Trajectory",
     "URDFError",
     "UnderactuatedError",
     "UnknownName",
+    "ViewerError",
+    "evaluate",
     "generate_urdf",
     "load_scenario",
+    "make_engine",
     "optimize",
     "partly_stable_controllers",
     "simulate",

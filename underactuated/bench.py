@@ -28,45 +28,21 @@ from typing import Any
 
 import numpy as np
 
-from .objectives import Evaluation, combine
+from .engines import Engine
+from .kernel import CompiledEngine
+from .scenario import Scenario, load_scenario
+from .search import optimize
+from .task import Task
 
 #: The benchmark's scenario and seed.
 SCENARIO = "paper-4.1-obstacle"
 SEED = 0
 
 
-def _scenario(**overrides: Any):
-    from .scenario import load_scenario
-
-    return load_scenario(SCENARIO, **overrides)
-
-
-def compiled_score(scenario: Any, backend: Any = None, **backend_kwargs: Any) -> Callable[[Any], Evaluation]:
-    """A drop-in for ``scenario.score``: genes ``(B, K)`` → ``Evaluation``, computed by the
-    compiled kernel (``fast.CompiledBackend``) and ``objectives.combine`` with the scenario's
-    constraint settings (as ``Scenario.score_trajectories`` does)."""
-    from .fast import CompiledBackend
-
-    be = backend if backend is not None else CompiledBackend.from_scenario(scenario, **backend_kwargs)
-
-    def score(genes: Any) -> Evaluation:
-        raw = be.score_raw(scenario.check_genes(genes))
-        return combine(
-            raw["E"], raw["terminal"], raw["clearance"], raw["deviation"], raw["final_error"], raw["failed"],
-            raw["diverged"], constraint=scenario.constraint, terminal_weight=scenario.terminal_weight,
-            has_obstacles=bool(scenario.obstacles), has_path=scenario.path_points is not None,
-            penalty=scenario.penalty, path_penalty=scenario.path_penalty, path_tolerance=scenario.path_tolerance,
-            clearance_margin=scenario.clearance_margin,
-        )
-
-    score.backend = be  # type: ignore[attr-defined]
-    return score
-
-
 def paper_run_wall(
-    backend_score: Callable[[Any], Evaluation] | None = None,
+    engine: Engine | None = None,
     *,
-    scenario: Any = None,
+    scenario: Scenario | None = None,
     seed: int = SEED,
     generations: int | None = None,
     population: int | None = None,
@@ -74,44 +50,29 @@ def paper_run_wall(
     """Wall time (s) of a full GA run (``search.optimize``), the GA's own overhead included.
 
     Args:
-        backend_score: genes → ``Evaluation`` used in place of ``scenario.score`` for this run
-            (e.g. ``compiled_score(scenario)``); None runs the scenario as it is (whatever
-            backend it selects).
+        engine: the engine to score with (built from ``scenario.task``); None: the scenario's own.
         scenario: default ``paper-4.1-obstacle`` (100 × 300, K = 50).
         seed: GA seed.
         generations, population: overrides (for short smoke runs).
     """
-    from .search import optimize
-
     overrides = {k: v for k, v in (("generations", generations), ("population", population)) if v is not None}
     if scenario is None:
-        scenario = _scenario(**overrides)
+        scenario = load_scenario(SCENARIO, **overrides)
     elif overrides:
         scenario = scenario.replace(**overrides)
-    if backend_score is not None:
-        object.__setattr__(scenario, "score", backend_score)  # this instance only
     start = time.perf_counter()
-    optimize(scenario, seed=seed, progress=False)
+    optimize(scenario, seed=seed, progress=False, engine=engine)
     return time.perf_counter() - start
 
 
-def _own_backend(scenario: Any) -> Any:
-    """The scenario's compiled backend when ``Scenario.score`` runs the kernel, else None."""
-    try:
-        if getattr(scenario, "backend_used", None) == "compiled":
-            return scenario._compiled[1]
-    except Exception:  # an older Scenario without backend selection
-        return None
-    return None
-
-
-def _full_length_population(backend: Any, B: int, K: int, n_psc: int, rng: np.random.Generator) -> np.ndarray:
+def _full_length_population(engine: CompiledEngine, B: int, K: int, n_psc: int,
+                            rng: np.random.Generator) -> np.ndarray:
     """B random sequences whose rollouts run to T (screened with the compiled kernel)."""
     keep: list[np.ndarray] = []
     for _ in range(20):
         g = rng.integers(0, n_psc, (4 * B, K))
-        raw = backend.score_raw(g)
-        keep.append(g[raw["stop"] == backend.N])
+        raw = engine.score(g)
+        keep.append(g[raw.stop == engine.N])
         if sum(len(k) for k in keep) >= B:
             break
     else:  # rarely: pad with the always-defined collocated sequence
@@ -130,8 +91,8 @@ def _best_time(fn: Callable[[], Any], repeat: int) -> float:
 
 def _cold_compile_seconds() -> float | None:
     """First-call time of the kernels in a fresh process with an empty numba cache, s."""
-    code = ("import time; t = time.perf_counter(); from underactuated import fast; fast.warmup(); "
-            "print(time.perf_counter() - t)")
+    code = ("import time; t = time.perf_counter(); from underactuated import load_scenario; "
+            f"load_scenario({SCENARIO!r}, backend='compiled').engine.warmup(); print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
         try:
@@ -149,7 +110,6 @@ def _scaling_rate(n: int, T: float, B: int, repeat: int, rng: np.random.Generato
     """Compiled full-length rollouts/s for a uniform n-link arm, last joint passive."""
     from .collision import Obstacle, Scene
     from .controllers import partly_stable_controllers
-    from .fast import CompiledBackend
     from .model import Arm
     from .spec import ArmSpec
 
@@ -158,10 +118,10 @@ def _scaling_rate(n: int, T: float, B: int, repeat: int, rng: np.random.Generato
     scene = Scene.build(arm, [Obstacle("circle", (0.5, 0.5), radius=0.06)])
     goal = np.concatenate([np.ones(n), np.zeros(n)])
     weights = np.concatenate([np.full(n, 1e4), np.full(n, 100.0)])
-    be = CompiledBackend(arm, family, scene, None, np.zeros(2 * n), goal, weights, T, 0.01, reuse=False)
-    genes = _full_length_population(be, B, 50, len(family), rng)
-    be.score_raw(genes[:2])
-    return len(genes) / _best_time(lambda: be.score_raw(genes), repeat)
+    engine = CompiledEngine(Task(arm, family, np.zeros(2 * n), goal, weights, T, 0.01, scene), reuse=False)
+    genes = _full_length_population(engine, B, 50, len(family), rng)
+    engine.score(genes[:2])
+    return len(genes) / _best_time(lambda: engine.score(genes), repeat)
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -177,26 +137,25 @@ def run(quick: bool = False) -> dict[str, Any]:
         naive), ``speedup_vs_pinocchio`` (compiled / batched Pinocchio), ``pinocchio_vs_naive``,
         ``paper_run_wall_s`` (a GA run, compiled score with reuse, 100 × 300 unless quick, the GA's
         overhead included), ``paper_run`` (its settings and the backend's work counters),
-        ``scoring_wall_s`` (300 generations' worth of ``score_raw`` on B = 100 without reuse),
+        ``scoring_wall_s`` (300 generations' worth of ``CompiledEngine.score`` on B = 100, no reuse),
         ``compile_s`` (first call in a fresh process with an empty numba cache; None if quick),
         ``first_call_s`` (this process's first call: compile or numba-cache load), ``scaling``
         {3, 6, 12: compiled rollouts/s}, ``T``, ``samples`` and ``machine``.
     """
     from .collision import Scene
-    from .fast import CompiledBackend, warmup
     from .simulate import simulate
 
     T = 1.0 if quick else 10.0
     rng = np.random.default_rng(SEED)
     out: dict[str, Any] = {"scenario": SCENARIO, "quick": bool(quick), "T": T}
-    out["first_call_s"] = warmup()
-    scenario = _scenario(T=T)
+    scenario = load_scenario(SCENARIO, T=T)
     arm, family = scenario.arm, scenario.controllers
     K = scenario.segments
     start = time.perf_counter()
-    backend = CompiledBackend.from_scenario(scenario, reuse=False)
+    engine = CompiledEngine(scenario.task, reuse=False)
     out["backend_setup_s"] = time.perf_counter() - start
-    genes = _full_length_population(backend, 100, K, len(family), rng)
+    out["first_call_s"] = engine.warmup()
+    genes = _full_length_population(engine, 100, K, len(family), rng)
 
     # naive: one rollout at a time with per-state Pinocchio calls, then coal clearance
     n_naive = 2 if quick else 3
@@ -210,11 +169,11 @@ def run(quick: bool = False) -> dict[str, Any]:
     t_naive = _best_time(naive, 1)
     # batched Pinocchio: Scenario.score (simulate_batch through ModelPool, coal clearance)
     B_pin = 100
-    pin_scenario = _scenario(T=T, backend="pinocchio")
+    pin_scenario = scenario.replace(backend="pinocchio")
     t_pin = _best_time(lambda: pin_scenario.score(genes[:B_pin]), 1)
     # compiled, no reuse
-    backend.score_raw(genes[:2])
-    t_comp = _best_time(lambda: backend.score_raw(genes), 3 if quick else 5)
+    engine.score(genes[:2])
+    t_comp = _best_time(lambda: engine.score(genes), 3 if quick else 5)
     rates = {"naive": n_naive / t_naive, "pinocchio": B_pin / t_pin, "compiled": len(genes) / t_comp}
     out["rollouts_per_s"] = rates
     out["speedup_vs_naive"] = rates["compiled"] / rates["naive"]
@@ -222,24 +181,20 @@ def run(quick: bool = False) -> dict[str, Any]:
     out["pinocchio_vs_naive"] = rates["pinocchio"] / rates["naive"]
     out["samples"] = {"naive": n_naive, "pinocchio": B_pin, "compiled": len(genes)}
 
-    # a paper run's scoring: 300 generations x 100 full-length rollouts through score_raw
+    # a paper run's scoring: 300 generations x 100 full-length rollouts through CompiledEngine.score
     gens = 3 if quick else 300
     start = time.perf_counter()
     for _ in range(gens):
-        backend.score_raw(genes)
+        engine.score(genes)
     out["scoring_wall_s"] = (time.perf_counter() - start) * (300 / gens)
 
-    # the GA with the compiled score (reuse on), the GA's own overhead included: the scenario's
-    # own backend when it selects the kernel, else the kernel plugged in for this run
-    ga_scenario = _scenario(T=T, backend="compiled", generations=3 if quick else scenario.generations)
-    own = _own_backend(ga_scenario)
-    score = None if own is not None else compiled_score(ga_scenario, reuse=True)
-    out["paper_run_wall_s"] = paper_run_wall(score, scenario=ga_scenario)
-    used = own if own is not None else score.backend  # type: ignore[union-attr]
+    # the GA with the compiled engine (reuse on), the GA's own overhead included
+    ga_scenario = scenario.replace(backend="compiled", generations=3 if quick else scenario.generations)
+    used = ga_scenario.engine
+    out["paper_run_wall_s"] = paper_run_wall(scenario=ga_scenario)
     out["paper_run"] = {"population": ga_scenario.population, "generations": ga_scenario.generations,
                         "segments": K, "T": T, "backend": f"compiled (reuse={used.reuse})",
-                        "via": "Scenario.score" if own is not None else "compiled_score",
-                        "work": dict(used.stats)}
+                        "via": "Scenario.score", "work": dict(used.stats)}
 
     out["compile_s"] = None if quick else _cold_compile_seconds()
     out["scaling"] = {n: _scaling_rate(n, T, 20 if quick else 50, 2 if quick else 3, rng) for n in (3, 6, 12)}
@@ -260,7 +215,7 @@ def format_report(d: dict[str, Any]) -> str:
         f"{'naive (simulate + coal, per individual)':<40}{r['naive']:>12.3g}{1.0:>9.0f}x",
         f"{'pinocchio (Scenario.score, B=' + str(s.get('pinocchio', '?')) + ')':<40}"
         f"{r['pinocchio']:>12.3g}{d['pinocchio_vs_naive']:>9.0f}x",
-        f"{'compiled (score_raw, B=' + str(s.get('compiled', '?')) + ', no reuse)':<40}"
+        f"{'compiled (engine.score, B=' + str(s.get('compiled', '?')) + ', no reuse)':<40}"
         f"{r['compiled']:>12.4g}{d['speedup_vs_naive']:>9.0f}x",
         "",
         f"compiled / batched pinocchio: {d['speedup_vs_pinocchio']:.0f}x",

@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .exceptions import UnderactuatedError
+from .exceptions import EngineMismatch, UnderactuatedError
 
 
 def _floats(text: str) -> list[float]:
@@ -70,21 +70,6 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_set(items: list[str]) -> dict:
-    import tomllib
-
-    out = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise UnderactuatedError(f"--set {item!r}: expected key=value (e.g. --set segments=20)")
-        try:
-            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key.strip()] = value  # a bare string
-    return out
-
-
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     from .scenario import builtin_names, load_scenario
 
@@ -96,13 +81,11 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from .results import check_output_dir
-    from .scenario import load_scenario
+    from .scenario import load_scenario, parse_overrides
     from .search import optimize
 
-    scenario = load_scenario(args.scenario, **_parse_set(args.set))
-    seed = scenario.seed if args.seed is None else args.seed
-    if seed < 0:
-        raise UnderactuatedError(f"--seed {seed}: must be >= 0")
+    scenario = load_scenario(args.scenario, **parse_overrides(args.set))
+    seed = scenario.seed if args.seed is None else args.seed  # checked by optimize, before any work
     out = Path(args.out or f"runs/{scenario.name}-seed{seed}")
     check_output_dir(out, force=args.force, resume=args.resume)
     show = None if not args.quiet else False
@@ -110,7 +93,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"running {scenario.name}: {scenario.arm.n} joints, {scenario.n_psc} PSCs, K = {scenario.segments}, "
         f"population {scenario.population} x {scenario.generations} generations, seed {seed} -> {out}"
     )
-    result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show)
+    try:
+        result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show)
+    except EngineMismatch as exc:  # keep the finished run for inspection, then fail
+        if exc.result is not None:
+            exc.result.save(out, force=True, figures=False)
+            print(f"wrote {out / 'result.json'} (its cross_check failed)", file=sys.stderr)
+        raise
     result.save(out, force=True, figures=not args.no_figures)
     if args.html:
         from .viz import export_html
@@ -138,9 +127,28 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from .viz import show_command
+    """``show RESULT_DIR [--html FILE]``: write the saved result's static animation to FILE (no
+    server), or play it in a loop in a viewer on 127.0.0.1, print its URL at once and keep the
+    server for ``--hold`` seconds (default: until Ctrl-C)."""
+    import contextlib
+    import time
 
-    show_command(args.result_dir, args.html, speed=args.speed, hold=args.hold)
+    from .results import load_result
+    from .viz import Viewer, export_html
+
+    result = load_result(args.result_dir)
+    if args.html is not None:
+        out = export_html(result, args.html, speed=args.speed, loop=False)
+        print(f"wrote {out}")
+        return 0
+    with Viewer() as viewer:
+        viewer.animate(result, args.speed, loop=True)
+        print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C ends the show, then the viewer closes
+            if args.hold is None:
+                viewer.wait()
+            else:
+                time.sleep(max(0.0, float(args.hold)))
     return 0
 
 

@@ -1,7 +1,7 @@
 """Partly stable controllers (PSCs), generated from the active/passive split.
 
 For n joints of which m are actuated (passive set P, actuated set A), a PSC is a set S of m
-joints to regulate; there are C(n, m). With U the other n − m joints (DESIGN.md §2):
+joints to regulate; there are C(n, m). With U the other n − m joints (docs/architecture.md, Contracts):
 
     q̈_S = q̈_S,d + K_v (q̇_S,d − q̇_S) + K_p (q_S,d − q_S)
     M[P,U] q̈_U = −h_P − M[P,S] q̈_S        (passive rows of M q̈ + h = τ with τ_P = 0)

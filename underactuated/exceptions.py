@@ -47,3 +47,27 @@ class SimulationError(UnderactuatedError):
 
 class ScenarioError(UnderactuatedError):
     """A scenario file or override is invalid."""
+
+
+class EngineMismatch(UnderactuatedError):
+    """Two engines disagree on the same rollout beyond the allowed tolerance.
+
+    ``result`` holds the run whose cross-check failed (``search.optimize``), so that finished
+    work can still be saved and inspected.
+    """
+
+    def __init__(self, message: str, result: object = None):
+        self.result = result
+        super().__init__(message)
+
+
+class ViewerError(UnderactuatedError):
+    """The viewer cannot start, lost its server, or was given something it cannot draw."""
+
+
+class FastPathUnavailable(UnderactuatedError):
+    """The compiled kernel cannot model this arm or scene; ``reason`` says why."""
+
+    def __init__(self, reason: str):
+        self.reason = reason
+        super().__init__(f"compiled fast path unavailable: {reason}")

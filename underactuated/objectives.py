@@ -13,7 +13,7 @@ Constraint handling (``constraint``):
   ahead of every infeasible one, and among feasible ones by E. This is what keeps the arm clear:
   at the paper's weights E ≈ 1e6–1e7 while λ|d| is a few hundred, so a penalty that small
   cannot.
-- ``"penalty"``: the paper's penalties exactly, eq. (12) with its sign corrected (ERRATA):
+- ``"penalty"``: the paper's penalties exactly, eq. (12) with its sign corrected (docs/errata.md):
   E + λ|d| if d ≤ 0, and eq. (13): E + λ₁|δ| if |δ| > ε.
 
 Option ``final_tolerance`` (rad): the constraint max_j |q_j(T) − q_j,goal| ≤ tolerance, in both
@@ -22,35 +22,43 @@ by itself make the arm end at the goal; this makes the end state a requirement.
 
 In both modes a diverged or singular rollout is infeasible (a constraint violation of 1 + …),
 never NaN.
+
+The scoring contract: every engine (``engines``) turns a population of genes into ``RawScores``;
+``ObjectiveSettings`` holds what the scenario says about combining them; ``evaluate(raw,
+settings)`` is the one function that makes objective, constraints and fitness (``Evaluation``).
+Nothing else combines scores.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
+
+from .exceptions import ScenarioError
 
 CONSTRAINTS = ("feasibility", "penalty")
 #: Scalar fitness of infeasible sequences is INFEASIBLE · (1 + violation): above any feasible one.
 INFEASIBLE = 1e20
 
 
-@dataclass(frozen=True)
-class Evaluation:
-    """Scores of a population ``(B,)`` each.
+@dataclass(frozen=True, eq=False)
+class RawScores:
+    """What an engine measures for a population of B rollouts (``(B,)`` each unless noted).
 
     Attributes:
-        E: state cost (9).
+        E: state cost (9) over samples 1..N.
         terminal: e_Nᵀ W e_N (unweighted by ``terminal_weight``).
-        clearance: min signed link–obstacle distance over samples, m (inf without obstacles).
-        deviation: max tip–path distance over samples, m (0 without a path).
+        clearance: min signed link–obstacle distance over samples 0..N, m (inf without obstacles).
+        deviation: max tip–path distance over samples 0..N, m (0 without a path).
         final_error: max_j |q_j(T) − q_j,goal|, rad.
-        failed: diverged or singular rollout.
-        diverged: diverged rollout.
-        objective: the optimised objective F (E + terminal term [+ penalties]).
-        G: constraint values ``(B, c)`` (≤ 0 is satisfied).
-        violation: total violation Σ max(G, 0) ``(B,)``.
-        fitness: scalar ranking key: F if feasible else INFEASIBLE · (1 + violation).
+        final_q, final_v: the state at T ``(B, n)``, rad and rad/s (the last valid state of a
+            stopped rollout).
+        diverged: the state blew up and the rollout stopped.
+        singular: a singular step under the ``"infeasible"`` policy stopped the rollout.
+        stop: index of the last valid sample (N if the rollout ran to T).
+        singular_events: RK4 stages where M[P,U] was ill-conditioned.
+        saturated_events: RK4 stages where a torque limit clipped τ.
     """
 
     E: np.ndarray
@@ -58,8 +66,98 @@ class Evaluation:
     clearance: np.ndarray
     deviation: np.ndarray
     final_error: np.ndarray
-    failed: np.ndarray
+    final_q: np.ndarray
+    final_v: np.ndarray
     diverged: np.ndarray
+    singular: np.ndarray
+    stop: np.ndarray
+    singular_events: np.ndarray
+    saturated_events: np.ndarray
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Diverged or singular ``(B,)``: infeasible whatever the constraint handling."""
+        return self.diverged | self.singular
+
+    @property
+    def final_velocity(self) -> np.ndarray:
+        """‖q̇(T)‖ ``(B,)``, rad/s."""
+        return np.linalg.norm(self.final_v, axis=1)
+
+    def __len__(self) -> int:
+        return int(self.E.shape[0])
+
+    def take(self, rows: np.ndarray | list[int] | slice) -> RawScores:
+        """The scores of some rows, as a new ``RawScores``."""
+        return RawScores(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+
+    @staticmethod
+    def concatenate(parts: list[RawScores]) -> RawScores:
+        """Rows of several ``RawScores`` in order."""
+        return RawScores(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(RawScores)})
+
+
+@dataclass(frozen=True)
+class ObjectiveSettings:
+    """How raw scores become objective, constraints and fitness (module doc).
+
+    Attributes:
+        constraint: ``"feasibility"`` (default) or ``"penalty"`` (the paper's, eq. 12–13).
+        terminal_weight: weight of e_Nᵀ W e_N added to E (0: the paper's objective).
+        has_obstacles, has_path: whether clearance and deviation are part of the task.
+        penalty: λ of eq. (12); path_penalty: λ₁ of eq. (13).
+        path_tolerance: ε, m; clearance_margin: required clearance, m (feasibility mode).
+        final_tolerance: max |q(T) − q_goal| allowed, rad, in both modes (None: no such constraint).
+    """
+
+    constraint: str = "feasibility"
+    terminal_weight: float = 0.0
+    has_obstacles: bool = False
+    has_path: bool = False
+    penalty: float = 4000.0
+    path_penalty: float = 800.0
+    path_tolerance: float = 0.019
+    clearance_margin: float = 0.0
+    final_tolerance: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.constraint not in CONSTRAINTS:
+            raise ScenarioError(f"constraint = {self.constraint!r}; allowed: {', '.join(CONSTRAINTS)}")
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Names of the constraint columns of ``Evaluation.G``, in order (G ≤ 0 is satisfied)."""
+        cols = ["failed"]
+        if self.constraint == "feasibility":
+            cols += ["clearance"] * self.has_obstacles + ["deviation"] * self.has_path
+        if self.final_tolerance is not None:
+            cols.append("final_error")
+        return tuple(cols)
+
+    @property
+    def n_constraints(self) -> int:
+        """Number of constraint columns (the pymoo problem's ``n_ieq_constr``)."""
+        return len(self.columns)
+
+    @staticmethod
+    def infeasible_fitness(violation: np.ndarray | float) -> np.ndarray | float:
+        """Scalar fitness of an infeasible sequence: INFEASIBLE · (1 + violation)."""
+        return INFEASIBLE * (1.0 + violation)
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """Scores of a population ``(B,)`` each: the raw scores and what ``evaluate`` made of them.
+
+    Attributes:
+        raw: the engine's ``RawScores``.
+        objective: the optimised objective F (E + terminal term [+ penalties]).
+        G: constraint values ``(B, c)`` (≤ 0 is satisfied; columns ``ObjectiveSettings.columns``).
+        violation: total violation Σ max(G, 0) ``(B,)``.
+        fitness: scalar ranking key: F if feasible else INFEASIBLE · (1 + violation).
+    """
+
+    raw: RawScores
     objective: np.ndarray
     G: np.ndarray
     violation: np.ndarray
@@ -68,6 +166,15 @@ class Evaluation:
     @property
     def feasible(self) -> np.ndarray:
         return self.violation <= 0
+
+    # the raw scores, read through (E, clearance, ... of the population)
+    E = property(lambda self: self.raw.E, doc="state cost (9) ``(B,)``")
+    terminal = property(lambda self: self.raw.terminal, doc="e_Nᵀ W e_N ``(B,)``")
+    clearance = property(lambda self: self.raw.clearance, doc="min signed clearance ``(B,)``, m")
+    deviation = property(lambda self: self.raw.deviation, doc="max path deviation ``(B,)``, m")
+    final_error = property(lambda self: self.raw.final_error, doc="max |q(T) − q_goal| ``(B,)``, rad")
+    failed = property(lambda self: self.raw.failed, doc="diverged or singular ``(B,)``")
+    diverged = property(lambda self: self.raw.diverged, doc="diverged ``(B,)``")
 
 
 def state_cost(q: np.ndarray, v: np.ndarray, goal: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -79,43 +186,27 @@ def state_cost(q: np.ndarray, v: np.ndarray, goal: np.ndarray, weights: np.ndarr
     return per_sample.sum(axis=1), per_sample[:, -1]
 
 
-def combine(
-    E: np.ndarray,
-    terminal: np.ndarray,
-    clearance: np.ndarray,
-    deviation: np.ndarray,
-    final_error: np.ndarray,
-    failed: np.ndarray,
-    diverged: np.ndarray,
-    *,
-    constraint: str,
-    terminal_weight: float,
-    has_obstacles: bool,
-    has_path: bool,
-    penalty: float,
-    path_penalty: float,
-    path_tolerance: float,
-    clearance_margin: float,
-    final_tolerance: float | None = None,
-) -> Evaluation:
-    """Objective, constraints and scalar fitness from the raw scores (module doc)."""
-    F = E + terminal_weight * terminal
+def evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
+    """Objective, constraints and scalar fitness of ``raw`` under ``settings`` (module doc)."""
+    s = settings
+    failed = raw.failed
+    F = raw.E + s.terminal_weight * raw.terminal
     cols = [np.where(failed, 1.0, 0.0)]
-    if constraint == "feasibility":
-        if has_obstacles:
-            cols.append(clearance_margin - clearance)
-        if has_path:
-            cols.append(deviation - path_tolerance)
+    if s.constraint == "feasibility":
+        if s.has_obstacles:
+            cols.append(s.clearance_margin - raw.clearance)
+        if s.has_path:
+            cols.append(raw.deviation - s.path_tolerance)
     else:
-        if has_obstacles:
-            F = F + np.where(clearance <= 0, penalty * np.abs(clearance), 0.0)
-        if has_path:
-            F = F + np.where(np.abs(deviation) > path_tolerance, path_penalty * np.abs(deviation), 0.0)
-    if final_tolerance is not None:  # an option in both modes: final error <= tolerance
-        cols.append(final_error - final_tolerance)
+        if s.has_obstacles:
+            F = F + np.where(raw.clearance <= 0, s.penalty * np.abs(raw.clearance), 0.0)
+        if s.has_path:
+            F = F + np.where(np.abs(raw.deviation) > s.path_tolerance, s.path_penalty * np.abs(raw.deviation), 0.0)
+    if s.final_tolerance is not None:  # an option in both modes: final error <= tolerance
+        cols.append(raw.final_error - s.final_tolerance)
     G = np.stack(cols, axis=1)
     G[failed, 1:] = np.maximum(G[failed, 1:], 0.0)  # a failed rollout's partial scores still count
     F = np.where(np.isfinite(F), F, INFEASIBLE)
     violation = np.maximum(G, 0.0).sum(axis=1)
-    fitness = np.where(violation > 0, INFEASIBLE * (1.0 + violation), F)
-    return Evaluation(E, terminal, clearance, deviation, final_error, failed, diverged, F, G, violation, fitness)
+    fitness = np.where(violation > 0, s.infeasible_fitness(violation), F)
+    return Evaluation(raw, F, G, violation, fitness)

@@ -15,7 +15,7 @@ from matplotlib.patches import Circle, Polygon
 if TYPE_CHECKING:
     from .collision import Obstacle
     from .model import Arm
-    from .search import Generation, Result
+    from .results import Generation, Result
     from .simulate import Trajectory
 
 

@@ -1,10 +1,12 @@
 """Saving and loading a run directory.
 
 ``DIR/result.json``: ``scenario`` (name), ``config`` (every scenario setting), ``seed``,
-``genes``, ``versions`` (package versions), ``metrics`` (see ``search.result_metrics``) and
-``history`` (one object per generation). ``DIR/trajectory.npz``: ``t, q, v, tau, genes,
-active, tip`` and the rollout's flags ``stop, diverged, singular, singular_events,
-saturated_events``. Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
+``genes``, ``versions`` (package versions), ``metrics`` (see ``search.result_metrics``; every
+number of it from one engine, ``metrics_engine``, with the search engine's own scores and their
+differences under ``cross_check``) and ``history`` (one object per generation). ``config`` has
+the scenario TOML's nesting (``ga`` a table); the flat ``config`` of older files still loads.
+``DIR/trajectory.npz``: ``t, q, v, tau, genes, active, tip`` and the rollout's flags ``stop,
+diverged, singular, singular_events, saturated_events``. Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
 ``psc_timeline.png``. ``DIR/checkpoint.pkl`` is the GA checkpoint of a run in progress.
 """
 
@@ -13,16 +15,62 @@ from __future__ import annotations
 import dataclasses
 import json
 import platform
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .exceptions import UnderactuatedError
+from .scenario import Scenario, ScenarioConfig
+from .simulate import Trajectory
 
-if TYPE_CHECKING:
-    from .search import Result
+
+@dataclass(frozen=True)
+class Generation:
+    """One line of the GA history."""
+
+    generation: int
+    evaluations: int
+    best_fitness: float
+    best_objective: float
+    best_violation: float
+    feasible_fraction: float
+    mean_objective_feasible: float | None
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """The outcome of ``search.optimize``.
+
+    Attributes:
+        scenario: the scenario that was solved.
+        seed: the GA seed.
+        genes: best switching sequence ``(K,)``.
+        fitness: its scalar fitness, from the engine that computed the metrics.
+        metrics: the dict written to ``result.json["metrics"]``.
+        trajectory: its full trajectory (from the same engine as the metrics).
+        history: the GA history, one entry per generation.
+    """
+
+    scenario: Scenario
+    seed: int
+    genes: np.ndarray
+    fitness: float
+    metrics: dict[str, Any]
+    trajectory: Trajectory
+    history: tuple[Generation, ...]
+
+    def save(self, out: str | Path, force: bool = False, figures: bool = True) -> Path:
+        """Write the run directory ``out`` (module doc); return its path."""
+        return save_result(self, out, force=force, figures=figures)
+
+    @staticmethod
+    def load(out: str | Path) -> Result:
+        """Read a run directory written by ``save``."""
+        return load_result(out)
+
 
 RESULT_FILES = ("result.json", "trajectory.npz", "ga_history.png", "joints.png", "motion.png", "psc_timeline.png")
 
@@ -93,10 +141,6 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
 
 def load_result(out: str | Path) -> Result:
     """Read a run directory written by ``save_result``."""
-    from .scenario import _build
-    from .search import Generation, Result
-    from .simulate import Trajectory
-
     out = Path(out)
     path = out / "result.json"
     if not path.is_file():
@@ -106,7 +150,7 @@ def load_result(out: str | Path) -> Result:
         data = np.load(out / "trajectory.npz")
     except (OSError, ValueError) as exc:
         raise UnderactuatedError(f"run directory {str(out)!r} is unreadable: {exc}") from exc
-    scenario = _build(doc["config"], None)
+    scenario = Scenario.from_config(ScenarioConfig.from_dict(doc["config"]))
     m = doc["metrics"]
     tip = data["tip"] if data["tip"].size else None
     tr = Trajectory(

@@ -1,4 +1,4 @@
-"""Scenarios: an arm, a task and GA settings, from a TOML file; ``evaluate`` scores genes.
+"""Scenarios: a task and GA settings from a TOML file, as a frozen config and the runtime built from it.
 
 A scenario TOML holds (defaults in brackets): ``robot`` (shipped name or URDF path, relative
 to the file), ``passive`` [from the URDF], ``kp``, ``kv`` [``default_gains``], ``x0``, ``goal``
@@ -8,9 +8,17 @@ W (2n,), ``terminal_weight`` [0], ``constraint`` ["feasibility" | "penalty"], ``
 ``final_tolerance`` [none; rad, a constraint on max |q(T) − q_goal|],
 ``[[obstacles]]`` (see ``collision.Obstacle``), ``path`` (``"tip-line"`` or a list of points),
 ``singular_policy`` ["infeasible"], ``singular_tol`` [1e-2], ``torque_limit`` [none],
-``backend`` ["auto"], ``seed`` [0], and a ``[ga]`` table: ``population`` [100],
-``generations`` [300], ``mutation`` (per-gene probability) [1/K], ``crossover`` (probability)
-[0.9], ``checkpoint_every`` [10].
+``backend`` ["auto" | "pinocchio" | "compiled"], ``seed`` [0], ``description``, and a ``[ga]``
+table: ``population`` [100], ``generations`` [300], ``mutation`` (per-gene probability) [1/K],
+``crossover`` (probability) [0.9], ``checkpoint_every`` [10].
+
+- ``ScenarioConfig`` is that file as a frozen record with the same nesting (``config.ga`` is a
+  ``GASettings``); it is validated when it is made (from TOML, overrides or the constructor)
+  and needs no robot to exist.
+- ``Runtime`` is what the config builds once: the arm, its PSCs, the obstacle scene, the tip
+  path, the engines' ``Task`` and (lazily) the engine.
+- ``Scenario`` pairs them; ``replace`` of settings that do not change the robot (GA settings,
+  constraint handling, the horizon, ...) reuses the parts of the runtime they do not touch.
 """
 
 from __future__ import annotations
@@ -27,18 +35,21 @@ from typing import Any
 import numpy as np
 import tomllib
 
-from .collision import Obstacle, Scene, path_deviation
+from ._resources import robot_names
+from .collision import Obstacle, Scene
 from .controllers import PSCFamily, partly_stable_controllers
-from .exceptions import ScenarioError, UnderactuatedError, UnknownName
+from .engines import BACKENDS, Engine, PinocchioEngine, make_engine
+from .exceptions import ScenarioError, SimulationError, UnderactuatedError, UnknownName
 from .model import Arm
-from .objectives import CONSTRAINTS, Evaluation, combine, state_cost
-from .simulate import BatchTrajectory, Trajectory, check_inputs, simulate_batch, time_grid
+from .objectives import CONSTRAINTS, Evaluation, ObjectiveSettings, evaluate
+from .simulate import BatchTrajectory, Trajectory, time_grid
+from .task import Task
 
-BACKENDS = ("auto", "pinocchio", "compiled")
 #: Settings that must be finite numbers (TOML integers are taken as floats).
 _FLOAT_KEYS = ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance", "clearance_margin",
-               "singular_tol", "crossover")
-_GA_KEYS = ("population", "generations", "mutation", "crossover", "checkpoint_every")
+               "singular_tol")
+#: Keys of the ``[ga]`` table.
+GA_KEYS = ("population", "generations", "mutation", "crossover", "checkpoint_every")
 
 
 def builtin_names() -> list[str]:
@@ -47,9 +58,66 @@ def builtin_names() -> list[str]:
     return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-@dataclass(frozen=True, eq=False)
-class Scenario:
-    """A planning or tracking task; see the module doc for the fields and units."""
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _as_float(value: Any) -> Any:
+    """TOML integers as floats; anything else unchanged (validated by the caller)."""
+    return float(value) if _is_int(value) else value
+
+
+# ---------------------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class GASettings:
+    """The ``[ga]`` table: population size, generations, per-gene mutation probability (None:
+    1/K), crossover probability and the checkpoint period in generations."""
+
+    population: int = 100
+    generations: int = 300
+    mutation: float | None = None
+    crossover: float = 0.9
+    checkpoint_every: int = 10
+
+    def __post_init__(self) -> None:
+        for key in ("population", "generations", "checkpoint_every"):
+            value = getattr(self, key)
+            if not _is_int(value) or value < 1:
+                raise ScenarioError(f"{key} = {value!r}: must be an integer >= 1")
+        if self.population < 2:
+            raise ScenarioError(f"population = {self.population}: must be >= 2")
+        for key in ("mutation", "crossover"):
+            object.__setattr__(self, key, _as_float(getattr(self, key)))
+        if not isinstance(self.crossover, float) or not math.isfinite(self.crossover):
+            raise ScenarioError(f"crossover = {self.crossover!r}: must be a finite number")
+        if self.mutation is not None and not (isinstance(self.mutation, float) and 0 < self.mutation <= 1):
+            raise ScenarioError(f"mutation = {self.mutation}: a per-gene probability in (0, 1]")
+        if not 0 <= self.crossover <= 1:
+            raise ScenarioError(f"crossover = {self.crossover}: a probability in [0, 1]")
+
+    def mutation_rate(self, segments: int) -> float:
+        """The per-gene mutation probability for K = ``segments`` genes."""
+        return self.mutation or 1.0 / segments
+
+
+def _tuple(key: str, value: Any) -> Any:
+    if value is None or isinstance(value, tuple):
+        return value
+    if isinstance(value, str) and key == "passive":
+        return (value,)
+    if np.isscalar(value) or isinstance(value, Mapping):
+        raise ScenarioError(f"{key} must be a list, got {value!r}")
+    return tuple(value)
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """A scenario's settings, nested as in its TOML (module doc; SI units, radians).
+
+    Sequences are stored as tuples; ``obstacles`` as ``collision.Obstacle``; ``ga`` as
+    ``GASettings``. ``base_dir`` is the folder of the TOML file (relative robot paths resolve
+    against it). Everything that can be checked without building the robot is checked here.
+    """
 
     name: str
     robot: str
@@ -76,27 +144,40 @@ class Scenario:
     torque_limit: tuple[float, ...] | str | None = None
     backend: str = "auto"
     seed: int = 0
-    population: int = 100
-    generations: int = 300
-    mutation: float | None = None
-    crossover: float = 0.9
-    checkpoint_every: int = 10
     description: str = ""
-    base_dir: str | None = field(default=None, repr=False)
+    ga: GASettings = field(default_factory=GASettings)
+    base_dir: str | None = field(default=None, repr=False, compare=False)
 
-    # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
+        put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
+        for key in ("x0", "goal", "weights", "kp", "kv", "passive"):
+            put(key, _tuple(key, getattr(self, key)))
+        put("obstacles", tuple(o if isinstance(o, Obstacle) else Obstacle.from_dict(o) for o in self.obstacles))
+        if isinstance(self.torque_limit, list):
+            put("torque_limit", tuple(self.torque_limit))
+        if isinstance(self.path, list):
+            put("path", tuple(tuple(p) if isinstance(p, (list, tuple)) else p for p in self.path))
+        if isinstance(self.ga, Mapping):
+            unknown = sorted(set(self.ga) - set(GA_KEYS))
+            if unknown:
+                raise ScenarioError(f"unknown [ga] keys {unknown}; allowed: {list(GA_KEYS)}")
+            put("ga", GASettings(**self.ga))
+        elif not isinstance(self.ga, GASettings):
+            raise ScenarioError(f"ga must be a [ga] table, got {self.ga!r}")
+        for key in (*_FLOAT_KEYS, "final_tolerance"):
+            put(key, _as_float(getattr(self, key)))
         for key in _FLOAT_KEYS:
             value = getattr(self, key)
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+            if not isinstance(value, float) or not math.isfinite(value):
                 raise ScenarioError(f"{key} = {value!r}: must be a finite number")
-        time_grid(self.T, self.dt)
-        for key in ("segments", "population", "generations", "checkpoint_every", "seed"):
+        try:
+            time_grid(self.T, self.dt)
+        except SimulationError as exc:
+            raise ScenarioError(str(exc)) from exc
+        for key, low in (("segments", 1), ("seed", 0)):
             value = getattr(self, key)
-            if not isinstance(value, int) or isinstance(value, bool) or value < (0 if key == "seed" else 1):
-                raise ScenarioError(f"{key} = {value!r}: must be an integer >= {0 if key == 'seed' else 1}")
-        if self.population < 2:
-            raise ScenarioError(f"population = {self.population}: must be >= 2")
+            if not _is_int(value) or value < low:
+                raise ScenarioError(f"{key} = {value!r}: must be an integer >= {low}")
         if self.constraint not in CONSTRAINTS:
             raise ScenarioError(f"constraint = {self.constraint!r}; allowed: {', '.join(CONSTRAINTS)}")
         if self.backend not in BACKENDS:
@@ -104,232 +185,330 @@ class Scenario:
         for key in ("terminal_weight", "penalty", "path_penalty", "path_tolerance"):
             if getattr(self, key) < 0:
                 raise ScenarioError(f"{key} = {getattr(self, key)}: must be >= 0")
-        if self.final_tolerance is not None and not (
-            isinstance(self.final_tolerance, (int, float)) and math.isfinite(self.final_tolerance)
-            and self.final_tolerance > 0
-        ):
-            raise ScenarioError(f"final_tolerance = {self.final_tolerance!r}: must be > 0 rad (or absent)")
-        if self.mutation is not None and not 0 < self.mutation <= 1:
-            raise ScenarioError(f"mutation = {self.mutation}: a per-gene probability in (0, 1]")
-        if not 0 <= self.crossover <= 1:
-            raise ScenarioError(f"crossover = {self.crossover}: a probability in [0, 1]")
+        ft = self.final_tolerance
+        if ft is not None and not (isinstance(ft, float) and math.isfinite(ft) and ft > 0):
+            raise ScenarioError(f"final_tolerance = {ft!r}: must be > 0 rad (or absent)")
         if self.segments > round(self.T / self.dt):
             raise ScenarioError(f"segments = {self.segments} exceed the {round(self.T / self.dt)} time steps")
-        n = self.arm.n
+        if isinstance(self.path, str) and self.path != "tip-line":
+            raise ScenarioError(f"path = {self.path!r}; allowed: 'tip-line' or a list of 2-D/3-D points")
+
+    # ------------------------------------------------------------------ derived settings
+    @property
+    def objective(self) -> ObjectiveSettings:
+        """How raw scores become objective, constraints and fitness."""
+        return ObjectiveSettings(
+            constraint=self.constraint, terminal_weight=self.terminal_weight, has_obstacles=bool(self.obstacles),
+            has_path=self.path is not None, penalty=self.penalty, path_penalty=self.path_penalty,
+            path_tolerance=self.path_tolerance, clearance_margin=self.clearance_margin,
+            final_tolerance=self.final_tolerance,
+        )
+
+    @property
+    def robot_source(self) -> str | Path:
+        """The robot as ``Arm.from_urdf`` takes it: a shipped name, or the URDF path (relative
+        paths resolved against ``base_dir``). The one place robot names are resolved."""
+        if self.robot in robot_names():
+            return self.robot
+        p = Path(self.robot)
+        if not p.is_absolute() and self.base_dir:
+            p = Path(self.base_dir) / p
+        return p
+
+    # ------------------------------------------------------------------ (de)serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data with the TOML's nesting (``ga`` a table); ``from_dict`` reads it back."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name == "base_dir":
+                continue
+            if f.name == "obstacles":
+                v = [o.to_dict() for o in v]
+            elif f.name == "ga":
+                v = dataclasses.asdict(v)
+            elif f.name == "robot" and isinstance(self.robot_source, Path):
+                v = str(self.robot_source)  # a file next to the TOML: keep it findable
+            elif isinstance(v, tuple):
+                v = [list(x) if isinstance(x, tuple) else x for x in v]
+            out[f.name] = v
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], base_dir: str | None = None) -> ScenarioConfig:
+        """A config from plain data (``to_dict``, a parsed TOML, or the flat ``config`` of a
+        ``result.json`` written before ``[ga]`` was kept as a table)."""
+        d = dict(data)
+        ga = dict(d.pop("ga", None) or {})
+        for key in GA_KEYS:  # the flat layout
+            if key in d:
+                ga[key] = d.pop(key)
+        unknown = sorted(set(d) - _FIELDS)
+        if unknown:
+            raise ScenarioError(f"unknown scenario keys {unknown}; allowed: {sorted(_FIELDS | {'ga'})}")
+        for key in ("name", "robot", "x0", "goal", "weights"):
+            if key not in d:
+                raise ScenarioError(f"the scenario is missing {key!r}")
+        try:
+            return cls(**d, ga=ga, base_dir=base_dir)
+        except TypeError as exc:
+            raise ScenarioError(f"bad scenario settings: {exc}") from exc
+
+    def replace(self, **overrides: Any) -> ScenarioConfig:
+        """A copy with some settings changed: field names (``segments=8``), GA settings by name
+        or as ``ga.population`` (``population=20`` works too). Unknown names raise
+        ``UnknownName`` listing the valid ones."""
+        top: dict[str, Any] = {}
+        ga: dict[str, Any] = {}
+        valid = sorted((_FIELDS - {"name"}) | {f"ga.{k}" for k in GA_KEYS} | set(GA_KEYS))
+        for key, value in overrides.items():
+            k = key[3:] if key.startswith("ga.") else key
+            if k in GA_KEYS:
+                ga[k] = value
+            elif k in _FIELDS and k != "name" and not key.startswith("ga."):
+                top[k] = value
+            else:
+                raise UnknownName("scenario setting", key, valid)
+        if ga:
+            top["ga"] = dataclasses.replace(self.ga, **ga)
+        return dataclasses.replace(self, **top)
+
+
+_FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {"base_dir", "ga"}
+
+
+# ---------------------------------------------------------------------------------- runtime
+#: The config fields each part of the runtime is built from (a part is reused by ``replace``
+#: when these and the parts it is built on are unchanged).
+_ARM_KEYS = ("robot_source", "passive")
+_CONTROLLER_KEYS = ("kp", "kv", "singular_tol", "singular_policy", "torque_limit")
+_TASK_KEYS = ("x0", "goal", "weights", "T", "dt", "path", "obstacles")
+
+
+def _same(a: ScenarioConfig | None, b: ScenarioConfig, keys: tuple[str, ...]) -> bool:
+    return a is not None and all(getattr(a, k) == getattr(b, k) for k in keys)
+
+
+@dataclass(frozen=True, eq=False)
+class Runtime:
+    """What a config builds: the arm, its PSCs, the scene (every obstacle; maybe none), the
+    desired tip path ``(P, d)`` or None, the engines' ``Task``, and the engine (built on first
+    use: the compiled kernel checks itself against Pinocchio when it is made)."""
+
+    arm: Arm
+    controllers: PSCFamily
+    scene: Scene
+    path_points: np.ndarray | None
+    task: Task
+    backend: str
+
+    @cached_property
+    def _engine(self) -> tuple[Engine, str]:
+        return make_engine(self.task, self.backend)
+
+    @property
+    def engine(self) -> Engine:
+        """The scoring engine the config's ``backend`` selects."""
+        return self._engine[0]
+
+    @property
+    def engine_reason(self) -> str:
+        """Why the compiled kernel is not used ("" when it is)."""
+        return self._engine[1]
+
+    @cached_property
+    def reference(self) -> PinocchioEngine:
+        """The reference engine (pooled Pinocchio): the one every result is re-scored with."""
+        if isinstance(self.engine, PinocchioEngine) and self.engine.pooled:
+            return self.engine
+        return PinocchioEngine(self.task)
+
+    @classmethod
+    def build(cls, config: ScenarioConfig, previous: Scenario | None = None) -> Runtime:
+        """Build the runtime of ``config``, reusing the parts of ``previous`` it shares."""
+        old = previous.config if previous is not None else None
+        prev = previous.runtime if previous is not None else None
+        if prev is not None and _same(old, config, _ARM_KEYS):
+            arm = prev.arm
+        else:
+            try:
+                arm = Arm.from_urdf(config.robot_source,
+                                    passive=list(config.passive) if config.passive is not None else None)
+            except UnderactuatedError as exc:
+                raise ScenarioError(f"robot = {config.robot!r}: {exc}") from exc
+        same_arm = prev is not None and arm is prev.arm
+        if same_arm and _same(old, config, _CONTROLLER_KEYS):
+            controllers = prev.controllers
+        else:
+            limit = config.torque_limit
+            controllers = partly_stable_controllers(
+                arm, config.kp, config.kv, singular_tol=config.singular_tol, singular_policy=config.singular_policy,
+                torque_limit=np.array(limit) if isinstance(limit, tuple) else limit,
+            )
+        if same_arm and controllers is prev.controllers and _same(old, config, _TASK_KEYS + ("backend",)):
+            return prev
+        n = arm.n
         for key in ("x0", "goal"):
-            value = np.asarray(getattr(self, key), dtype=float)
+            value = np.asarray(getattr(config, key), dtype=float)
             if value.shape != (2 * n,):
                 raise ScenarioError(f"{key} has {value.size} entries; the {n}-joint arm needs 2n = {2 * n} ([q; v])")
             if not np.all(np.isfinite(value)):
                 raise ScenarioError(f"{key} = {value.tolist()} contains NaN or inf")
-        w = np.asarray(self.weights, dtype=float)
+        w = np.asarray(config.weights, dtype=float)
         if w.shape != (2 * n,) or np.any(w < 0) or not np.all(np.isfinite(w)):
-            raise ScenarioError(f"weights = {list(self.weights)}: need 2n = {2 * n} finite values >= 0")
-        if self.path is not None:
-            _ = self.path_points  # validates
-        _ = self.controllers  # validates gains and policy
+            raise ScenarioError(f"weights = {list(config.weights)}: need 2n = {2 * n} finite values >= 0")
+        scene = prev.scene if same_arm and _same(old, config, ("obstacles",)) else Scene.build(arm, config.obstacles)
+        path = _path_points(config, arm)
+        task = Task(arm, controllers, np.asarray(config.x0, dtype=float), np.asarray(config.goal, dtype=float), w,
+                    config.T, config.dt, scene if config.obstacles else None, path)
+        return cls(arm, controllers, scene, path, task, config.backend)
 
-    # ------------------------------------------------------------------ derived objects
-    @cached_property
-    def arm(self) -> Arm:
-        from ._resources import robot_names
 
-        source: str | Path = self.robot
-        if self.robot not in robot_names():
-            p = Path(self.robot)
-            if not p.is_absolute() and self.base_dir:
-                p = Path(self.base_dir) / p
-            source = p
-        try:
-            return Arm.from_urdf(source, passive=list(self.passive) if self.passive is not None else None)
-        except UnderactuatedError as exc:
-            raise ScenarioError(f"robot = {self.robot!r}: {exc}") from exc
+def _path_points(config: ScenarioConfig, arm: Arm) -> np.ndarray | None:
+    """The desired tip path ``(P, d)`` (plane coordinates for planar arms), m."""
+    if config.path is None:
+        return None
+    if isinstance(config.path, str):  # "tip-line" (checked by the config)
+        n = arm.n
+        return arm.tip_position(np.stack([np.asarray(config.x0[:n]), np.asarray(config.goal[:n])]))
+    pts = np.asarray(config.path, dtype=float)
+    d = 2 if arm.planar else 3
+    if pts.ndim != 2 or pts.shape[0] < 2 or pts.shape[1] != d or not np.all(np.isfinite(pts)):
+        raise ScenarioError(f"path must be a list of >= 2 points of {d} coordinates (m), got {config.path!r}")
+    return pts
 
-    @cached_property
-    def controllers(self) -> PSCFamily:
-        return partly_stable_controllers(
-            self.arm,
-            self.kp,
-            self.kv,
-            singular_tol=self.singular_tol,
-            singular_policy=self.singular_policy,
-            torque_limit=self.torque_limit if not isinstance(self.torque_limit, tuple) else np.array(self.torque_limit),
-        )
 
-    @cached_property
-    def scene(self) -> Scene:
-        return Scene.build(self.arm, self.obstacles)
+# ---------------------------------------------------------------------------------- scenario
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A planning or tracking task: its ``config`` and the ``runtime`` built from it.
 
-    @cached_property
-    def path_points(self) -> np.ndarray | None:
-        """The desired tip path ``(P, d)`` (plane coordinates for planar arms), m."""
-        if self.path is None:
-            return None
-        n = self.arm.n
-        if isinstance(self.path, str):
-            if self.path != "tip-line":
-                raise ScenarioError(f"path = {self.path!r}; allowed: 'tip-line' or a list of 2-D/3-D points")
-            q = np.stack([np.asarray(self.x0[:n]), np.asarray(self.goal[:n])])
-            return self.arm.tip_position(q)
-        pts = np.asarray(self.path, dtype=float)
-        d = 2 if self.arm.planar else 3
-        if pts.ndim != 2 or pts.shape[0] < 2 or pts.shape[1] != d or not np.all(np.isfinite(pts)):
-            raise ScenarioError(f"path must be a list of >= 2 points of {d} coordinates (m), got {self.path!r}")
-        return pts
+    The settings read as attributes (``sc.T``, ``sc.segments``, ``sc.population``, ...) are the
+    config's (``ga`` settings included). Make one with ``load_scenario`` or
+    ``Scenario.from_config``.
+    """
 
-    @cached_property
-    def _compiled(self):
-        """(backend name, CompiledBackend or None, reason the compiled path is not used)."""
-        if self.backend == "pinocchio":
-            return "pinocchio", None, "backend = 'pinocchio' was asked for"
-        from .fast import CompiledBackend, FastPathUnavailable
+    config: ScenarioConfig
+    runtime: Runtime
 
-        try:
-            return "compiled", CompiledBackend.from_scenario(self), ""
-        except FastPathUnavailable as exc:
-            if self.backend == "compiled":
-                raise ScenarioError(f"backend = 'compiled' is not available: {exc.reason}") from exc
-            return "pinocchio", None, exc.reason
+    @classmethod
+    def from_config(cls, config: ScenarioConfig, previous: Scenario | None = None) -> Scenario:
+        """The scenario of ``config`` (reusing the runtime parts of ``previous`` it shares)."""
+        return cls(config, Runtime.build(config, previous))
+
+    def __getattr__(self, name: str) -> Any:  # only for names that are not attributes
+        if name.startswith("_") or name in ("config", "runtime"):
+            raise AttributeError(name)
+        if name in _FIELDS or name == "base_dir":
+            return getattr(self.config, name)
+        if name in GA_KEYS:
+            return getattr(self.config.ga, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __repr__(self) -> str:
+        return f"Scenario({self.config.name!r}, robot={self.config.robot!r}, K={self.config.segments})"
+
+    # ------------------------------------------------------------------ runtime parts
+    arm = property(lambda self: self.runtime.arm, doc="the arm")
+    controllers = property(lambda self: self.runtime.controllers, doc="its PSC family")
+    scene = property(lambda self: self.runtime.scene, doc="link–obstacle scene (coal)")
+    path_points = property(lambda self: self.runtime.path_points, doc="desired tip path (P, d), m, or None")
+    task = property(lambda self: self.runtime.task, doc="what the engines simulate and measure")
+    engine = property(lambda self: self.runtime.engine, doc="the scoring engine the backend selects")
+    objective = property(lambda self: self.config.objective, doc="the objective settings")
 
     @property
     def backend_used(self) -> str:
-        """``"compiled"`` or ``"pinocchio"``: what ``score`` runs (``backend="auto"`` picks the
-        compiled kernel for planar revolute chains with primitive obstacles)."""
-        return self._compiled[0]
+        """The engine ``score`` runs: ``"compiled"`` or ``"pinocchio"`` (``backend="auto"`` picks
+        the compiled kernel for planar revolute chains with primitive obstacles)."""
+        return self.runtime.engine.name
 
     @property
     def backend_reason(self) -> str:
         """Why the compiled kernel is not used ("" when it is)."""
-        return self._compiled[2]
+        return self.runtime.engine_reason
 
     @property
     def n_steps(self) -> int:
-        return time_grid(self.T, self.dt)
+        return self.task.N
 
     @property
     def n_psc(self) -> int:
         return len(self.controllers)
 
     # ------------------------------------------------------------------ scoring
-    def rollouts(self, genes: np.ndarray, kinematics: bool = False) -> BatchTrajectory:
-        """Simulate ``genes (B, K)`` from x0 toward the goal."""
-        return simulate_batch(
-            self.arm, self.controllers, genes, self.x0, self.goal, self.T, self.dt, kinematics=kinematics
-        )
-
     def check_genes(self, genes: Any) -> np.ndarray:
+        """Validate ``genes (B, K)`` (or ``(K,)``) with K = ``segments``; return ``(B, K)`` int64."""
         g = np.asarray(genes)
         if g.ndim == 1:
             g = g[None, :]
-        if g.ndim != 2 or g.shape[1] != self.segments:
+        if g.ndim != 2 or g.shape[1] != self.config.segments:
             raise ScenarioError(
-                f"genes must be (B, K) with K = segments = {self.segments}, got shape {np.shape(genes)}"
+                f"genes must be (B, K) with K = segments = {self.config.segments}, got shape {np.shape(genes)}"
             )
-        g, _, _ = check_inputs(self.arm, self.controllers, g, np.asarray(self.x0), np.asarray(self.goal), self.n_steps)
+        return self.task.check_genes(g)
+
+    def engine_for(self, engine: Engine | None = None) -> Engine:
+        """``engine`` if it was built from this scenario's task, else the scenario's own."""
+        if engine is None:
+            return self.runtime.engine
+        if engine.task is not self.task:
+            raise ScenarioError("the engine was built for another task: build it from this scenario's .task")
+        return engine
+
+    def _shape(self, genes: Any) -> Any:
+        g = np.asarray(genes)
+        if g.ndim not in (1, 2) or g.shape[-1] != self.config.segments:
+            raise ScenarioError(
+                f"genes must be (B, K) with K = segments = {self.config.segments}, got shape {np.shape(genes)}"
+            )
         return g
 
-    def score(self, genes: Any) -> Evaluation:
-        """Every score of a population ``genes (B, K)`` (``objectives.Evaluation``)."""
-        g = self.check_genes(genes)
-        fast = self._compiled[1]
-        if fast is None:
-            return self.score_trajectories(self.rollouts(g))
-        raw = fast.score_raw(g)
-        return self._combine(raw["E"], raw["terminal"], raw["clearance"], raw["deviation"], raw["final_error"],
-                             raw["failed"], raw["diverged"])
-
-    def score_trajectories(self, bt: BatchTrajectory) -> Evaluation:
-        n = self.arm.n
-        goal = np.asarray(self.goal, dtype=float)
-        E, terminal = state_cost(bt.q, bt.v, goal, np.asarray(self.weights, dtype=float))
-        B = bt.q.shape[0]
-        flat = bt.q.reshape(-1, n)
-        clearance = self.scene.clearance(flat).reshape(B, -1).min(axis=1) if self.obstacles else np.full(B, np.inf)
-        if self.path_points is not None:
-            tip = bt.tip if bt.tip is not None else self.arm.tip_position(flat).reshape(B, bt.q.shape[1], -1)
-            deviation = path_deviation(tip, self.path_points).max(axis=1)
-        else:
-            deviation = np.zeros(B)
-        final_error = np.abs(bt.q[:, -1] - goal[:n]).max(axis=1)
-        return self._combine(E, terminal, clearance, deviation, final_error, bt.diverged | bt.singular, bt.diverged)
-
-    def _combine(self, E, terminal, clearance, deviation, final_error, failed, diverged) -> Evaluation:
-        return combine(
-            E, terminal, clearance, deviation, final_error, failed, diverged,
-            constraint=self.constraint,
-            terminal_weight=self.terminal_weight,
-            has_obstacles=bool(self.obstacles),
-            has_path=self.path_points is not None,
-            penalty=self.penalty,
-            path_penalty=self.path_penalty,
-            path_tolerance=self.path_tolerance,
-            clearance_margin=self.clearance_margin,
-            final_tolerance=self.final_tolerance,
-        )
+    def score(self, genes: Any, engine: Engine | None = None) -> Evaluation:
+        """Every score of a population ``genes (B, K)`` (``objectives.Evaluation``), by the
+        scenario's engine or ``engine`` (one built from ``self.task``)."""
+        return evaluate(self.engine_for(engine).score(self._shape(genes)), self.objective)
 
     def evaluate(self, genes: Any) -> np.ndarray:
         """Scalar fitness ``(B,)`` of ``genes (B, K)``: lower is better; every feasible
         sequence scores below every infeasible one (``objectives.INFEASIBLE``)."""
         return self.score(genes).fitness
 
-    def trajectory(self, genes: Any) -> Trajectory:
-        """The full trajectory (with tip positions) of one sequence ``(K,)``."""
-        return self.rollouts(self.check_genes(genes), kinematics=True)[0]
+    def rollouts(self, genes: Any, kinematics: bool = False) -> BatchTrajectory:
+        """Simulate ``genes (B, K)`` from x0 toward the goal with the reference engine."""
+        return self.runtime.reference.rollouts(self._shape(genes), kinematics=kinematics)
 
-    # ------------------------------------------------------------------ (de)serialisation
+    def trajectory(self, genes: Any, engine: Engine | None = None) -> Trajectory:
+        """The full trajectory (with tip positions) of one sequence ``(K,)``, by the reference
+        engine or ``engine``."""
+        g = self._shape(genes)
+        return (self.runtime.reference if engine is None else self.engine_for(engine)).trajectory(g)
+
+    # ------------------------------------------------------------------ config
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for f in dataclasses.fields(self):
-            if f.name == "base_dir":
-                continue
-            v = getattr(self, f.name)
-            if f.name == "obstacles":
-                v = [o.to_dict() for o in v]
-            elif isinstance(v, tuple):
-                v = [list(x) if isinstance(x, tuple) else x for x in v]
-            elif f.name == "robot" and self.base_dir and not Path(v).is_absolute():
-                from ._resources import robot_names
-
-                if v not in robot_names():  # a file next to the TOML: keep it findable
-                    v = str(Path(self.base_dir) / v)
-            out[f.name] = v
-        return out
+        """The config as plain data (``ScenarioConfig.to_dict``)."""
+        return self.config.to_dict()
 
     def replace(self, **overrides: Any) -> Scenario:
-        return _build(self.to_dict() | _normalise_overrides(overrides, self.to_dict()), self.base_dir)
+        """A scenario with some settings changed (``ScenarioConfig.replace``), reusing the
+        runtime parts the changed settings do not touch."""
+        return Scenario.from_config(self.config.replace(**overrides), previous=self)
 
 
-def _normalise_overrides(overrides: Mapping[str, Any], current: Mapping[str, Any]) -> dict[str, Any]:
-    out = {}
-    valid = [k for k in current if k != "name"] + [f"ga.{k}" for k in _GA_KEYS]
-    for key, value in overrides.items():
-        k = key[3:] if key.startswith("ga.") and key[3:] in _GA_KEYS else key
-        if k not in current or k == "name":
-            raise UnknownName("scenario setting", key, valid)
-        out[k] = value
+def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
+    """``["key=value", ...]`` (the CLI's ``--set``) as overrides for ``load_scenario``: each
+    value is read as a TOML value (``segments=20``, ``kp=[4, 8, 14]``, ``backend="pinocchio"``),
+    or taken as a bare string if it is not one."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ScenarioError(f"--set {item!r}: expected key=value (e.g. --set segments=20)")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value  # a bare string
     return out
-
-
-def _build(data: Mapping[str, Any], base_dir: str | None) -> Scenario:
-    d = dict(data)
-    d["obstacles"] = tuple(o if isinstance(o, Obstacle) else Obstacle.from_dict(o) for o in d.get("obstacles", ()))
-    for key in ("x0", "goal", "weights", "kp", "kv", "passive"):
-        if d.get(key) is not None:
-            if np.isscalar(d[key]) and key != "passive":
-                raise ScenarioError(f"{key} must be a list, got {d[key]!r}")
-            d[key] = tuple(d[key]) if not isinstance(d[key], str) else (d[key],)
-    if isinstance(d.get("torque_limit"), list):
-        d["torque_limit"] = tuple(d["torque_limit"])
-    if isinstance(d.get("path"), list):
-        d["path"] = tuple(tuple(p) if isinstance(p, (list, tuple)) else p for p in d["path"])
-    for key in _FLOAT_KEYS:
-        if isinstance(d.get(key), int) and not isinstance(d.get(key), bool):
-            d[key] = float(d[key])
-    if isinstance(d.get("final_tolerance"), int) and not isinstance(d.get("final_tolerance"), bool):
-        d["final_tolerance"] = float(d["final_tolerance"])
-    if isinstance(d.get("mutation"), int) and not isinstance(d.get("mutation"), bool):
-        d["mutation"] = float(d["mutation"])
-    return Scenario(**d, base_dir=base_dir)
 
 
 def load_scenario(name_or_path: str | Path, **overrides: Any) -> Scenario:
@@ -353,18 +532,19 @@ def load_scenario(name_or_path: str | Path, **overrides: Any) -> Scenario:
         data = tomllib.loads(raw)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario {text!r} is not valid TOML: {exc}") from exc
-    ga = data.pop("ga", {})
-    unknown_ga = sorted(set(ga) - set(_GA_KEYS))
+    if not isinstance(data.get("ga", {}), Mapping):
+        raise ScenarioError(f"ga in {text!r} must be a [ga] table")
+    unknown_ga = sorted(set(data.get("ga", {})) - set(GA_KEYS))
     if unknown_ga:
-        raise ScenarioError(f"unknown [ga] keys {unknown_ga}; allowed: {list(_GA_KEYS)}")
-    data.update(ga)
+        raise ScenarioError(f"unknown [ga] keys {unknown_ga}; allowed: {list(GA_KEYS)}")
     data.setdefault("name", name)
-    fields = {f.name for f in dataclasses.fields(Scenario)} - {"base_dir"}
-    unknown = sorted(set(data) - fields)
+    unknown = sorted(set(data) - _FIELDS - {"ga"} - set(GA_KEYS))  # GA keys at the top level: accepted
     if unknown:
-        raise ScenarioError(f"unknown scenario keys {unknown} in {text!r}; allowed: {sorted(fields)}")
+        raise ScenarioError(f"unknown scenario keys {unknown} in {text!r}; allowed: {sorted(_FIELDS | {'ga'})}")
     for key in ("robot", "x0", "goal", "weights"):
         if key not in data:
             raise ScenarioError(f"scenario {text!r} is missing {key!r}")
-    scenario = _build(data, base_dir)
-    return scenario.replace(**overrides) if overrides else scenario
+    config = ScenarioConfig.from_dict(data, base_dir)
+    if overrides:
+        config = config.replace(**overrides)
+    return Scenario.from_config(config)

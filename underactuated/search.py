@@ -19,7 +19,6 @@ import pickle
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,10 +30,16 @@ from pymoo.operators.crossover.ux import UniformCrossover
 from pymoo.operators.sampling.rnd import IntegerRandomSampling
 from pymoo.operators.selection.tournament import TournamentSelection
 
-from .exceptions import UnderactuatedError
-from .objectives import INFEASIBLE, Evaluation
+from .engines import Engine
+from .exceptions import EngineMismatch, UnderactuatedError
+from .objectives import Evaluation, ObjectiveSettings, evaluate
+from .results import Generation, Result
 from .scenario import Scenario
 from .simulate import Trajectory
+
+#: Largest difference allowed between the search engine's and the reference engine's metrics of
+#: the best sequence (relative above 1, absolute below: |a − b| / max(|a|, |b|, 1)).
+CROSS_CHECK_TOLERANCE = 1e-9
 
 CHECKPOINT = "checkpoint.pkl"
 
@@ -59,81 +64,27 @@ class CategoricalMutation(Mutation):
 class SwitchingProblem(Problem):
     """pymoo problem: K integer genes in 0..C−1, objective F, inequality constraints G ≤ 0."""
 
-    def __init__(self, scenario: Scenario):
-        self.scenario = scenario
+    def __init__(self, scenario: Scenario, engine: Engine):
+        self.scenario, self.engine = scenario, engine
         self.rollouts = 0
         self.diverged = 0
-        self.last: Evaluation | None = None
-        n_constr = (
-            1
-            + bool(scenario.obstacles and scenario.constraint == "feasibility")
-            + bool(scenario.path is not None and scenario.constraint == "feasibility")
-            + (scenario.final_tolerance is not None)
-        )
         super().__init__(
-            n_var=scenario.segments, n_obj=1, n_ieq_constr=n_constr, xl=0, xu=scenario.n_psc - 1, vtype=int
+            n_var=scenario.segments, n_obj=1, n_ieq_constr=scenario.objective.n_constraints, xl=0,
+            xu=scenario.n_psc - 1, vtype=int
         )
 
     def _evaluate(self, X, out, *args, **kwargs):
-        ev = self.scenario.score(np.asarray(X).round().astype(np.intp))
+        ev = self.scenario.score(np.asarray(X).round().astype(np.intp), self.engine)
         self.rollouts += len(X)
         self.diverged += int(ev.diverged.sum())
-        self.last = ev
         out["F"] = ev.objective[:, None]
         out["G"] = ev.G
 
     def __getstate__(self) -> dict[str, Any]:  # checkpoints hold the GA, not the arm
         state = self.__dict__.copy()
         state["scenario"] = None
-        state["last"] = None
+        state["engine"] = None
         return state
-
-
-@dataclass(frozen=True)
-class Generation:
-    """One line of the GA history."""
-
-    generation: int
-    evaluations: int
-    best_fitness: float
-    best_objective: float
-    best_violation: float
-    feasible_fraction: float
-    mean_objective_feasible: float | None
-
-
-@dataclass(frozen=True, eq=False)
-class Result:
-    """The outcome of ``optimize``.
-
-    Attributes:
-        scenario: the scenario that was solved.
-        seed: the GA seed.
-        genes: best switching sequence ``(K,)``.
-        fitness: its scalar fitness (``Scenario.evaluate``).
-        metrics: the dict written to ``result.json["metrics"]``.
-        trajectory: its full trajectory.
-        history: the GA history, one entry per generation.
-    """
-
-    scenario: Scenario
-    seed: int
-    genes: np.ndarray
-    fitness: float
-    metrics: dict[str, Any]
-    trajectory: Trajectory
-    history: tuple[Generation, ...]
-
-    def save(self, out: str | Path, force: bool = False, figures: bool = True) -> Path:
-        from .results import save_result
-
-        return save_result(self, out, force=force, figures=figures)
-
-    @staticmethod
-    def load(out: str | Path) -> Result:
-        from .results import load_result
-
-        return load_result(out)
 
 
 def _compare(pop, P, random_state=None, **kwargs):
@@ -142,12 +93,13 @@ def _compare(pop, P, random_state=None, **kwargs):
 
 
 def _algorithm(scenario: Scenario) -> GA:
+    ga = scenario.config.ga
     return GA(
-        pop_size=scenario.population,
+        pop_size=ga.population,
         sampling=IntegerRandomSampling(),
         selection=TournamentSelection(func_comp=_compare),
-        crossover=UniformCrossover(prob=scenario.crossover),
-        mutation=CategoricalMutation(scenario.n_psc, scenario.mutation or 1.0 / scenario.segments),
+        crossover=UniformCrossover(prob=ga.crossover),
+        mutation=CategoricalMutation(scenario.n_psc, ga.mutation_rate(scenario.segments)),
         eliminate_duplicates=True,
     )
 
@@ -161,7 +113,7 @@ def _history_line(algorithm: GA, generation: int) -> Generation:
     return Generation(
         generation=generation,
         evaluations=int(algorithm.evaluator.n_eval),
-        best_fitness=float(best.F[0] if best.CV[0] <= 0 else INFEASIBLE * (1 + best.CV[0])),
+        best_fitness=float(best.F[0] if best.CV[0] <= 0 else ObjectiveSettings.infeasible_fitness(best.CV[0])),
         best_objective=float(best.F[0]),
         best_violation=float(best.CV[0]),
         feasible_fraction=float(feas.mean()),
@@ -191,6 +143,13 @@ class _Progress:
             sys.stderr.write("\n")
 
 
+def check_seed(seed: Any) -> int:
+    """A GA seed: an integer >= 0 (the error names the bad value)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise UnderactuatedError(f"seed = {seed!r}: must be an integer >= 0")
+    return int(seed)
+
+
 def optimize(
     scenario: Scenario,
     seed: int | None = None,
@@ -199,31 +158,39 @@ def optimize(
     checkpoint_dir: str | Path | None = None,
     resume: bool = False,
     progress: bool | None = None,
+    engine: Engine | None = None,
 ) -> Result:
     """Find the best switching sequence of ``scenario`` with pymoo's GA.
 
+    The best sequence is then re-scored by the reference engine (pooled Pinocchio): every
+    saved metric and the saved trajectory come from it (``metrics["metrics_engine"]``), and
+    ``metrics["cross_check"]`` holds the search engine's own scores and the largest difference
+    of each metric between the two.
+
     Args:
         scenario: the task (``load_scenario``).
-        seed: GA seed (default: the scenario's).
+        seed: GA seed, an integer >= 0 (default: the scenario's).
         callback: called with each ``Generation`` line after it is done; raising stops the run
             (the last checkpoint stays on disk).
         checkpoint_dir: where ``checkpoint.pkl`` is written every ``checkpoint_every``
             generations (None: no checkpoints).
         resume: continue from ``checkpoint_dir/checkpoint.pkl``.
         progress: show a progress bar on stderr (default: when stderr is a terminal).
+        engine: score with this engine (built from ``scenario.task``) instead of the
+            scenario's own.
+
+    Raises:
+        EngineMismatch: the search engine and the reference disagree on the best sequence by
+            more than ``CROSS_CHECK_TOLERANCE`` (its ``result`` attribute holds the run).
     """
-    seed = scenario.seed if seed is None else int(seed)
-    if seed < 0:
-        raise UnderactuatedError(f"seed = {seed}: must be an integer >= 0")
+    seed = check_seed(scenario.seed if seed is None else seed)
     ckpt = Path(checkpoint_dir) / CHECKPOINT if checkpoint_dir is not None else None
     setup_start = time.perf_counter()
-    if scenario.backend_used == "compiled":  # compile (or load from numba's cache) before the clock
-        from .fast import warmup
-
-        warmup()
+    engine = scenario.engine_for(engine)
+    engine.warmup()  # compile (or load from numba's cache) before the clock
     setup = time.perf_counter() - setup_start
     start = time.perf_counter()
-    problem = SwitchingProblem(scenario)
+    problem = SwitchingProblem(scenario, engine)
     history: list[Generation] = []
     elapsed_before = 0.0
     if resume:
@@ -245,7 +212,7 @@ def optimize(
                 f"checkpoint {ckpt} is corrupt ({type(exc).__name__}: {exc}); delete it to start afresh"
             ) from exc
         restored = algorithm.problem
-        restored.scenario = scenario
+        restored.scenario, restored.engine = scenario, engine
         problem = restored
     else:
         algorithm = _algorithm(scenario)
@@ -279,18 +246,85 @@ def optimize(
         bar.close()
     best = algorithm.opt[0]
     genes = np.asarray(best.X).round().astype(np.intp)
-    ev = scenario.score(genes[None, :])
-    trajectory = scenario.trajectory(genes)
+    searched = scenario.score(genes[None, :], engine)
     wall = elapsed_before + time.perf_counter() - start
+    reference = scenario.runtime.reference
+    raw, trajectory = reference.score_with_trajectory(genes)
+    ev = evaluate(raw, scenario.objective)
     metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged)
     metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
-    return Result(scenario, seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(history))
+    metrics["metrics_engine"] = reference.name
+    if engine is not scenario.engine:
+        metrics["backend"], metrics["backend_reason"] = engine.name, "engine passed to optimize"
+    check = cross_check(searched, ev, engine.name, reference.name, scenario.objective)
+    metrics["cross_check"] = check
+    result = Result(scenario, seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(history))
+    if not check["agree"]:
+        raise EngineMismatch(
+            f"the {engine.name} engine and the {reference.name} reference disagree on the best sequence: "
+            f"{check['worst']} differs by {check['max_rel_diff']:.3g} (allowed {CROSS_CHECK_TOLERANCE:g})",
+            result,
+        )
+    return result
+
+
+#: The scores compared by the cross-check: (metrics name, Evaluation attribute or RawScores field).
+_CHECKED = (("E", "E"), ("terminal_cost", "terminal"), ("objective", "objective"), ("fitness", "fitness"),
+            ("min_clearance", "clearance"), ("max_path_deviation", "deviation"), ("final_error", "final_error"),
+            ("final_q", "final_q"), ("final_qd", "final_v"))
+
+
+def _value(ev: Evaluation, attr: str) -> np.ndarray:
+    return np.asarray(getattr(ev.raw, attr) if hasattr(ev.raw, attr) else getattr(ev, attr))[0]
+
+
+def cross_check(searched: Evaluation, reference: Evaluation, engine: str, reference_name: str,
+                settings: ObjectiveSettings) -> dict[str, Any]:
+    """Compare one sequence's scores from the search engine and the reference.
+
+    Returns the ``cross_check`` object of ``result.json``: ``engine``, ``reference``,
+    ``tolerance``, ``search_scores`` (the search engine's values), ``rel_diff`` per metric
+    (|a − b| / max(|a|, |b|, 1), the largest over a metric's entries; inf where the rollout
+    flags or stop steps differ; clearance and deviation only when the task has obstacles or a
+    path), ``max_rel_diff`` and ``worst`` (its metric), and ``agree``: within tolerance, or the
+    rollout failed (diverged or singular) in both engines, whose numbers after a blow-up no two
+    floating-point engines reproduce (``checked`` is then False).
+    """
+    search_scores: dict[str, Any] = {}
+    diffs: dict[str, float] = {}
+    absent = {"min_clearance": not settings.has_obstacles, "max_path_deviation": not settings.has_path}
+    for name, attr in _CHECKED:
+        if absent.get(name):  # not part of the task: null in the metrics too
+            search_scores[name] = None
+            continue
+        a, b = _value(searched, attr), _value(reference, attr)
+        search_scores[name] = a.tolist()
+        scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), 1.0)
+        diffs[name] = float(np.max(np.abs(a - b) / scale))
+    for name in ("stop", "diverged", "singular", "singular_events"):
+        a, b = getattr(searched.raw, name)[0], getattr(reference.raw, name)[0]
+        search_scores[name] = a.item()
+        diffs[name] = 0.0 if a == b else float("inf")
+    worst = max(diffs, key=lambda k: diffs[k])
+    both_failed = bool(searched.raw.failed[0] and reference.raw.failed[0])
+    return {
+        "engine": engine,
+        "reference": reference_name,
+        "tolerance": CROSS_CHECK_TOLERANCE,
+        "checked": not both_failed,
+        "agree": both_failed or diffs[worst] <= CROSS_CHECK_TOLERANCE,
+        "max_rel_diff": diffs[worst],
+        "worst": worst,
+        "rel_diff": diffs,
+        "search_scores": search_scores,
+    }
 
 
 def result_metrics(
     scenario: Scenario, genes: np.ndarray, ev: Evaluation, tr: Trajectory, wall: float, rollouts: int, diverged: int
 ) -> dict[str, Any]:
-    """The ``metrics`` object of ``result.json`` for the best sequence."""
+    """The ``metrics`` object of ``result.json`` for the best sequence: its scores ``ev`` and
+    its trajectory ``tr``, both from one engine."""
     n = scenario.arm.n
     qd = np.asarray(scenario.goal[:n])
     clearance = float(ev.clearance[0]) if scenario.obstacles else None

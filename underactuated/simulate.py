@@ -113,8 +113,8 @@ class BatchTrajectory:
         )
 
 
-# ---------------------------------------------------------------------------------- engines
-class _SerialEngine:
+# ---------------------------------------------------------------------------------- dynamics providers
+class SerialDynamics:
     """Per-state Pinocchio: M by CRBA, h by RNEA, τ = M q̈ + h, q̈ by ABA."""
 
     def __init__(self, arm: Arm):
@@ -131,7 +131,7 @@ class _SerialEngine:
         return self.arm.forward_dynamics(q, v, tau)
 
 
-class _PoolEngine:
+class PooledDynamics:
     """Population-batched Pinocchio through ``ModelPool`` (arrays are (n, B) inside)."""
 
     def __init__(self, arm: Arm, threads: int | None = None):
@@ -220,8 +220,8 @@ def check_inputs(
 
 
 # ---------------------------------------------------------------------------------- rollout
-def _rollout(
-    engine,
+def rollout(
+    dynamics: SerialDynamics | PooledDynamics,
     family: PSCFamily,
     genes: np.ndarray,
     x0: np.ndarray,
@@ -230,6 +230,9 @@ def _rollout(
     dt: float,
     kinematics: bool,
 ) -> BatchTrajectory:
+    """Integrate validated inputs (``check_inputs``): genes ``(B, K)``, x0 ``(B, 2n)``, x_goal
+    ``(2n,)``, N steps of ``dt`` s, with M, h, τ and q̈ from ``dynamics``; tip positions too if
+    ``kinematics``."""
     arm = family.arm
     n, P = arm.n, list(arm.passive)
     B, K = genes.shape
@@ -250,14 +253,14 @@ def _rollout(
     stop_on_singular = family.singular_policy == "infeasible"
 
     def stage(rows, qs, vs, gene):
-        M_P, h, M = engine.dynamics(qs, vs)
+        M_P, h, M = dynamics.dynamics(qs, vs)
         qdd, sing = family.accelerations(gene, qs, vs, M_P, h[:, P], q_goal)
-        t = engine.torque(qs, vs, qdd, h, None if M is None else M)
+        t = dynamics.torque(qs, vs, qdd, h, None if M is None else M)
         t[:, P] = 0.0
         t, sat = family.saturate(t)
         n_sing[rows] += sing
         n_sat[rows] += sat
-        return engine.forward(qs, vs, t), t, sing
+        return dynamics.forward(qs, vs, t), t, sing
 
     for i in range(N + 1):
         rows = np.flatnonzero(alive)
@@ -339,7 +342,7 @@ def simulate(
     g2, x0b, xg = check_inputs(arm, controllers, g[None, :], np.asarray(x0, dtype=float), x_goal, N)
     if x0b.shape[0] != 1:
         raise SimulationError("x0 must be one state (2n,) for simulate")
-    return _rollout(_SerialEngine(arm), controllers, g2, x0b, xg, N, float(dt), True)[0]
+    return rollout(SerialDynamics(arm), controllers, g2, x0b, xg, N, float(dt), True)[0]
 
 
 def simulate_batch(
@@ -370,4 +373,4 @@ def simulate_batch(
     """
     N = time_grid(T, dt)
     g, x0b, xg = check_inputs(arm, controllers, np.asarray(genes), x0, x_goal, N)
-    return _rollout(_PoolEngine(arm, threads), controllers, g, x0b, xg, N, float(dt), kinematics)
+    return rollout(PooledDynamics(arm, threads), controllers, g, x0b, xg, N, float(dt), kinematics)

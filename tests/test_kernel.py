@@ -1,12 +1,15 @@
-"""The compiled planar-chain kernel (``underactuated.fast``) against Pinocchio and coal.
+"""The compiled planar-chain kernel (``underactuated.kernel``) against Pinocchio and coal.
 
-Tolerances (measured, then set with a margin; see the module docs):
+Tolerances (measured, then set with a margin; see the package doc):
 - M(q), h(q, v): 1e-10 relative to max(1, |·|) (measured ~1e-16 for n = 2..10);
 - circle/sphere/capsule distances: 1e-9 m (measured ~5e-16 m, inside and outside);
-- box distances: ``fast.BOX_TOLERANCE`` = 1e-6 m (coal's GJK; measured ≤ 4e-7 m apart, ~1e-16 m
+- box distances: ``kernel.BOX_TOLERANCE`` = 1e-6 m (coal's GJK; measured ≤ 4e-7 m apart, ~1e-16 m
   overlapping);
-- whole rollouts (q, v, τ vs ``simulate``): 1e-9 (measured ~1e-14 for non-diverging sequences);
-- raw scores vs ``Scenario.score``: 1e-9 relative.
+- whole rollouts (q, v, τ vs ``simulate`` / ``simulate_batch``): 1e-9 (measured ~1e-14 for
+  non-diverging sequences).
+
+Scores against the Pinocchio engine on every built-in scenario are the conformance suite's
+(tests/test_engines.py).
 """
 
 from __future__ import annotations
@@ -14,18 +17,26 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from dataclasses import fields
 
 import numpy as np
 import pytest
 
-from underactuated import Arm, ArmSpec, partly_stable_controllers, robots
+from underactuated import Arm, ArmSpec, kernel, partly_stable_controllers, robots
 from underactuated.collision import Obstacle, Scene
-from underactuated.exceptions import UnderactuatedError
-from underactuated.scenario import builtin_names, load_scenario
-from underactuated.simulate import simulate
+from underactuated.exceptions import FastPathUnavailable, SimulationError, UnderactuatedError
+from underactuated.kernel import CompiledEngine
+from underactuated.kernel import engine as kernel_engine
+from underactuated.objectives import RawScores
+from underactuated.scenario import load_scenario
+from underactuated.simulate import simulate, simulate_batch
+from underactuated.task import Task
 
-fast = pytest.importorskip("underactuated.fast")
-pytest.importorskip("numba")
+
+def task_of(sc) -> Task:
+    """The ``Task`` of a loaded scenario, from its pieces."""
+    return Task(sc.arm, sc.controllers, sc.x0, sc.goal, sc.weights, sc.T, sc.dt,
+                sc.scene if sc.obstacles else None, sc.path_points)
 
 
 def random_arm(rng: np.random.Generator, n: int, plane: str) -> Arm:
@@ -65,10 +76,10 @@ def test_mass_matrix_and_bias_equal_pinocchio(plane):
     worst = 0.0
     for n in range(2, 11):
         arm = random_arm(rng, n, plane)
-        chain = fast.planar_chain(arm)
+        chain = kernel.planar_chain(arm)
         q = rng.uniform(-math.pi, math.pi, (20, n))
         v = rng.normal(0.0, 3.0, (20, n))
-        M, h = fast.chain_dynamics(chain, q, v)
+        M, h = kernel.chain_dynamics(chain, q, v)
         for ours, ref in ((M, arm.mass_matrix(q)), (h, arm.bias(q, v))):
             err = np.abs(ours - ref).max() / max(1.0, np.abs(ref).max())
             worst = max(worst, err)
@@ -78,46 +89,66 @@ def test_mass_matrix_and_bias_equal_pinocchio(plane):
 
 def test_chain_parameters_come_from_the_model():
     arm = Arm.from_urdf(twisted_arm_urdf())
-    chain = fast.planar_chain(arm)
+    chain = kernel.planar_chain(arm)
     assert chain.sign.tolist() == [1.0, -1.0, 1.0]
     assert chain.axial[1] == pytest.approx(0.02)
     rng = np.random.default_rng(3)
     q, v = rng.uniform(-3, 3, (10, 3)), rng.normal(0, 2, (10, 3))
-    M, h = fast.chain_dynamics(chain, q, v)
+    M, h = kernel.chain_dynamics(chain, q, v)
     np.testing.assert_allclose(M, arm.mass_matrix(q), atol=1e-13)
     np.testing.assert_allclose(h, arm.bias(q, v), atol=1e-13)
-    _, tip = fast.chain_geometry(chain, fast.geometry_params(arm, None), q)
+    _, tip = kernel.chain_geometry(chain, kernel.geometry_params(arm, None), q)
     np.testing.assert_allclose(tip, arm.tip_position(q), atol=1e-13)
+
+
+def test_engine_pieces_equal_pinocchio_and_coal(paper):
+    eng = CompiledEngine(task_of(paper))
+    rng = np.random.default_rng(14)
+    q, v = rng.uniform(-3, 3, (16, 3)), rng.normal(0, 2, (16, 3))
+    M, h = eng.dynamics(q, v)
+    np.testing.assert_allclose(M, paper.arm.mass_matrix(q), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(h, paper.arm.bias(q, v), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(eng.tip_position(q), paper.arm.tip_position(q), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(eng.clearance(q), paper.scene.distances(q).min(axis=(1, 2)), rtol=0, atol=1e-9)
 
 
 def test_spatial_arm_is_refused_with_a_reason():
     ur5 = Arm.from_example_robot_data("ur5", passive=[2])
-    ok, reason = fast.compiled_available(ur5, None)
+    ok, reason = kernel.compiled_available(ur5, None)
     assert not ok and "not parallel" in reason
-    with pytest.raises(fast.FastPathUnavailable, match="not parallel") as info:
-        fast.CompiledBackend(ur5, partly_stable_controllers(ur5), None, None, np.zeros(12),
-                             np.zeros(12), np.ones(12))
+    task = Task(ur5, partly_stable_controllers(ur5), np.zeros(12), np.zeros(12), np.ones(12))
+    with pytest.raises(FastPathUnavailable, match="not parallel") as info:
+        CompiledEngine(task)
     assert isinstance(info.value, UnderactuatedError) and info.value.reason
+    assert kernel.FastPathUnavailable is FastPathUnavailable
 
 
 def test_bad_kernel_is_refused(paper, monkeypatch):
     """The construction check compares with Pinocchio and refuses beyond 1e-10."""
-    real = fast.planar_chain
+    real = kernel.planar_chain
 
     def wrong(arm):
         c = real(arm)
-        return fast.ChainParams(c.sign, c.offset, c.mass * (1 + 1e-8), c.com, c.izz, c.gravity, c.damping,
-                                c.friction, c.tip_link, c.tip, c.axial)
+        return kernel.ChainParams(c.sign, c.offset, c.mass * (1 + 1e-8), c.com, c.izz, c.gravity, c.damping,
+                                  c.friction, c.tip_link, c.tip, c.axial)
 
-    monkeypatch.setattr(fast, "planar_chain", wrong)
-    with pytest.raises(fast.FastPathUnavailable, match="differs from Pinocchio"):
-        fast.CompiledBackend.from_scenario(paper)
+    monkeypatch.setattr(kernel_engine, "planar_chain", wrong)
+    with pytest.raises(FastPathUnavailable, match="differs from Pinocchio"):
+        CompiledEngine(task_of(paper))
+
+
+def test_a_path_off_the_plane_is_refused():
+    arm = robots.load("paper-3r")
+    task = Task(arm, partly_stable_controllers(arm), np.zeros(6), np.zeros(6), np.ones(6),
+                path_points=np.zeros((2, 3)))
+    with pytest.raises(FastPathUnavailable, match="plane points"):
+        CompiledEngine(task)
 
 
 # ------------------------------------------------------------------------------------ distances
 def _compare(arm, obstacles, q):
     scene = Scene.build(arm, obstacles)
-    ours, _ = fast.chain_geometry(fast.planar_chain(arm), fast.geometry_params(arm, scene), q)
+    ours, _ = kernel.chain_geometry(kernel.planar_chain(arm), kernel.geometry_params(arm, scene), q)
     ref = scene.distances(q).min(axis=(1, 2))
     return ours, ref
 
@@ -158,7 +189,7 @@ def test_other_obstacles_equal_coal(shape):
         else:
             size = tuple(rng.uniform(0.05, 0.4, 2 if len(obstacles) % 2 else 3))
             obstacles.append(Obstacle("box", c, size=size, angle=float(rng.uniform(-3, 3))))
-    tol = fast.BOX_TOLERANCE if shape == "box" else 1e-9
+    tol = kernel.BOX_TOLERANCE if shape == "box" else 1e-9
     signs = set()
     for ob in obstacles:  # one at a time: every obstacle is both hit and missed
         ours, ref = _compare(arm, [ob], q)
@@ -174,122 +205,134 @@ def test_non_capsule_links_are_refused():
     text = arm.urdf.replace('<sphere radius="0.01"/>', '<box size="0.02 0.02 0.02"/>', 1)
     boxy = Arm.from_urdf(text)
     scene = Scene.build(boxy, [Obstacle("circle", (0.5, 0.5), radius=0.06)])
-    ok, reason = fast.compiled_available(boxy, scene)
+    ok, reason = kernel.compiled_available(boxy, scene)
     assert not ok and "capsule" in reason
-    assert fast.compiled_available(boxy, Scene.build(boxy, []))[0]  # no obstacles: fine
+    assert kernel.compiled_available(boxy, Scene.build(boxy, []))[0]  # no obstacles: fine
+    task = Task(boxy, partly_stable_controllers(boxy), np.zeros(6), np.zeros(6), np.ones(6), scene=scene)
+    with pytest.raises(FastPathUnavailable, match="capsule"):
+        CompiledEngine(task)
 
 
 # ------------------------------------------------------------------------------------ rollouts
 def test_trajectory_equals_simulate(paper):
-    be = fast.CompiledBackend.from_scenario(paper.replace(T=3.0))
+    sc = paper.replace(T=3.0)
+    eng = CompiledEngine(task_of(sc))
     rng = np.random.default_rng(8)
-    genes = rng.integers(0, paper.n_psc, (60, paper.segments))
-    raw = be.score_raw(genes)
-    picked = [*genes[raw["stop"] == be.N][:3], genes[raw["singular"]][0], np.zeros(paper.segments, dtype=int)]
+    genes = rng.integers(0, sc.n_psc, (60, sc.segments))
+    raw = eng.score(genes)
+    picked = [*genes[raw.stop == eng.N][:3], genes[raw.singular][0], np.zeros(sc.segments, dtype=int)]
     worst = 0.0
     for g in picked:
-        ours = be.trajectory(g)
-        ref = simulate(paper.arm, paper.controllers, g, paper.x0, paper.goal, 3.0, paper.dt)
+        ours = eng.trajectory(g)
+        ref = simulate(sc.arm, sc.controllers, g, sc.x0, sc.goal, 3.0, sc.dt)
         for key in ("q", "v", "tau"):
             a, b = getattr(ours, key), getattr(ref, key)
             err = np.abs(a - b).max() / max(1.0, np.abs(b).max())
             worst = max(worst, err)
             assert err <= 1e-9, (key, err)
         np.testing.assert_array_equal(ours.active, ref.active)
-        np.testing.assert_allclose(ours.tip, paper.arm.tip_position(ref.q), atol=1e-12)
+        np.testing.assert_allclose(ours.tip, sc.arm.tip_position(ref.q), atol=1e-12)
         assert (ours.stop, ours.singular, ours.diverged, ours.singular_events, ours.saturated_events) == (
             ref.stop, ref.singular, ref.diverged, ref.singular_events, ref.saturated_events)
     assert worst < 1e-12
 
 
 def test_full_paper_rollout_equals_simulate(paper):
-    be = fast.CompiledBackend.from_scenario(paper)
+    eng = CompiledEngine(task_of(paper))
     rng = np.random.default_rng(9)
     genes = rng.integers(0, paper.n_psc, (40, paper.segments))
-    g = genes[be.score_raw(genes)["stop"] == be.N][0]
-    ours = be.trajectory(g)
+    g = genes[eng.score(genes).stop == eng.N][0]
+    ours = eng.trajectory(g)
     ref = simulate(paper.arm, paper.controllers, g, paper.x0, paper.goal, paper.T, paper.dt)
     for key in ("q", "v", "tau"):
         np.testing.assert_allclose(getattr(ours, key), getattr(ref, key), rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("name", builtin_names())
-def test_score_raw_equals_scenario_score(name):
-    sc = load_scenario(name, T=2.0, backend="pinocchio")  # the reference: simulate_batch + coal
-    be = fast.CompiledBackend.from_scenario(sc)
-    rng = np.random.default_rng(10)
-    genes = rng.integers(0, sc.n_psc, (12, sc.segments))
-    genes[0] = 0
-    ev = sc.score(genes)
-    assert sc.backend_used == "pinocchio" if hasattr(sc, "backend_used") else True
-    raw = be.score_raw(genes)
-    for key in ("E", "terminal", "clearance", "deviation", "final_error"):
-        ref = getattr(ev, key)
-        if key == "clearance" and not sc.obstacles:
-            assert np.all(np.isinf(raw[key])) and np.all(np.isinf(ref))
-            continue
-        np.testing.assert_allclose(raw[key], ref, rtol=1e-9, atol=1e-12, err_msg=key)
-    np.testing.assert_array_equal(raw["diverged"], ev.diverged)
-    np.testing.assert_array_equal(raw["failed"], ev.failed)
-    bt = sc.rollouts(genes)
-    np.testing.assert_array_equal(raw["singular"], bt.singular)
-    np.testing.assert_array_equal(raw["stop"], bt.stop)
-    np.testing.assert_array_equal(raw["singular_events"], bt.singular_events)
-    np.testing.assert_allclose(raw["final_q"], bt.q[:, -1], rtol=0, atol=1e-9)
-
-
 @pytest.mark.parametrize("setting", ["collocated", "torque_limit"])
-def test_policy_and_torque_limits_match(paper, setting):
+def test_policy_and_torque_limits_match_simulate_batch(paper, setting):
     if setting == "collocated":
         sc = paper.replace(T=4.0, singular_policy="collocated")
     else:
         sc = paper.replace(T=2.0, torque_limit=(0.05, 0.05, 0.0))
-    be = fast.CompiledBackend.from_scenario(sc)
+    eng = CompiledEngine(task_of(sc))
     rng = np.random.default_rng(11)
     genes = rng.integers(0, sc.n_psc, (400, sc.segments))
     if setting == "collocated":  # rows that meet singular steps and go on to T
-        raw = be.score_raw(genes)
-        genes = genes[(raw["singular_events"] > 0) & (raw["stop"] == be.N)][:6]
+        raw = eng.score(genes)
+        genes = genes[(raw.singular_events > 0) & (raw.stop == eng.N)][:6]
         assert len(genes) >= 2
     else:
         genes = genes[:6]
-    raw = be.score_raw(genes)
-    bt = sc.rollouts(genes)
-    assert raw["saturated_events" if setting == "torque_limit" else "singular_events"].min() > 0
-    assert not raw["singular"].any() if setting == "collocated" else True
+    raw = eng.score(genes)
+    bt = simulate_batch(sc.arm, sc.controllers, genes, sc.x0, sc.goal, sc.T, sc.dt)
+    assert (raw.saturated_events if setting == "torque_limit" else raw.singular_events).min() > 0
+    assert not raw.singular.any() if setting == "collocated" else True
     for key in ("singular_events", "saturated_events", "stop", "diverged", "singular"):
-        np.testing.assert_array_equal(raw[key], getattr(bt, key), err_msg=key)
-    ok = ~raw["diverged"]  # near a blow-up the two engines' rounding is amplified
+        np.testing.assert_array_equal(getattr(raw, key), getattr(bt, key), err_msg=key)
+    ok = ~raw.diverged  # near a blow-up the two engines' rounding is amplified
     assert ok.sum() >= 2
-    np.testing.assert_allclose(raw["final_q"][ok], bt.q[ok, -1], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(raw.final_q[ok], bt.q[ok, -1], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("name", ["4r-2passive", "5r", "acrobot", "pendubot"])
 def test_other_shipped_arms_match_simulate_batch(name):
     """Two passive joints (Jacobi singular test, 2x2 solves), five links, vertical planes."""
-    from underactuated.simulate import simulate_batch
-
     arm = robots.load(name)
     family = partly_stable_controllers(arm)
     n = arm.n
     x0, goal = np.zeros(2 * n), np.concatenate([np.full(n, 0.5), np.zeros(n)])
-    be = fast.CompiledBackend(arm, family, None, None, x0, goal, np.ones(2 * n), T=2.0, dt=0.01)
+    eng = CompiledEngine(Task(arm, family, x0, goal, np.ones(2 * n), T=2.0, dt=0.01))
     genes = np.random.default_rng(13).integers(0, len(family), (12, 10))
-    raw = be.score_raw(genes)
+    raw = eng.score(genes)
     bt = simulate_batch(arm, family, genes, x0, goal, 2.0, 0.01)
     for key in ("stop", "diverged", "singular", "singular_events"):
-        np.testing.assert_array_equal(raw[key], getattr(bt, key), err_msg=key)
-    ok = ~raw["diverged"]
-    np.testing.assert_allclose(raw["final_q"][ok], bt.q[ok, -1], rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(getattr(raw, key), getattr(bt, key), err_msg=key)
+    ok = ~raw.diverged
+    np.testing.assert_allclose(raw.final_q[ok], bt.q[ok, -1], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(raw.clearance, np.inf)  # no obstacles
+    np.testing.assert_array_equal(raw.deviation, 0.0)  # no path
     if name == "4r-2passive":
-        assert raw["singular"].any()
+        assert raw.singular.any()
+
+
+# ------------------------------------------------------------------------------------ the contract
+def test_score_returns_raw_scores_and_checks_genes(paper):
+    eng = CompiledEngine(task_of(paper.replace(T=1.0)))
+    assert eng.name == "compiled"
+    raw = eng.score(np.zeros((2, paper.segments), dtype=int))
+    assert isinstance(raw, RawScores) and len(raw) == 2
+    assert raw.final_q.shape == raw.final_v.shape == (2, 3)
+    assert raw.stop.dtype == raw.singular_events.dtype == np.int64 and raw.failed.dtype == bool
+    assert len(eng.score(np.zeros(paper.segments, dtype=int))) == 1  # one sequence (K,)
+    with pytest.raises(SimulationError, match="not a PSC index"):
+        eng.score(np.full((2, paper.segments), 7))
+    with pytest.raises(SimulationError):
+        eng.score(np.zeros((2, 2, 2), dtype=int))
+    with pytest.raises(SimulationError):
+        eng.trajectory(np.zeros((2, paper.segments), dtype=int))
+    assert eng.score(np.zeros((0, paper.segments), dtype=int)).E.shape == (0,)
+
+
+def test_warmup_leaves_caches_and_stats_alone(paper):
+    sc = paper.replace(T=1.0, segments=10)
+    eng = CompiledEngine(task_of(sc))
+    genes = np.random.default_rng(15).integers(0, sc.n_psc, (20, sc.segments))
+    first = eng.score(genes)
+    before = dict(eng.stats)
+    assert eng.warmup() >= 0.0
+    assert eng.stats == before
+    again = eng.score(genes)  # every row still comes from the cache
+    assert eng.stats["cached"] - before["cached"] == len({r.tobytes() for r in genes})
+    for f in fields(RawScores):
+        np.testing.assert_array_equal(getattr(first, f.name), getattr(again, f.name))
 
 
 # ------------------------------------------------------------------------------------ reuse
 def test_reuse_is_bit_identical(paper):
     sc = paper.replace(T=2.0, segments=10)
-    with_reuse = fast.CompiledBackend.from_scenario(sc, reuse=True, cache_records=64, cache_results=50)
-    without = fast.CompiledBackend.from_scenario(sc, reuse=False)
+    task = task_of(sc)
+    with_reuse = CompiledEngine(task, reuse=True, cache_records=64, cache_results=50)
+    without = CompiledEngine(task, reuse=False)
     rng = np.random.default_rng(12)
     parents = rng.integers(0, sc.n_psc, (30, sc.segments))
     for _ in range(6):  # overlapping populations: duplicates, old sequences, shared prefixes
@@ -298,56 +341,36 @@ def test_reuse_is_bit_identical(paper):
         for c, k in zip(children, cut):
             c[k:] = rng.integers(0, sc.n_psc, sc.segments - k)
         pop = np.concatenate([children, parents[:5], children[:3]])
-        a, b = with_reuse.score_raw(pop), without.score_raw(pop)
-        assert a.keys() == b.keys()
-        for key in a:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        a, b = with_reuse.score(pop), without.score(pop)
+        for f in fields(RawScores):
+            np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
         parents = children
     st = with_reuse.stats
     assert st["cached"] > 0 and st["resumed"] > 0 and st["steps_saved"] > 0
     assert st["unique"] < st["rows"]
-
-
-def test_ga_result_is_the_same_with_and_without_reuse(paper):
-    from underactuated import bench
-    from underactuated.search import optimize
-
-    results = []
-    for reuse in (True, False):
-        sc = paper.replace(T=2.0, generations=8, population=30)
-        object.__setattr__(sc, "score", bench.compiled_score(sc, reuse=reuse))
-        results.append(optimize(sc, seed=1, progress=False))
-    a, b = results
-    np.testing.assert_array_equal(a.genes, b.genes)
-    assert a.fitness == b.fitness
-    assert [h.best_fitness for h in a.history] == [h.best_fitness for h in b.history]
-
-
-def test_score_raw_checks_genes(paper):
-    be = fast.CompiledBackend.from_scenario(paper.replace(T=1.0))
-    with pytest.raises(UnderactuatedError, match="not a PSC index"):
-        be.score_raw(np.full((2, paper.segments), 7))
-    with pytest.raises(UnderactuatedError):
-        be.score_raw(np.zeros((2, 2, 2), dtype=int))
-    assert be.score_raw(np.zeros((0, paper.segments), dtype=int))["E"].shape == (0,)
+    with_reuse.clear_cache()
+    a = with_reuse.score(parents)
+    assert with_reuse.stats["cached"] == st["cached"]  # nothing left to serve
+    np.testing.assert_array_equal(a.E, without.score(parents).E)
 
 
 # ------------------------------------------------------------------------------------ numba cache
-def test_numba_cache_is_used():
-    code = ("from underactuated import fast; fast.warmup(); "
-            "print(sum(len(d.stats.cache_hits) for d in (fast._score_batch, fast._trajectory, fast._probe)), "
-            "sum(len(d.stats.cache_misses) for d in (fast._score_batch, fast._trajectory, fast._probe)))")
+def test_numba_cache_is_used_across_processes():
+    code = (
+        "import numpy as np\n"
+        "from underactuated import partly_stable_controllers, robots\n"
+        "from underactuated.collision import Obstacle, Scene\n"
+        "from underactuated.kernel import CompiledEngine, rollout\n"
+        "from underactuated.task import Task\n"
+        "arm = robots.load('paper-3r')\n"
+        "scene = Scene.build(arm, [Obstacle('circle', (0.5, 0.5), radius=0.06)])\n"
+        "task = Task(arm, partly_stable_controllers(arm), np.zeros(6), np.r_[1.0, 1, 1, 0, 0, 0], np.ones(6),\n"
+        "            0.1, 0.01, scene, np.array([[0.3, 0.0], [0.0, 0.3]]))\n"
+        "CompiledEngine(task).warmup()\n"
+        "ds = (rollout.score_batch, rollout.record_trajectory, rollout.probe)\n"
+        "print(sum(len(d.stats.cache_hits) for d in ds), sum(len(d.stats.cache_misses) for d in ds))\n"
+    )
     for _ in range(2):  # the first run may compile and write the cache; the second must load it
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=True)
     hits, misses = (int(x) for x in out.stdout.split())
     assert hits == 3 and misses == 0, out.stdout + out.stderr
-
-
-def test_bench_smoke():
-    from underactuated import bench
-
-    d = bench.run(quick=True)
-    assert set(d["rollouts_per_s"]) == {"naive", "pinocchio", "compiled"}
-    assert d["speedup_vs_naive"] > 1 and set(d["scaling"]) == {3, 6, 12}
-    assert "rollouts/s" in bench.format_report(d)
-    assert bench.to_json(d).startswith("{")

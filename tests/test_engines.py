@@ -1,0 +1,171 @@
+"""Conformance suite: the same tests run against every engine.
+
+Each engine is compared with an independent Pinocchio path: the pooled reference
+(``"pinocchio"``, ModelPool batches) is checked against the serial one (per-state CRBA, RNEA,
+ABA), and every other engine against the pooled reference. Cases: the three built-in scenarios,
+the shipped arms (two passive joints, five links, vertical planes), a random vertical arm with
+friction, damping, box and capsule obstacles and a polyline path, the collocated singular
+policy and torque limits. A new engine joins by adding one entry to ``ENGINES``.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+from underactuated import (
+    Arm,
+    ArmSpec,
+    Obstacle,
+    PinocchioEngine,
+    Task,
+    load_scenario,
+    partly_stable_controllers,
+    robots,
+)
+from underactuated.collision import Scene
+from underactuated.exceptions import SimulationError
+from underactuated.kernel import CompiledEngine
+from underactuated.objectives import RawScores
+
+#: name -> factory(task). The reference of "pinocchio" is "pinocchio-serial"; of the others, "pinocchio".
+ENGINES = {
+    "pinocchio": lambda task: PinocchioEngine(task),
+    "pinocchio-serial": lambda task: PinocchioEngine(task, pooled=False),
+    "compiled": lambda task: CompiledEngine(task),
+}
+CASES = ("paper-4.1-free", "paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "5r", "acrobot", "pendubot",
+         "random-vertical", "collocated-policy", "torque-limit")
+T = 2.0
+K = 10
+ROWS = 8
+
+
+def _scenario_task(name: str, **overrides) -> Task:
+    return load_scenario(name, T=T, segments=K, **overrides).task
+
+
+def _arm_task(arm: Arm, obstacles=(), path=None) -> Task:
+    n = arm.n
+    family = partly_stable_controllers(arm)
+    x0 = np.zeros(2 * n)
+    goal = np.concatenate([np.full(n, 0.5), np.zeros(n)])
+    scene = Scene.build(arm, list(obstacles)) if obstacles else None
+    return Task(arm, family, x0, goal, np.ones(2 * n), T, 0.01, scene, path)
+
+
+def _random_vertical() -> Task:
+    rng = np.random.default_rng(5)
+    n = 4
+    lengths = rng.uniform(0.2, 0.4, n)
+    spec = ArmSpec(lengths=lengths.tolist(), masses=rng.uniform(0.2, 0.5, n).tolist(),
+                   coms=(lengths * rng.uniform(0.3, 0.7, n)).tolist(), passive=[1, 3],
+                   damping=rng.uniform(0.0, 0.02, n).tolist(), friction=rng.uniform(0.0, 0.01, n).tolist(),
+                   plane="vertical", name="random4")
+    arm = Arm.from_spec(spec)
+    obstacles = [Obstacle("box", (0.45, 0.35), size=(0.1, 0.2), angle=0.3),
+                 Obstacle("capsule", (-0.2, 0.6), radius=0.05, length=0.3, angle=-0.5)]
+    path = np.array([[1.2, 0.0], [0.8, 0.6], [0.3, 0.9]])
+    return _arm_task(arm, obstacles, path)
+
+
+@cache
+def task(case: str) -> Task:
+    if case.startswith("paper-"):
+        return _scenario_task(case)
+    if case == "collocated-policy":
+        return load_scenario("paper-4.1-obstacle", T=4.0, segments=K, singular_policy="collocated").task
+    if case == "torque-limit":
+        return _scenario_task("paper-4.1-obstacle", torque_limit=(0.05, 0.05, 0.0))
+    if case == "random-vertical":
+        return _random_vertical()
+    return _arm_task(robots.load(case))
+
+
+@cache
+def engine(name: str, case: str):
+    return ENGINES[name](task(case))
+
+
+def reference_of(name: str, case: str):
+    return engine("pinocchio-serial" if name == "pinocchio" else "pinocchio", case)
+
+
+@cache
+def genes(case: str) -> np.ndarray:
+    t = task(case)
+    g = np.random.default_rng(CASES.index(case)).integers(0, len(t.controllers), (ROWS, K))
+    g[0] = 0  # the collocated PSC alone: always defined
+    return g
+
+
+FLAGS = ("diverged", "singular", "stop", "singular_events", "saturated_events")
+
+
+@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("name", ENGINES)
+def test_raw_scores_match_the_reference(name, case):
+    raw, ref = engine(name, case).score(genes(case)), reference_of(name, case).score(genes(case))
+    assert isinstance(raw, RawScores) and len(raw) == ROWS
+    for key in FLAGS:
+        np.testing.assert_array_equal(getattr(raw, key), getattr(ref, key), err_msg=key)
+    ok = ~ref.failed  # after a blow-up the engines' rounding is amplified: only flags compare
+    assert ok[0]
+    t = task(case)
+    boxes = t.has_obstacles and any(o.shape == "box" for o in t.scene.obstacles)
+    np.testing.assert_allclose(raw.E[ok], ref.E[ok], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(raw.terminal[ok], ref.terminal[ok], rtol=1e-9, atol=1e-12)
+    if t.has_obstacles:
+        np.testing.assert_allclose(raw.clearance[ok], ref.clearance[ok], rtol=0, atol=1e-6 if boxes else 1e-9)
+    else:
+        assert np.all(np.isinf(raw.clearance)) and np.all(np.isinf(ref.clearance))
+    np.testing.assert_allclose(raw.deviation[ok], ref.deviation[ok], rtol=0, atol=1e-9)
+    if t.path_points is None:
+        assert np.all(raw.deviation == 0)
+    for key in ("final_error", "final_q", "final_v"):
+        np.testing.assert_allclose(getattr(raw, key)[ok], getattr(ref, key)[ok], rtol=0, atol=1e-9, err_msg=key)
+
+
+@pytest.mark.parametrize("case", ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical"])
+@pytest.mark.parametrize("name", ENGINES)
+def test_trajectory_matches_the_reference(name, case):
+    g = genes(case)
+    alive = g[reference_of(name, case).score(g).stop == task(case).N]
+    seq = alive[-1]  # a switching sequence that runs to T (row 0, the collocated one, always does)
+    ours, ref = engine(name, case).trajectory(seq), reference_of(name, case).trajectory(seq)
+    for key in ("q", "v", "tau", "tip"):
+        np.testing.assert_allclose(getattr(ours, key), getattr(ref, key), rtol=0, atol=1e-9, err_msg=key)
+    np.testing.assert_array_equal(ours.active, ref.active)
+    np.testing.assert_array_equal(ours.genes, seq)
+    assert (ours.stop, ours.diverged, ours.singular, ours.singular_events) == (
+        ref.stop, ref.diverged, ref.singular, ref.singular_events)
+    assert ours.t.shape == (task(case).N + 1,)
+
+
+@pytest.mark.parametrize("name", ENGINES)
+def test_a_row_scores_the_same_alone_and_in_a_population(name):
+    case = "paper-4.1-obstacle"
+    e, g = engine(name, case), genes(case)
+    whole = e.score(g)
+    for b in (0, 3, ROWS - 1):
+        alone = e.score(g[b:b + 1])
+        for key in ("E", "clearance", "final_q", "stop", "diverged"):
+            np.testing.assert_array_equal(getattr(alone, key)[0], getattr(whole, key)[b], err_msg=key)
+
+
+@pytest.mark.parametrize("name", ENGINES)
+def test_the_contract(name):
+    case = "paper-4.1-obstacle"
+    e = engine(name, case)
+    assert e.name == name and e.task is task(case)
+    assert isinstance(e.warmup(), float)
+    empty = e.score(np.zeros((0, K), dtype=int))
+    assert len(empty) == 0 and empty.final_q.shape == (0, 3)
+    with pytest.raises(SimulationError, match="allowed 0..2"):
+        e.score(np.full((2, K), 7))
+    with pytest.raises(SimulationError, match="genes must be"):
+        e.score(np.zeros((2, 2, 2), dtype=int))
+    with pytest.raises(SimulationError, match="integer PSC indices"):
+        e.score(np.full((1, K), 0.5))

@@ -1,0 +1,321 @@
+"""The kernel's parameters: the planar chain and the geometry read from an ``Arm`` and a ``Scene``,
+their packed tables and the named tuples the compiled functions take.
+
+Every table layout below is a compile-time constant of the kernel (numba freezes module globals
+into the machine code): the columns of the joint table, the rows of the scratch arrays, the
+result row and the segment-boundary record.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..collision import PRISM_DEPTH, Scene
+from ..controllers import PSCFamily
+from ..exceptions import FastPathUnavailable
+from ..model import Arm, joint_axis
+
+__all__ = [
+    "ChainParams",
+    "GeometryParams",
+    "KernelChain",
+    "KernelGrid",
+    "KernelScene",
+    "Recording",
+    "geometry_params",
+    "planar_chain",
+]
+
+# ---------------------------------------------------------------------------------- layouts
+#: Obstacle kind codes (column 0 of the obstacle table).
+KIND_SPHERE, KIND_CAPSULE, KIND_BOX = 0, 1, 2
+#: Per-row result layout of the kernel (then final q (n) and final v (n)).
+(RES_E, RES_TERM, RES_CLR, RES_DEV, RES_FERR, RES_DIV, RES_SING, RES_NSING, RES_NSAT, RES_STOP,
+ NRES) = range(11)
+#: Segment-boundary record layout after q (n) and v (n).
+(REC_E, REC_CLR, REC_DEV, REC_NSING, REC_NSAT, REC_ALIVE, REC_STOP, REC_DIV, REC_SING, NREC) = range(10)
+#: Columns of the joint table J (n, NJ).
+(J_SIGN, J_OX, J_OY, J_MASS, J_CX, J_CY, J_IZZ, J_DAMP, J_FRIC, J_KP, J_KV, J_LIM,
+ J_GQ, J_GV, J_WQ, J_WV, NJ) = range(17)
+#: Rows of the per-rollout scratch S (NS, n).
+(S_CS, S_SN, S_PX, S_PY, S_WX, S_WY, S_H, S_PD, S_QDD, S_TAU, S_B, S_JC, S_HX, S_HY,
+ S_AX, S_AY, S_RHS, S_X, S_D, S_ID, S_W, NS) = range(22)
+#: Rows of the per-rollout state array X (NX, n).
+(X_Q, X_V, X_QS, X_VS, X_V2, X_V3, X_V4, X_QN, X_VN, X_A1, X_A2, X_A3, X_A4, X_T1,
+ NX) = range(15)
+#: Columns of the link table (n, NL): radius (< 0: no geometry), segment ends a, b (x, y, z).
+NL = 7
+#: Columns of the obstacle table (O, NO): kind, centre (3), radius, half extents (3), cos, sin.
+NO = 10
+
+# ---------------------------------------------------------------------------------- kernel inputs
+#: The chain and its controllers as the compiled functions take them: the joint table ``J``
+#: (n, NJ), in-plane gravity ``gx, gy`` (m/s²), the PSC table ``ctrl`` (C, 1 + n) int64 (per PSC:
+#: collocated flag, regulated joints, free joints), the ``passive`` joints (p,) int64, the
+#: singular test's ``tol``, ``stop_on_singular`` (policy "infeasible"), ``has_limit`` (torque
+#: limits in J[:, J_LIM]) and the tip: ``tip_link`` (0-based joint) and its in-plane offset
+#: ``tipx, tipy`` (m).
+KernelChain = namedtuple(
+    "KernelChain", "J gx gy ctrl passive tol stop_on_singular has_limit tip_link tipx tipy")
+#: What is measured besides E: the link table ``links`` (n, NL), the obstacle table ``obs``
+#: (O, NO) and the desired tip path ``path`` (P, 2) (P = 0: none), plane coordinates, m.
+KernelScene = namedtuple("KernelScene", "links obs path")
+#: The time grid: ``N`` RK4 steps of ``dt`` s; ``boundaries`` (K,) int64: the first step of each
+#: gene's segment (boundaries[0] = 0).
+KernelGrid = namedtuple("KernelGrid", "N dt boundaries")
+#: A recorded rollout's buffers: ``q, v, tau`` (N+1, n), ``active`` (N+1,) int64, ``tip`` (N+1, 2).
+Recording = namedtuple("Recording", "q v tau active tip")
+
+
+# ---------------------------------------------------------------------------------- parameters
+@dataclass(frozen=True, eq=False)
+class ChainParams:
+    """A planar revolute chain in the plane frame (package doc); SI units, shapes in brackets.
+
+    Attributes:
+        sign: orientation s_i of each joint axis along the plane normal (n,), ±1.
+        offset: in-plane offset d_i of joint i from joint i−1 at q = 0 (n, 2), m (row 0 from
+            the plane origin).
+        mass: link masses (n,), kg.
+        com: in-plane COM offset of each link from its joint at q = 0 (n, 2), m.
+        izz: inertia about the axis through each COM (n,), kg m².
+        gravity: in-plane gravity in the plane frame (2,), m/s².
+        damping: viscous joint damping (n,), N m s/rad.
+        friction: Coulomb joint friction (n,), N m.
+        tip_link: 0-based joint index the tip frame is attached to.
+        tip: in-plane tip offset from that joint at q = 0 (2,), m.
+        axial: plane-normal coordinate of each joint origin (n,), m (for geometry only).
+    """
+
+    sign: np.ndarray
+    offset: np.ndarray
+    mass: np.ndarray
+    com: np.ndarray
+    izz: np.ndarray
+    gravity: np.ndarray
+    damping: np.ndarray
+    friction: np.ndarray
+    tip_link: int
+    tip: np.ndarray
+    axial: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.mass.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class GeometryParams:
+    """Link capsules and obstacles in the plane frame, packed for the kernel.
+
+    Attributes:
+        links: per link (n, 7): capsule radius (< 0 for a link without collision geometry),
+            segment ends a and b as (x, y) in-plane offsets from the joint at q = 0 and the
+            absolute plane-normal coordinate z, m.
+        obstacles: per obstacle (O, 10): kind (0 circle/sphere, 1 capsule, 2 box), centre in
+            plane coordinates (3), radius, half extents (capsule: half-length first) (3), and
+            cos, sin of the angle about the plane normal; m, rad.
+    """
+
+    links: np.ndarray
+    obstacles: np.ndarray
+
+    @property
+    def kinds(self) -> np.ndarray:
+        return self.obstacles[:, 0].astype(np.int64)
+
+
+def _neutral_placements(model: Any) -> list[Any]:
+    """World placements of the joint frames at q = 0 from ``model.jointPlacements``."""
+    import pinocchio as pin
+
+    oMi = [pin.SE3.Identity()]
+    for j in range(1, model.njoints):
+        oMi.append(oMi[model.parents[j]] * model.jointPlacements[j])
+    return oMi
+
+
+def planar_chain(arm: Arm) -> ChainParams:
+    """The planar-chain parameters of ``arm``, read from its Pinocchio model.
+
+    Raises:
+        FastPathUnavailable: the arm is not a serial chain of revolute joints with parallel axes.
+    """
+    model = arm.model
+    n = arm.n
+    if not arm.planar or arm.plane_frame is None:
+        raise FastPathUnavailable(f"{arm.name}: the joint axes are not parallel (a spatial arm)")
+    if model.nq != n or model.nv != n or model.njoints != n + 1:
+        raise FastPathUnavailable(f"{arm.name}: not a chain of n 1-DoF joints (nq {model.nq}, nv {model.nv})")
+    for j in range(1, n + 1):
+        if model.parents[j] != j - 1:
+            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} is not the child of the previous one")
+        if model.nqs[j] != 1 or model.nvs[j] != 1:
+            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} is not a 1-DoF revolute joint")
+    R_F = np.asarray(arm.plane_frame.rotation)
+    p_F = np.asarray(arm.plane_frame.translation)
+    z = R_F[:, 2]
+    oMi = _neutral_placements(model)
+
+    def to_plane(p: np.ndarray) -> np.ndarray:
+        return R_F.T @ (np.asarray(p, dtype=float) - p_F)
+
+    sign = np.empty(n)
+    origin = np.empty((n, 3))
+    mass = np.empty(n)
+    com = np.empty((n, 2))
+    izz = np.empty(n)
+    for i in range(n):
+        j = i + 1
+        local = joint_axis(model, j)
+        if local is None:
+            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} has no fixed revolute axis")
+        axis = np.asarray(oMi[j].rotation) @ local
+        c = float(z @ axis)
+        if abs(abs(c) - 1.0) > 1e-9:
+            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]}'s axis is not normal to the plane")
+        sign[i] = 1.0 if c > 0 else -1.0
+        origin[i] = to_plane(oMi[j].translation)
+        inertia = model.inertias[j]
+        mass[i] = float(inertia.mass)
+        com[i] = to_plane(oMi[j].act(np.asarray(inertia.lever)))[:2] - origin[i, :2]
+        n_local = np.asarray(oMi[j].rotation).T @ z
+        izz[i] = float(n_local @ np.asarray(inertia.inertia) @ n_local)
+    offset = np.empty((n, 2))
+    offset[0] = origin[0, :2]
+    offset[1:] = origin[1:, :2] - origin[:-1, :2]
+    gravity = (R_F.T @ np.asarray(model.gravity.linear, dtype=float))[:2]
+    fid = model.getFrameId(arm.tip_frame)
+    frame = model.frames[fid]
+    parent = int(getattr(frame, "parentJoint", getattr(frame, "parent", 0)))
+    if parent < 1:
+        raise FastPathUnavailable(f"{arm.name}: the tip frame {arm.tip_frame!r} is not on a moving link")
+    tip = to_plane(oMi[parent].act(np.asarray(frame.placement.translation)))[:2] - origin[parent - 1, :2]
+    return ChainParams(
+        sign=sign, offset=offset, mass=mass, com=com, izz=izz, gravity=gravity,
+        damping=np.array(arm.damping, dtype=float), friction=np.array(arm.friction, dtype=float),
+        tip_link=parent - 1, tip=tip, axial=origin[:, 2].copy(),
+    )
+
+
+def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
+    """Link capsules and obstacles of ``scene`` in the plane frame.
+
+    Raises:
+        FastPathUnavailable: the arm is not planar, a link with collision geometry is not one
+            capsule, or an obstacle shape is not a circle, sphere, capsule or box.
+    """
+    n = arm.n
+    obstacles = () if scene is None else tuple(scene.obstacles)
+    links = np.zeros((n, NL))
+    links[:, 0] = -1.0
+    obs = np.zeros((len(obstacles), NO))
+    if not obstacles:
+        return GeometryParams(links, obs)
+    if arm.plane_frame is None:
+        raise FastPathUnavailable(f"{arm.name}: the joint axes are not parallel (a spatial arm)")
+    if scene.arm is not arm:
+        raise FastPathUnavailable("the scene was built for another Arm object")
+    R_F = np.asarray(arm.plane_frame.rotation)
+    p_F = np.asarray(arm.plane_frame.translation)
+    oMi = _neutral_placements(arm.model)
+    for i in range(n):
+        cap = scene.capsules[i]
+        if cap is None:
+            if any(o.parentJoint == i + 1 for o in arm.collision_model.geometryObjects):
+                raise FastPathUnavailable(
+                    f"{arm.name}: link {i + 1}'s collision geometry is not one capsule (a cylinder with "
+                    "two end spheres of its radius); the kernel models capsule links only")
+            continue  # no geometry: the link has no collision pair in the Scene either
+        r, a, b = cap
+        origin = R_F.T @ (np.asarray(oMi[i + 1].translation) - p_F)
+        links[i, 0] = float(r)
+        for col, end in ((1, a), (4, b)):
+            pt = R_F.T @ (oMi[i + 1].act(np.asarray(end, dtype=float)) - p_F)
+            links[i, col:col + 2] = pt[:2] - origin[:2]
+            links[i, col + 2] = pt[2]
+    for k, ob in enumerate(obstacles):
+        place = ob.placement(arm)
+        obs[k, 1:4] = R_F.T @ (np.asarray(place.translation) - p_F)
+        obs[k, 8:10] = (math.cos(ob.angle), math.sin(ob.angle))
+        if ob.shape in ("circle", "sphere"):
+            obs[k, 0], obs[k, 4] = KIND_SPHERE, ob.radius
+        elif ob.shape == "capsule":
+            obs[k, 0], obs[k, 4], obs[k, 5] = KIND_CAPSULE, ob.radius, 0.5 * ob.length
+        elif ob.shape == "box":
+            sx, sy, *rest = ob.size
+            obs[k, 0] = KIND_BOX
+            obs[k, 5:8] = (0.5 * sx, 0.5 * sy, 0.5 * (rest[0] if rest else PRISM_DEPTH))
+        else:
+            raise FastPathUnavailable(f"obstacle shape {ob.shape!r} is not modelled by the kernel")
+    return GeometryParams(links, obs)
+
+
+# ---------------------------------------------------------------------------------- packing
+def joint_table(chain: ChainParams, family: PSCFamily | None = None, goal: np.ndarray | None = None,
+                weights: np.ndarray | None = None) -> np.ndarray:
+    """The kernel's joint table J (n, NJ): the chain, the PSC gains and torque limits, the goal
+    and the weights W (zero where not given)."""
+    n = chain.n
+    J = np.zeros((n, NJ))
+    J[:, J_SIGN] = chain.sign
+    J[:, J_OX:J_OY + 1] = chain.offset
+    J[:, J_MASS] = chain.mass
+    J[:, J_CX:J_CY + 1] = chain.com
+    J[:, J_IZZ] = chain.izz
+    J[:, J_DAMP] = chain.damping
+    J[:, J_FRIC] = chain.friction
+    if family is not None:
+        J[:, J_KP] = family.kp
+        J[:, J_KV] = family.kv
+        if family.torque_limit is not None:
+            J[:, J_LIM] = family.torque_limit
+    if goal is not None:
+        J[:, J_GQ] = goal[:n]
+        J[:, J_GV] = goal[n:]
+    if weights is not None:
+        J[:, J_WQ] = weights[:n]
+        J[:, J_WV] = weights[n:]
+    return J
+
+
+def controller_table(family: PSCFamily) -> np.ndarray:
+    """The PSC table (C, 1 + n) int64: per PSC its collocated flag, regulated and free joints."""
+    return np.array([[int(c.collocated), *c.regulated, *c.free] for c in family], dtype=np.int64)
+
+
+def kernel_chain(chain: ChainParams, J: np.ndarray, ctrl: np.ndarray, passive: np.ndarray, tol: float,
+                 stop_on_singular: bool = False, has_limit: bool = False) -> KernelChain:
+    """The ``KernelChain`` of ``chain`` with the joint table ``J`` and the PSC table ``ctrl``."""
+    return KernelChain(np.ascontiguousarray(J, dtype=float), float(chain.gravity[0]), float(chain.gravity[1]),
+                       np.ascontiguousarray(ctrl, dtype=np.int64), np.ascontiguousarray(passive, dtype=np.int64),
+                       float(tol), bool(stop_on_singular), bool(has_limit), int(chain.tip_link),
+                       float(chain.tip[0]), float(chain.tip[1]))
+
+
+def probe_chain(chain: ChainParams) -> KernelChain:
+    """A ``KernelChain`` of ``chain`` with a dummy collocated controller (last joint passive, zero
+    gains): enough to evaluate M, h, distances and the tip."""
+    n = chain.n
+    ctrl = np.array([[1, *range(n)]], dtype=np.int64)
+    return kernel_chain(chain, joint_table(chain), ctrl, np.array([n - 1], dtype=np.int64), 1e-2)
+
+
+def kernel_scene(geometry: GeometryParams | None, n: int, path: np.ndarray | None = None) -> KernelScene:
+    """The ``KernelScene`` of ``geometry`` (None: no obstacles) and the tip ``path`` (P, 2) or None.
+    Arrays are private writable C-contiguous copies (one compiled signature for every caller)."""
+    links = np.zeros((n, NL)) if geometry is None else np.array(geometry.links, dtype=float, order="C")
+    obs = np.zeros((0, NO)) if geometry is None else np.array(geometry.obstacles, dtype=float, order="C")
+    pts = np.zeros((0, 2)) if path is None else np.array(path, dtype=float, order="C")
+    return KernelScene(links, obs, pts)
+
+
+def segment_boundaries(N: int, K: int) -> np.ndarray:
+    """The first step of each of K segments of N steps (K,) int64 (step i has gene (i K) // N)."""
+    seg = (np.arange(N + 1) * K) // N
+    return np.searchsorted(seg, np.arange(K), side="left").astype(np.int64)
