@@ -2,10 +2,13 @@
 
 The notebooks are the source of truth for readers; this script is how they are kept consistent
 (same budget cell, same viewer pattern). Edit here, rerun, and commit the .ipynb files.
+``python notebooks/_build.py --out DIR`` writes them into DIR instead of ``notebooks/``
+(``tests/test_docs.py`` does this to check that the committed notebooks are this script's output).
 """
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import nbformat
@@ -469,7 +472,10 @@ viz.export_html(tr, OUT / "06_acrobot.html", arm=arm, controllers=family)"""),
 ]
 
 
-def build() -> list[Path]:
+def build(out_dir: str | Path | None = None) -> list[Path]:
+    """Write every notebook into ``out_dir`` (default: this folder); return the paths written."""
+    folder = HERE if out_dir is None else Path(out_dir)
+    folder.mkdir(parents=True, exist_ok=True)
     written = []
     for name, cells in NOTEBOOKS.items():
         nb = new_notebook(cells=cells)
@@ -478,12 +484,15 @@ def build() -> list[Path]:
         for k, cell in enumerate(nb.cells):  # stable ids: rebuilding gives no diff
             cell["id"] = f"c{k:02d}"
         nbformat.validate(nb)
-        path = HERE / name
+        path = folder / name
         nbformat.write(nb, path)
         written.append(path)
     return written
 
 
 if __name__ == "__main__":
-    for p in build():
-        print("wrote", p.relative_to(HERE.parent))
+    parser = argparse.ArgumentParser(description="Write the course notebooks (outputs stripped).")
+    parser.add_argument("--out", default=None, metavar="DIR", help="output folder (default: notebooks/)")
+    args = parser.parse_args()
+    for p in build(args.out):
+        print("wrote", p.relative_to(HERE.parent) if p.is_relative_to(HERE.parent) else p)

@@ -1,0 +1,212 @@
+"""The documentation stays true to the repository.
+
+- The committed notebooks are exactly what ``notebooks/_build.py`` writes (cells, cell ids, cell
+  types and the notebook metadata), so a notebook edited by hand fails here: edit ``_build.py``
+  and rerun it instead.
+- Every ``docs/...`` path the package's docstrings cite exists, every relative link of the
+  repository's Markdown files resolves, and the files below cite the shipped ``docs/`` pages
+  rather than design notes that live outside the repository.
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+NOTEBOOKS = REPO / "notebooks"
+BUILD = NOTEBOOKS / "_build.py"
+
+
+# ------------------------------------------------------------------------------ notebooks
+def _source(cell: dict) -> str:
+    src = cell.get("source", "")
+    return "".join(src) if isinstance(src, list) else src
+
+
+def _short(value: object, width: int = 160) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def notebook_differences(built: dict, committed: dict) -> list[str]:
+    """What differs between two parsed notebooks in what ``_build.py`` writes ([] if nothing)."""
+    out = []
+    for key in ("nbformat", "nbformat_minor", "metadata"):
+        if built.get(key) != committed.get(key):
+            out.append(f"notebook {key}: built {_short(built.get(key))}, committed {_short(committed.get(key))}")
+    cb, cc = built.get("cells", []), committed.get("cells", [])
+    if len(cb) != len(cc):
+        out.append(f"{len(cb)} cells built, {len(cc)} committed")
+    for k, (b, c) in enumerate(zip(cb, cc)):
+        for what, get in (
+            ("cell_type", lambda x: x.get("cell_type")),
+            ("id", lambda x: x.get("id")),
+            ("source", _source),
+            ("metadata", lambda x: x.get("metadata", {})),
+        ):
+            if get(b) != get(c):
+                out.append(f"cell {k} {what}: built {_short(get(b))}, committed {_short(get(c))}")
+    return out
+
+
+@pytest.fixture(scope="module")
+def built_notebooks(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict]:
+    pytest.importorskip("nbformat", reason='building the notebooks needs the test extra: pip install ".[test]"')
+    out = tmp_path_factory.mktemp("notebooks")
+    before = {p.name: p.stat().st_mtime_ns for p in NOTEBOOKS.glob("*.ipynb")}
+    proc = subprocess.run([sys.executable, str(BUILD), "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    built = {p.name: json.loads(p.read_text(encoding="utf-8")) for p in sorted(out.glob("*.ipynb"))}
+    assert built, f"{BUILD.name} wrote no notebook into {out}"
+    after = {p.name: p.stat().st_mtime_ns for p in NOTEBOOKS.glob("*.ipynb")}
+    assert after == before, "_build.py --out DIR wrote into notebooks/"
+    return built
+
+
+def test_build_writes_every_committed_notebook(built_notebooks: dict[str, dict]):
+    committed = sorted(p.name for p in NOTEBOOKS.glob("*.ipynb"))
+    assert sorted(built_notebooks) == committed, "notebooks/ and _build.py's NOTEBOOKS list differ"
+
+
+def test_committed_notebooks_are_the_build_output(built_notebooks: dict[str, dict]):
+    problems = {}
+    for name, built in built_notebooks.items():
+        committed = json.loads((NOTEBOOKS / name).read_text(encoding="utf-8"))
+        diff = notebook_differences(built, committed)
+        if diff:
+            problems[name] = diff[:5]
+    assert not problems, (
+        "committed notebooks differ from `python notebooks/_build.py` (edit _build.py and rerun it): "
+        + json.dumps(problems, indent=1, ensure_ascii=False)[:4000]
+    )
+
+
+@pytest.mark.parametrize(
+    "edit",
+    ["source", "cell_type", "delete", "notebook_metadata", "cell_metadata"],
+)
+def test_a_hand_edit_is_detected(built_notebooks: dict[str, dict], edit: str):
+    built = next(iter(built_notebooks.values()))
+    edited = copy.deepcopy(built)
+    cell = edited["cells"][0]
+    if edit == "source":
+        cell["source"] = _source(cell) + " "
+    elif edit == "cell_type":
+        cell["cell_type"] = "raw" if cell["cell_type"] != "raw" else "markdown"
+    elif edit == "delete":
+        del edited["cells"][-1]
+    elif edit == "notebook_metadata":
+        edited["metadata"]["kernelspec"]["name"] = "someone-elses-kernel"
+    else:
+        cell["metadata"] = {"tags": ["hand-edited"]}
+    assert notebook_differences(built, edited)
+    assert not notebook_differences(built, copy.deepcopy(built))
+
+
+def test_sources_compare_as_text():
+    lines = {"cell_type": "code", "id": "c00", "metadata": {}, "source": ["a\n", "b"]}
+    text = dict(lines, source="a\nb")
+    nb = {"nbformat": 4, "nbformat_minor": 5, "metadata": {}}
+    assert not notebook_differences(dict(nb, cells=[lines]), dict(nb, cells=[text]))
+
+
+# ------------------------------------------------------------------------------ citations
+#: ``docs/...`` as a path of its own (not the tail of a longer one such as ``pydocs/x``).
+DOCS_PATH = re.compile(r"(?<![\w./-])docs/[\w./-]*\w")
+
+
+def _docstrings(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    nodes = [tree] + [n for n in ast.walk(tree) if isinstance(n, (ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))]
+    return [d for n in nodes if (d := ast.get_docstring(n, clean=False))]
+
+
+def test_docs_cited_in_the_package_docstrings_exist():
+    cited: dict[str, set[str]] = {}
+    for path in sorted((REPO / "underactuated").rglob("*.py")):
+        for doc in _docstrings(path):
+            for ref in DOCS_PATH.findall(doc):
+                cited.setdefault(ref, set()).add(str(path.relative_to(REPO)))
+    assert cited, "no docstring of the package cites docs/...: the docs citations (or this regex) are gone"
+    missing = {ref: sorted(where) for ref, where in cited.items() if not (REPO / ref).exists()}
+    assert not missing, f"docstrings cite files that are not in the repository: {missing}"
+
+
+def test_the_shipped_docs_exist():
+    for name in ("architecture.md", "errata.md", "results.md"):
+        assert (REPO / "docs" / name).is_file(), f"docs/{name} is missing"
+    assert "tests/errata.py" in (REPO / "docs" / "errata.md").read_text(encoding="utf-8")
+
+
+MD_LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
+    return text.replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    text = re.sub(r"```.*?```", "", path.read_text(encoding="utf-8"), flags=re.S)
+    return {_slug(m.group(1)) for m in re.finditer(r"^#+\s+(.+?)\s*$", text, flags=re.M)}
+
+
+MARKDOWN = ["README.md", "notebooks/README.md", "robots/README.md", "docs/*.md"]
+
+
+def test_relative_links_in_markdown_resolve():
+    broken = []
+    files = sorted({p for pattern in MARKDOWN for p in REPO.glob(pattern)})
+    assert REPO / "docs" / "architecture.md" in files
+    for md in files:
+        text = re.sub(r"```.*?```", "", md.read_text(encoding="utf-8"), flags=re.S)
+        for target in MD_LINK.findall(text):
+            if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # http:, https:, mailto:
+                continue
+            file_part, _, anchor = target.partition("#")
+            dest = (md.parent / file_part).resolve() if file_part else md
+            if not dest.exists():
+                broken.append(f"{md.relative_to(REPO)}: {target} (no such file)")
+            elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
+                broken.append(f"{md.relative_to(REPO)}: {target} (no such heading)")
+    assert not broken, broken
+
+
+#: Files that must cite docs/architecture.md and docs/errata.md, not the design notes kept
+#: outside the repository, anywhere in the package, tests, notebooks and docs; this file is left
+#: out because it spells the pattern.
+CHECKED = [
+    "underactuated/*.py",
+    "underactuated/*/*.py",
+    "tests/*.py",
+    "notebooks/_build.py",
+    "notebooks/*.ipynb",
+    "notebooks/README.md",
+    "README.md",
+    "robots/README.md",
+    "docs/*.md",
+]
+NOT_CHECKED = {"tests/test_docs.py"}
+OUTSIDE_NOTES = re.compile(r"\b(?:DESIGN|ERRATA)\b|\.\./shared/")
+
+
+def test_no_citation_of_notes_outside_the_repository():
+    files = sorted({p for pattern in CHECKED for p in REPO.glob(pattern)})
+    files = [p for p in files if str(p.relative_to(REPO)) not in NOT_CHECKED]
+    assert REPO / "underactuated" / "controllers.py" in files and REPO / "tests" / "errata.py" in files
+    hits = [
+        f"{p.relative_to(REPO)}:{k}: {line.strip()}"
+        for p in files
+        for k, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1)
+        if OUTSIDE_NOTES.search(line)
+    ]
+    assert not hits, "cite docs/architecture.md or docs/errata.md instead: " + "; ".join(hits)
