@@ -299,12 +299,19 @@ class Arm:
                 out[b, k] = self.data.oMf[fid].translation
         return out if batched else out[0]
 
+    def plane_coordinates(self, points: np.ndarray) -> np.ndarray:
+        """World points ``(…, 3)`` in the plane frame ``(…, 3)``: the in-plane x, y and the
+        coordinate along the joint axes, m (planar arms; the one plane projection)."""
+        if self.plane_frame is None:
+            raise SimulationError(f"{self.name}: the joint axes are not parallel, there is no plane of motion")
+        R, p = self.plane_frame.rotation, self.plane_frame.translation
+        return (np.asarray(points) - p) @ R
+
     def to_plane(self, points: np.ndarray) -> np.ndarray:
         """World points ``(…, 3)`` in plane coordinates ``(…, 2)`` (planar arms), or unchanged."""
         if self.plane_frame is None:
             return np.asarray(points)
-        R, p = self.plane_frame.rotation, self.plane_frame.translation
-        return ((np.asarray(points) - p) @ R)[..., :2]
+        return self.plane_coordinates(points)[..., :2]
 
     def from_plane(self, points: np.ndarray) -> np.ndarray:
         """Plane coordinates ``(…, 2)`` to world points ``(…, 3)`` (planar arms)."""

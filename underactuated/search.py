@@ -247,10 +247,10 @@ def optimize(
     best = algorithm.opt[0]
     genes = np.asarray(best.X).round().astype(np.intp)
     searched = scenario.score(genes[None, :], engine)
-    wall = elapsed_before + time.perf_counter() - start
     reference = scenario.runtime.reference
     raw, trajectory = reference.score_with_trajectory(genes)
     ev = evaluate(raw, scenario.objective)
+    wall = elapsed_before + time.perf_counter() - start  # the re-scoring included, as the GA's own
     metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged)
     metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
     metrics["metrics_engine"] = reference.name

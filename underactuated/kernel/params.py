@@ -158,12 +158,9 @@ def planar_chain(arm: Arm) -> ChainParams:
         if model.nqs[j] != 1 or model.nvs[j] != 1:
             raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} is not a 1-DoF revolute joint")
     R_F = np.asarray(arm.plane_frame.rotation)
-    p_F = np.asarray(arm.plane_frame.translation)
     z = R_F[:, 2]
     oMi = _neutral_placements(model)
-
-    def to_plane(p: np.ndarray) -> np.ndarray:
-        return R_F.T @ (np.asarray(p, dtype=float) - p_F)
+    to_plane = arm.plane_coordinates
 
     sign = np.empty(n)
     origin = np.empty((n, 3))
@@ -221,8 +218,7 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
         raise FastPathUnavailable(f"{arm.name}: the joint axes are not parallel (a spatial arm)")
     if scene.arm is not arm:
         raise FastPathUnavailable("the scene was built for another Arm object")
-    R_F = np.asarray(arm.plane_frame.rotation)
-    p_F = np.asarray(arm.plane_frame.translation)
+    to_plane = arm.plane_coordinates
     oMi = _neutral_placements(arm.model)
     for i in range(n):
         cap = scene.capsules[i]
@@ -233,15 +229,15 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
                     "two end spheres of its radius); the kernel models capsule links only")
             continue  # no geometry: the link has no collision pair in the Scene either
         r, a, b = cap
-        origin = R_F.T @ (np.asarray(oMi[i + 1].translation) - p_F)
+        origin = to_plane(np.asarray(oMi[i + 1].translation))
         links[i, 0] = float(r)
         for col, end in ((1, a), (4, b)):
-            pt = R_F.T @ (oMi[i + 1].act(np.asarray(end, dtype=float)) - p_F)
+            pt = to_plane(oMi[i + 1].act(np.asarray(end, dtype=float)))
             links[i, col:col + 2] = pt[:2] - origin[:2]
             links[i, col + 2] = pt[2]
     for k, ob in enumerate(obstacles):
         place = ob.placement(arm)
-        obs[k, 1:4] = R_F.T @ (np.asarray(place.translation) - p_F)
+        obs[k, 1:4] = to_plane(np.asarray(place.translation))
         obs[k, 8:10] = (math.cos(ob.angle), math.sin(ob.angle))
         if ob.shape in ("circle", "sphere"):
             obs[k, 0], obs[k, 4] = KIND_SPHERE, ob.radius
