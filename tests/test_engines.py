@@ -5,7 +5,8 @@ Each engine is compared with an independent Pinocchio path: the pooled reference
 ABA), and every other engine against the pooled reference. Cases: the three built-in scenarios,
 the shipped arms (two passive joints, five links, vertical planes), a random vertical arm with
 friction, damping, box and capsule obstacles and a polyline path, the collocated singular
-policy and torque limits. A new engine joins by adding one entry to ``ENGINES``.
+policy (rows that meet singular steps and go on) and torque limits, and the paper's full
+10-s horizon for trajectories. A new engine joins by adding one entry to ``ENGINES``.
 """
 
 from __future__ import annotations
@@ -73,6 +74,8 @@ def _random_vertical() -> Task:
 
 @cache
 def task(case: str) -> Task:
+    if case == "paper-full-horizon":  # the paper's 10 s and K = 50
+        return load_scenario("paper-4.1-obstacle").task
     if case.startswith("paper-"):
         return _scenario_task(case)
     if case == "collocated-policy":
@@ -96,9 +99,25 @@ def reference_of(name: str, case: str):
 @cache
 def genes(case: str) -> np.ndarray:
     t = task(case)
-    g = np.random.default_rng(CASES.index(case)).integers(0, len(t.controllers), (ROWS, K))
-    g[0] = 0  # the collocated PSC alone: always defined
+    k = 50 if case == "paper-full-horizon" else K
+    rng = np.random.default_rng(len(case))
+    if case == "collocated-policy":  # rows that meet singular steps, fall back and go on to T
+        g = rng.integers(0, len(t.controllers), (400, k))
+        raw = engine("pinocchio", case).score(g)
+        g = np.concatenate([np.zeros((1, k), dtype=int), g[(raw.singular_events > 0) & (raw.stop == t.N)][:ROWS - 1]])
+    else:
+        g = rng.integers(0, len(t.controllers), (ROWS, k))
+        g[0] = 0  # the collocated PSC alone: always defined
     return g
+
+
+def test_the_cases_exercise_what_they_are_for():
+    fall_back = engine("pinocchio", "collocated-policy").score(genes("collocated-policy"))
+    assert len(fall_back) == ROWS and fall_back.singular_events[1:].min() > 0 and not fall_back.singular.any()
+    assert engine("pinocchio", "torque-limit").score(genes("torque-limit")).saturated_events.min() > 0
+    assert engine("pinocchio", "4r-2passive").score(genes("4r-2passive")).singular.any()
+    random_arm = engine("pinocchio", "random-vertical").score(genes("random-vertical"))
+    assert np.isfinite(random_arm.clearance).all() and (random_arm.deviation > 0).all()
 
 
 FLAGS = ("diverged", "singular", "stop", "singular_events", "saturated_events")
@@ -128,20 +147,25 @@ def test_raw_scores_match_the_reference(name, case):
         np.testing.assert_allclose(getattr(raw, key)[ok], getattr(ref, key)[ok], rtol=0, atol=1e-9, err_msg=key)
 
 
-@pytest.mark.parametrize("case", ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical"])
+@pytest.mark.parametrize("case", ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical",
+                                  "collocated-policy", "paper-full-horizon"])
 @pytest.mark.parametrize("name", ENGINES)
 def test_trajectory_matches_the_reference(name, case):
     g = genes(case)
-    alive = g[reference_of(name, case).score(g).stop == task(case).N]
-    seq = alive[-1]  # a switching sequence that runs to T (row 0, the collocated one, always does)
-    ours, ref = engine(name, case).trajectory(seq), reference_of(name, case).trajectory(seq)
-    for key in ("q", "v", "tau", "tip"):
-        np.testing.assert_allclose(getattr(ours, key), getattr(ref, key), rtol=0, atol=1e-9, err_msg=key)
-    np.testing.assert_array_equal(ours.active, ref.active)
-    np.testing.assert_array_equal(ours.genes, seq)
-    assert (ours.stop, ours.diverged, ours.singular, ours.singular_events) == (
-        ref.stop, ref.diverged, ref.singular, ref.singular_events)
-    assert ours.t.shape == (task(case).N + 1,)
+    raw = reference_of(name, case).score(g)
+    picked = [g[raw.stop == task(case).N][-1]]  # one that runs to T (row 0, the collocated one, does)
+    picked += list(g[raw.singular][:1])  # and one stopped by a singular step, if any
+    for seq in picked:
+        ours, ref = engine(name, case).trajectory(seq), reference_of(name, case).trajectory(seq)
+        for key in ("q", "v", "tau", "tip"):  # to 1e-9 of the signal's size (torques reach 1e3 N m)
+            b = getattr(ref, key)
+            np.testing.assert_allclose(getattr(ours, key), b, rtol=0, atol=1e-9 * max(1.0, np.abs(b).max()),
+                                       err_msg=key)
+        np.testing.assert_array_equal(ours.active, ref.active)
+        np.testing.assert_array_equal(ours.genes, seq)
+        assert (ours.stop, ours.diverged, ours.singular, ours.singular_events, ours.saturated_events) == (
+            ref.stop, ref.diverged, ref.singular, ref.singular_events, ref.saturated_events)
+        assert ours.t.shape == (task(case).N + 1,)
 
 
 @pytest.mark.parametrize("name", ENGINES)
@@ -169,3 +193,7 @@ def test_the_contract(name):
         e.score(np.zeros((2, 2, 2), dtype=int))
     with pytest.raises(SimulationError, match="integer PSC indices"):
         e.score(np.full((1, K), 0.5))
+    with pytest.raises(SimulationError, match="one sequence"):
+        e.trajectory(np.zeros((2, K), dtype=int))
+    with pytest.raises(SimulationError, match="allowed 0..2"):
+        e.trajectory(np.full(K, 3))

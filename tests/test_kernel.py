@@ -29,7 +29,6 @@ from underactuated.kernel import CompiledEngine
 from underactuated.kernel import engine as kernel_engine
 from underactuated.objectives import RawScores
 from underactuated.scenario import load_scenario
-from underactuated.simulate import simulate, simulate_batch
 from underactuated.task import Task
 
 
@@ -214,85 +213,9 @@ def test_non_capsule_links_are_refused():
 
 
 # ------------------------------------------------------------------------------------ rollouts
-def test_trajectory_equals_simulate(paper):
-    sc = paper.replace(T=3.0)
-    eng = CompiledEngine(task_of(sc))
-    rng = np.random.default_rng(8)
-    genes = rng.integers(0, sc.n_psc, (60, sc.segments))
-    raw = eng.score(genes)
-    picked = [*genes[raw.stop == eng.N][:3], genes[raw.singular][0], np.zeros(sc.segments, dtype=int)]
-    worst = 0.0
-    for g in picked:
-        ours = eng.trajectory(g)
-        ref = simulate(sc.arm, sc.controllers, g, sc.x0, sc.goal, 3.0, sc.dt)
-        for key in ("q", "v", "tau"):
-            a, b = getattr(ours, key), getattr(ref, key)
-            err = np.abs(a - b).max() / max(1.0, np.abs(b).max())
-            worst = max(worst, err)
-            assert err <= 1e-9, (key, err)
-        np.testing.assert_array_equal(ours.active, ref.active)
-        np.testing.assert_allclose(ours.tip, sc.arm.tip_position(ref.q), atol=1e-12)
-        assert (ours.stop, ours.singular, ours.diverged, ours.singular_events, ours.saturated_events) == (
-            ref.stop, ref.singular, ref.diverged, ref.singular_events, ref.saturated_events)
-    assert worst < 1e-12
-
-
-def test_full_paper_rollout_equals_simulate(paper):
-    eng = CompiledEngine(task_of(paper))
-    rng = np.random.default_rng(9)
-    genes = rng.integers(0, paper.n_psc, (40, paper.segments))
-    g = genes[eng.score(genes).stop == eng.N][0]
-    ours = eng.trajectory(g)
-    ref = simulate(paper.arm, paper.controllers, g, paper.x0, paper.goal, paper.T, paper.dt)
-    for key in ("q", "v", "tau"):
-        np.testing.assert_allclose(getattr(ours, key), getattr(ref, key), rtol=0, atol=1e-9)
-
-
-@pytest.mark.parametrize("setting", ["collocated", "torque_limit"])
-def test_policy_and_torque_limits_match_simulate_batch(paper, setting):
-    if setting == "collocated":
-        sc = paper.replace(T=4.0, singular_policy="collocated")
-    else:
-        sc = paper.replace(T=2.0, torque_limit=(0.05, 0.05, 0.0))
-    eng = CompiledEngine(task_of(sc))
-    rng = np.random.default_rng(11)
-    genes = rng.integers(0, sc.n_psc, (400, sc.segments))
-    if setting == "collocated":  # rows that meet singular steps and go on to T
-        raw = eng.score(genes)
-        genes = genes[(raw.singular_events > 0) & (raw.stop == eng.N)][:6]
-        assert len(genes) >= 2
-    else:
-        genes = genes[:6]
-    raw = eng.score(genes)
-    bt = simulate_batch(sc.arm, sc.controllers, genes, sc.x0, sc.goal, sc.T, sc.dt)
-    assert (raw.saturated_events if setting == "torque_limit" else raw.singular_events).min() > 0
-    assert not raw.singular.any() if setting == "collocated" else True
-    for key in ("singular_events", "saturated_events", "stop", "diverged", "singular"):
-        np.testing.assert_array_equal(getattr(raw, key), getattr(bt, key), err_msg=key)
-    ok = ~raw.diverged  # near a blow-up the two engines' rounding is amplified
-    assert ok.sum() >= 2
-    np.testing.assert_allclose(raw.final_q[ok], bt.q[ok, -1], rtol=0, atol=1e-9)
-
-
-@pytest.mark.parametrize("name", ["4r-2passive", "5r", "acrobot", "pendubot"])
-def test_other_shipped_arms_match_simulate_batch(name):
-    """Two passive joints (Jacobi singular test, 2x2 solves), five links, vertical planes."""
-    arm = robots.load(name)
-    family = partly_stable_controllers(arm)
-    n = arm.n
-    x0, goal = np.zeros(2 * n), np.concatenate([np.full(n, 0.5), np.zeros(n)])
-    eng = CompiledEngine(Task(arm, family, x0, goal, np.ones(2 * n), T=2.0, dt=0.01))
-    genes = np.random.default_rng(13).integers(0, len(family), (12, 10))
-    raw = eng.score(genes)
-    bt = simulate_batch(arm, family, genes, x0, goal, 2.0, 0.01)
-    for key in ("stop", "diverged", "singular", "singular_events"):
-        np.testing.assert_array_equal(getattr(raw, key), getattr(bt, key), err_msg=key)
-    ok = ~raw.diverged
-    np.testing.assert_allclose(raw.final_q[ok], bt.q[ok, -1], rtol=0, atol=1e-9)
-    np.testing.assert_array_equal(raw.clearance, np.inf)  # no obstacles
-    np.testing.assert_array_equal(raw.deviation, 0.0)  # no path
-    if name == "4r-2passive":
-        assert raw.singular.any()
+# Whole rollouts (scores, flags, stop steps, trajectories) against the Pinocchio engines, over
+# the built-in scenarios, the shipped arms, a random arm, the singular policy and torque limits:
+# tests/test_engines.py, the conformance suite every engine runs.
 
 
 # ------------------------------------------------------------------------------------ the contract

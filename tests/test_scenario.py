@@ -156,4 +156,87 @@ def test_an_engine_for_another_task_is_refused(obstacle):
     other = load_scenario("paper-4.1-free", T=1.0, segments=5)
     with pytest.raises(ScenarioError, match="built for another task"):
         optimize(obstacle, seed=0, progress=False, engine=other.engine)
-    assert isinstance(Scenario.from_config(obstacle.config), Scenario)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"obstacles": [{"shape": "box", "center": [0.4, 0.3], "size": [0.1, 0.1]}]},
+        {"singular_tol": 0.3},
+        {"torque_limit": [0.05, 0.05, 0.0]},
+        {"x0": [0.2, 0.0, 0.0, 0.0, 0.0, 0.0], "path": "tip-line"},
+        {"backend": "pinocchio"},
+        {"kp": [1.0, 2.0, 3.0], "kv": [1.0, 1.0, 1.0]},
+        {"weights": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0], "T": 2.0},
+    ],
+)
+def test_replace_scores_as_a_fresh_load(obstacle, overrides):
+    replaced = obstacle.replace(**overrides)
+    fresh = load_scenario("paper-4.1-obstacle", **(dict(T=1.0, segments=5, population=6, generations=2) | overrides))
+    genes = np.random.default_rng(1).integers(0, 3, (12, 5))
+    a, b = replaced.score(genes), fresh.score(genes)
+    for key in ("fitness", "objective", "E", "clearance", "deviation", "final_error"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
+    np.testing.assert_array_equal(a.G, b.G)
+    assert replaced.config == fresh.config and replaced.backend_used == fresh.backend_used
+
+
+def test_a_scenario_from_its_config_is_the_same_scenario(obstacle):
+    again = Scenario.from_config(obstacle.config)
+    assert again.runtime is not obstacle.runtime and again.config == obstacle.config
+    genes = np.zeros((1, 5), dtype=int)
+    np.testing.assert_array_equal(again.evaluate(genes), obstacle.evaluate(genes))
+
+
+def test_a_toml_may_not_give_a_ga_setting_twice(tmp_path):
+    path = tmp_path / "twice.toml"
+    path.write_text('robot = "paper-3r"\nx0 = [0, 0, 0, 0, 0, 0]\ngoal = [1, 1, 1, 0, 0, 0]\n'
+                    'weights = [1, 1, 1, 1, 1, 1]\npopulation = 7\n[ga]\npopulation = 9\n')
+    with pytest.raises(ScenarioError, match="population is given twice"):
+        load_scenario(path)
+    with pytest.raises(ScenarioError, match="ga must be a \\[ga\\] table"):
+        ScenarioConfig.from_dict({"name": "x", "robot": "paper-3r", "x0": [0] * 6, "goal": [1] * 6,
+                                  "weights": [1] * 6, "ga": "big"})
+
+
+# ------------------------------------------------------------------ the cross-check itself
+def _ev(settings, **changes):
+    from underactuated.objectives import RawScores, evaluate
+
+    raw = dict(E=[4.5e6], terminal=[2.0], clearance=[0.003], deviation=[0.0], final_error=[0.02],
+               final_q=[[1.0, 1.0, 1.0]], final_v=[[0.0, 0.01, 0.0]], diverged=[False], singular=[False],
+               stop=[1000], singular_events=[0], saturated_events=[0])
+    raw.update(changes)
+    return evaluate(RawScores(**{k: np.asarray(v) for k, v in raw.items()}), settings)
+
+
+def test_cross_check_rules():
+    from underactuated.objectives import ObjectiveSettings
+    from underactuated.search import cross_check
+
+    s = ObjectiveSettings(has_obstacles=True)
+    ref = _ev(s)
+    same = cross_check(_ev(s), ref, "a", "b", s)
+    assert same["agree"] and same["checked"] and same["max_rel_diff"] == 0.0
+    assert same["search_scores"]["max_path_deviation"] is None and "max_path_deviation" not in same["rel_diff"]
+    # relative above 1, absolute below
+    big = cross_check(_ev(s, E=[4.5e6 * (1 + 2e-9)]), ref, "a", "b", s)
+    assert not big["agree"] and big["worst"] in ("E", "objective", "fitness")
+    assert big["max_rel_diff"] == pytest.approx(2e-9, rel=1e-6)
+    small = cross_check(_ev(s, clearance=[0.003 + 5e-10]), ref, "a", "b", s)
+    assert small["agree"] and small["rel_diff"]["min_clearance"] == pytest.approx(5e-10, rel=1e-6)
+    # box clearances are held to coal's box accuracy only
+    box = cross_check(_ev(s, clearance=[0.003 + 5e-7]), ref, "a", "b", s, box_obstacles=True)
+    assert box["agree"] and box["tolerances"]["min_clearance"] == 1e-6
+    assert not cross_check(_ev(s, clearance=[0.003 + 5e-7]), ref, "a", "b", s)["agree"]
+    # NaN is a disagreement, and the report stays JSON-safe
+    nan = cross_check(_ev(s, final_q=[[np.nan, 1.0, 1.0]]), ref, "a", "b", s)
+    assert not nan["agree"] and nan["worst"] == "final_q" and nan["max_rel_diff"] == float("inf")
+    assert nan["search_scores"]["final_q"] is None
+    # flags and counts must be equal, also when both rollouts failed
+    failed = dict(diverged=[True], stop=[400], E=[1e12])
+    both = cross_check(_ev(s, **failed), _ev(s, **dict(failed, E=[2e12])), "a", "b", s)
+    assert both["agree"] and not both["checked"]
+    other_stop = cross_check(_ev(s, **failed), _ev(s, **dict(failed, stop=[401])), "a", "b", s)
+    assert not other_stop["agree"] and other_stop["worst"] == "stop"
+    assert not cross_check(_ev(s, saturated_events=[3]), ref, "a", "b", s)["agree"]

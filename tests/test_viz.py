@@ -204,13 +204,13 @@ def test_any_urdf_gets_joint_markers_and_a_still_page(tmp_path):
     # meshes from the URDF, and discs in the split's colours (this URDF colours no joint)
     assert sum("visuals" in p for p in objects) == len(arm.visual_model.geometryObjects)
     discs = {p.split("/")[-2]: objects[p]["object"]["materials"][0]["color"] for p in objects if p.endswith("/disc")}
-    assert discs == {"joint1": viz._hex(PASSIVE_RGBA), "joint2": viz._hex(ACTIVE_RGBA)}
+    assert discs == {"joint1": viz.hex_color(PASSIVE_RGBA), "joint2": viz.hex_color(ACTIVE_RGBA)}
     # a generated arm loaded with another split: the URDF's joint colours are corrected
     arm2 = robots.load("paper-3r", passive=["joint2"])
     still = _commands(viz.static_html(None, arm=arm2, q=[0.1, 0.2, 0.3]))
     recoloured = {c["path"]: c["object"]["materials"][0]["color"] for c in still if c["type"] == "set_object"}
-    assert recoloured["/meshcat/underactuated/robot/visuals/link2_1"] == viz._hex(PASSIVE_RGBA)
-    assert recoloured["/meshcat/underactuated/robot/visuals/link3_1"] == viz._hex(ACTIVE_RGBA)
+    assert recoloured["/meshcat/underactuated/robot/visuals/link2_1"] == viz.hex_color(PASSIVE_RGBA)
+    assert recoloured["/meshcat/underactuated/robot/visuals/link3_1"] == viz.hex_color(ACTIVE_RGBA)
     assert not any(c["type"] == "set_animation" for c in still)
     cell = viz.html_cell(None, arm=arm2, q=[0.1, 0.2, 0.3], height=300)
     assert "srcdoc=" in cell.data and "300px" in cell.data

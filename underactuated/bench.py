@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .engines import Engine
+from .engines import Engine, PinocchioEngine
 from .kernel import CompiledEngine
 from .scenario import Scenario, load_scenario
 from .search import optimize
@@ -142,14 +142,11 @@ def run(quick: bool = False) -> dict[str, Any]:
         ``first_call_s`` (this process's first call: compile or numba-cache load), ``scaling``
         {3, 6, 12: compiled rollouts/s}, ``T``, ``samples`` and ``machine``.
     """
-    from .collision import Scene
-    from .simulate import simulate
-
     T = 1.0 if quick else 10.0
     rng = np.random.default_rng(SEED)
     out: dict[str, Any] = {"scenario": SCENARIO, "quick": bool(quick), "T": T}
     scenario = load_scenario(SCENARIO, T=T)
-    arm, family = scenario.arm, scenario.controllers
+    family = scenario.controllers
     K = scenario.segments
     start = time.perf_counter()
     engine = CompiledEngine(scenario.task, reuse=False)
@@ -157,14 +154,12 @@ def run(quick: bool = False) -> dict[str, Any]:
     out["first_call_s"] = engine.warmup()
     genes = _full_length_population(engine, 100, K, len(family), rng)
 
-    # naive: one rollout at a time with per-state Pinocchio calls, then coal clearance
+    # naive: one rollout at a time with per-state Pinocchio calls and coal clearance
     n_naive = 2 if quick else 3
-    scene = Scene.build(arm, scenario.obstacles)
+    serial = PinocchioEngine(scenario.task, pooled=False)
 
     def naive() -> None:
-        for g in genes[:n_naive]:
-            tr = simulate(arm, family, g, scenario.x0, scenario.goal, scenario.T, scenario.dt)
-            scene.clearance(tr.q)
+        serial.score(genes[:n_naive])
 
     t_naive = _best_time(naive, 1)
     # batched Pinocchio: Scenario.score (simulate_batch through ModelPool, coal clearance)
@@ -212,7 +207,7 @@ def format_report(d: dict[str, Any]) -> str:
         f"{' (quick: short rollouts, small samples)' if d.get('quick') else ''}",
         "",
         f"{'path':<40}{'rollouts/s':>12}{'vs naive':>10}",
-        f"{'naive (simulate + coal, per individual)':<40}{r['naive']:>12.3g}{1.0:>9.0f}x",
+        f"{'naive (serial Pinocchio engine)':<40}{r['naive']:>12.3g}{1.0:>9.0f}x",
         f"{'pinocchio (Scenario.score, B=' + str(s.get('pinocchio', '?')) + ')':<40}"
         f"{r['pinocchio']:>12.3g}{d['pinocchio_vs_naive']:>9.0f}x",
         f"{'compiled (engine.score, B=' + str(s.get('compiled', '?')) + ', no reuse)':<40}"

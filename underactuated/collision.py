@@ -32,6 +32,9 @@ from .model import Arm
 SHAPES = ("circle", "sphere", "box", "capsule")
 #: Thickness (m) of the prism that a 2-D box becomes across the plane of motion.
 PRISM_DEPTH = 1.0
+#: Accuracy of coal's box distances, m: coal answers boxes by GJK/EPA with its default
+#: tolerances (measured: within 4e-7 m of the exact distance apart, ~1e-16 m overlapping).
+COAL_BOX_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .exceptions import FastPathUnavailable, ScenarioError
+from .exceptions import FastPathUnavailable, ScenarioError, SimulationError
 from .objectives import RawScores, state_cost
 from .simulate import BatchTrajectory, PooledDynamics, SerialDynamics, Trajectory, rollout
 from .task import Task
@@ -91,6 +91,8 @@ class PinocchioEngine:
     """
 
     def __init__(self, task: Task, *, pooled: bool = True, threads: int | None = None):
+        if threads is not None and not pooled:
+            raise SimulationError(f"threads = {threads!r}: only the pooled engine runs on several threads")
         self.task = task
         self.pooled = bool(pooled)
         self.name = "pinocchio" if self.pooled else "pinocchio-serial"
@@ -125,14 +127,14 @@ class PinocchioEngine:
         """The rollout of one sequence ``genes (K,)`` with tip positions."""
         g = np.asarray(genes)
         if g.ndim != 1:
-            raise ScenarioError(f"trajectory takes one sequence (K,), got shape {g.shape}")
+            raise SimulationError(f"trajectory takes one sequence (K,), got shape {g.shape}")
         return self.rollouts(g[None, :], kinematics=True)[0]
 
     def score_with_trajectory(self, genes: Any) -> tuple[RawScores, Trajectory]:
         """Raw scores and the trajectory of one sequence ``genes (K,)`` from one rollout."""
         g = np.asarray(genes)
         if g.ndim != 1:
-            raise ScenarioError(f"score_with_trajectory takes one sequence (K,), got shape {g.shape}")
+            raise SimulationError(f"score_with_trajectory takes one sequence (K,), got shape {g.shape}")
         bt = self.rollouts(g[None, :], kinematics=True)
         return raw_scores(self.task, bt), bt[0]
 

@@ -313,13 +313,19 @@ class Arm:
             return np.asarray(points)
         return self.plane_coordinates(points)[..., :2]
 
+    def from_plane_coordinates(self, points: np.ndarray) -> np.ndarray:
+        """The inverse of ``plane_coordinates``: plane-frame points ``(…, 3)`` in the world, m."""
+        if self.plane_frame is None:
+            raise SimulationError(f"{self.name}: the joint axes are not parallel, there is no plane of motion")
+        return np.asarray(points, dtype=float) @ self.plane_frame.rotation.T + self.plane_frame.translation
+
     def from_plane(self, points: np.ndarray) -> np.ndarray:
-        """Plane coordinates ``(…, 2)`` to world points ``(…, 3)`` (planar arms)."""
+        """Plane coordinates ``(…, 2)`` to world points ``(…, 3)`` (planar arms; world points
+        ``(…, 3)`` and spatial arms' points pass unchanged)."""
         pts = np.asarray(points, dtype=float)
         if self.plane_frame is None or pts.shape[-1] == 3:
             return pts
-        full = np.concatenate([pts, np.zeros(pts.shape[:-1] + (1,))], axis=-1)
-        return full @ self.plane_frame.rotation.T + self.plane_frame.translation
+        return self.from_plane_coordinates(np.concatenate([pts, np.zeros(pts.shape[:-1] + (1,))], axis=-1))
 
     def tip_position(self, q: np.ndarray) -> np.ndarray:
         """Tip position: ``(…, 2)`` in plane coordinates for planar arms, else ``(…, 3)``, m."""

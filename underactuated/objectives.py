@@ -191,20 +191,18 @@ def evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     s = settings
     failed = raw.failed
     F = raw.E + s.terminal_weight * raw.terminal
-    cols = [np.where(failed, 1.0, 0.0)]
-    if s.constraint == "feasibility":
-        if s.has_obstacles:
-            cols.append(s.clearance_margin - raw.clearance)
-        if s.has_path:
-            cols.append(raw.deviation - s.path_tolerance)
-    else:
+    if s.constraint == "penalty":
         if s.has_obstacles:
             F = F + np.where(raw.clearance <= 0, s.penalty * np.abs(raw.clearance), 0.0)
         if s.has_path:
             F = F + np.where(np.abs(raw.deviation) > s.path_tolerance, s.path_penalty * np.abs(raw.deviation), 0.0)
-    if s.final_tolerance is not None:  # an option in both modes: final error <= tolerance
-        cols.append(raw.final_error - s.final_tolerance)
-    G = np.stack(cols, axis=1)
+    column = {  # each constraint of ObjectiveSettings.columns, G <= 0 when satisfied
+        "failed": lambda: np.where(failed, 1.0, 0.0),
+        "clearance": lambda: s.clearance_margin - raw.clearance,
+        "deviation": lambda: raw.deviation - s.path_tolerance,
+        "final_error": lambda: raw.final_error - s.final_tolerance,  # an option in both modes
+    }
+    G = np.stack([column[name]() for name in s.columns], axis=1)
     G[failed, 1:] = np.maximum(G[failed, 1:], 0.0)  # a failed rollout's partial scores still count
     F = np.where(np.isfinite(F), F, INFEASIBLE)
     violation = np.maximum(G, 0.0).sum(axis=1)

@@ -35,7 +35,6 @@ from typing import Any
 import numpy as np
 import tomllib
 
-from ._resources import robot_names
 from .collision import Obstacle, Scene
 from .controllers import PSCFamily, partly_stable_controllers
 from .engines import BACKENDS, Engine, PinocchioEngine, make_engine
@@ -44,6 +43,7 @@ from .model import Arm
 from .objectives import CONSTRAINTS, Evaluation, ObjectiveSettings, evaluate
 from .simulate import BatchTrajectory, Trajectory, time_grid
 from .task import Task
+from .urdf import is_file
 
 #: Settings that must be finite numbers (TOML integers are taken as floats).
 _FLOAT_KEYS = ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance", "clearance_margin",
@@ -206,14 +206,13 @@ class ScenarioConfig:
 
     @property
     def robot_source(self) -> str | Path:
-        """The robot as ``Arm.from_urdf`` takes it: a shipped name, or the URDF path (relative
-        paths resolved against ``base_dir``). The one place robot names are resolved."""
-        if self.robot in robot_names():
-            return self.robot
+        """The robot as ``Arm.from_urdf`` takes it: a URDF file next to the TOML (a relative path
+        joined to ``base_dir``) if there is one, else ``robot`` as written, which
+        ``Arm.from_urdf`` resolves (a file, else a shipped robot name) like every other caller."""
         p = Path(self.robot)
-        if not p.is_absolute() and self.base_dir:
-            p = Path(self.base_dir) / p
-        return p
+        if self.base_dir and not p.is_absolute() and is_file(Path(self.base_dir) / p):
+            return Path(self.base_dir) / p
+        return self.robot
 
     # ------------------------------------------------------------------ (de)serialisation
     def to_dict(self) -> dict[str, Any]:
@@ -239,16 +238,21 @@ class ScenarioConfig:
         """A config from plain data (``to_dict``, a parsed TOML, or the flat ``config`` of a
         ``result.json`` written before ``[ga]`` was kept as a table)."""
         d = dict(data)
-        ga = dict(d.pop("ga", None) or {})
+        ga = d.pop("ga", None) or {}
+        if not isinstance(ga, (Mapping, GASettings)):
+            raise ScenarioError(f"ga must be a [ga] table, got {ga!r}")
+        ga = dataclasses.asdict(ga) if isinstance(ga, GASettings) else dict(ga)
         for key in GA_KEYS:  # the flat layout
             if key in d:
+                if key in ga:
+                    raise ScenarioError(f"{key} is given twice, at the top level and in [ga]: keep one")
                 ga[key] = d.pop(key)
         unknown = sorted(set(d) - _FIELDS)
         if unknown:
             raise ScenarioError(f"unknown scenario keys {unknown}; allowed: {sorted(_FIELDS | {'ga'})}")
         for key in ("name", "robot", "x0", "goal", "weights"):
             if key not in d:
-                raise ScenarioError(f"the scenario is missing {key!r}")
+                raise ScenarioError(f"{key!r} is missing (required: name, robot, x0, goal, weights)")
         try:
             return cls(**d, ga=ga, base_dir=base_dir)
         except TypeError as exc:
@@ -293,7 +297,12 @@ def _same(a: ScenarioConfig | None, b: ScenarioConfig, keys: tuple[str, ...]) ->
 class Runtime:
     """What a config builds: the arm, its PSCs, the scene (every obstacle; maybe none), the
     desired tip path ``(P, d)`` or None, the engines' ``Task``, and the engine (built on first
-    use: the compiled kernel checks itself against Pinocchio when it is made)."""
+    use: the compiled kernel checks itself against Pinocchio when it is made).
+
+    Scenarios made from one another by ``replace`` share what they can, the engine included
+    (its caches give bit-identical scores). Engines are not thread-safe: a thread that scores
+    on its own needs its own ``Scenario.from_config(config)``.
+    """
 
     arm: Arm
     controllers: PSCFamily
@@ -316,11 +325,20 @@ class Runtime:
         """Why the compiled kernel is not used ("" when it is)."""
         return self._engine[1]
 
+    @property
+    def built_engine(self) -> Engine | None:
+        """The engine if it has been built, else None (without building it)."""
+        built = self.__dict__.get("_engine")
+        return None if built is None else built[0]
+
     @cached_property
     def reference(self) -> PinocchioEngine:
-        """The reference engine (pooled Pinocchio): the one every result is re-scored with."""
-        if isinstance(self.engine, PinocchioEngine) and self.engine.pooled:
-            return self.engine
+        """The reference engine (pooled Pinocchio): the one every result is re-scored with (the
+        scoring engine itself when that is the pooled Pinocchio one; the kernel is never built
+        for it)."""
+        built = self.built_engine
+        if isinstance(built, PinocchioEngine) and built.pooled:
+            return built
         return PinocchioEngine(self.task)
 
     @classmethod
@@ -335,7 +353,8 @@ class Runtime:
                 arm = Arm.from_urdf(config.robot_source,
                                     passive=list(config.passive) if config.passive is not None else None)
             except UnderactuatedError as exc:
-                raise ScenarioError(f"robot = {config.robot!r}: {exc}") from exc
+                where = f" (relative paths are taken from {config.base_dir})" if config.base_dir else ""
+                raise ScenarioError(f"robot = {config.robot!r}{where}: {exc}") from exc
         same_arm = prev is not None and arm is prev.arm
         if same_arm and _same(old, config, _CONTROLLER_KEYS):
             controllers = prev.controllers
@@ -439,14 +458,7 @@ class Scenario:
     # ------------------------------------------------------------------ scoring
     def check_genes(self, genes: Any) -> np.ndarray:
         """Validate ``genes (B, K)`` (or ``(K,)``) with K = ``segments``; return ``(B, K)`` int64."""
-        g = np.asarray(genes)
-        if g.ndim == 1:
-            g = g[None, :]
-        if g.ndim != 2 or g.shape[1] != self.config.segments:
-            raise ScenarioError(
-                f"genes must be (B, K) with K = segments = {self.config.segments}, got shape {np.shape(genes)}"
-            )
-        return self.task.check_genes(g)
+        return self.task.check_genes(self._shape(genes))
 
     def engine_for(self, engine: Engine | None = None) -> Engine:
         """``engine`` if it was built from this scenario's task, else the scenario's own."""
@@ -482,6 +494,8 @@ class Scenario:
         """The full trajectory (with tip positions) of one sequence ``(K,)``, by the reference
         engine or ``engine``."""
         g = self._shape(genes)
+        if g.ndim == 2 and g.shape[0] == 1:
+            g = g[0]
         return (self.runtime.reference if engine is None else self.engine_for(engine)).trajectory(g)
 
     # ------------------------------------------------------------------ config
@@ -532,19 +546,11 @@ def load_scenario(name_or_path: str | Path, **overrides: Any) -> Scenario:
         data = tomllib.loads(raw)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario {text!r} is not valid TOML: {exc}") from exc
-    if not isinstance(data.get("ga", {}), Mapping):
-        raise ScenarioError(f"ga in {text!r} must be a [ga] table")
-    unknown_ga = sorted(set(data.get("ga", {})) - set(GA_KEYS))
-    if unknown_ga:
-        raise ScenarioError(f"unknown [ga] keys {unknown_ga}; allowed: {list(GA_KEYS)}")
     data.setdefault("name", name)
-    unknown = sorted(set(data) - _FIELDS - {"ga"} - set(GA_KEYS))  # GA keys at the top level: accepted
-    if unknown:
-        raise ScenarioError(f"unknown scenario keys {unknown} in {text!r}; allowed: {sorted(_FIELDS | {'ga'})}")
-    for key in ("robot", "x0", "goal", "weights"):
-        if key not in data:
-            raise ScenarioError(f"scenario {text!r} is missing {key!r}")
-    config = ScenarioConfig.from_dict(data, base_dir)
+    try:
+        config = ScenarioConfig.from_dict(data, base_dir)
+    except ScenarioError as exc:
+        raise ScenarioError(f"scenario {text!r}: {exc}") from exc
     if overrides:
         config = config.replace(**overrides)
     return Scenario.from_config(config)

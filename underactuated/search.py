@@ -30,11 +30,12 @@ from pymoo.operators.crossover.ux import UniformCrossover
 from pymoo.operators.sampling.rnd import IntegerRandomSampling
 from pymoo.operators.selection.tournament import TournamentSelection
 
+from .collision import COAL_BOX_TOLERANCE
 from .engines import Engine
 from .exceptions import EngineMismatch, UnderactuatedError
 from .objectives import Evaluation, ObjectiveSettings, evaluate
 from .results import Generation, Result
-from .scenario import Scenario
+from .scenario import Scenario, ScenarioConfig
 from .simulate import Trajectory
 
 #: Largest difference allowed between the search engine's and the reference engine's metrics of
@@ -183,7 +184,7 @@ def optimize(
         EngineMismatch: the search engine and the reference disagree on the best sequence by
             more than ``CROSS_CHECK_TOLERANCE`` (its ``result`` attribute holds the run).
     """
-    seed = check_seed(scenario.seed if seed is None else seed)
+    seed = scenario.seed if seed is None else check_seed(seed)  # the config's seed is checked
     ckpt = Path(checkpoint_dir) / CHECKPOINT if checkpoint_dir is not None else None
     setup_start = time.perf_counter()
     engine = scenario.engine_for(engine)
@@ -200,7 +201,7 @@ def optimize(
             with open(ckpt, "rb") as fh:
                 saved = pickle.load(fh)
             algorithm, history, elapsed_before = saved["algorithm"], list(saved["history"]), saved["elapsed"]
-            if saved["seed"] != seed or saved["config"] != scenario.to_dict():
+            if saved["seed"] != seed or ScenarioConfig.from_dict(saved["config"]) != scenario.config:
                 raise UnderactuatedError(
                     f"checkpoint {ckpt} belongs to another run (seed {saved['seed']}, or other settings); "
                     "resume with the same scenario and seed, or start afresh without --resume"
@@ -251,88 +252,110 @@ def optimize(
     raw, trajectory = reference.score_with_trajectory(genes)
     ev = evaluate(raw, scenario.objective)
     wall = elapsed_before + time.perf_counter() - start  # the re-scoring included, as the GA's own
-    metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged)
+    passed = engine is not scenario.runtime.built_engine
+    backend = (engine.name, "engine passed to optimize") if passed else None
+    metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged, backend)
     metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
     metrics["metrics_engine"] = reference.name
-    if engine is not scenario.engine:
-        metrics["backend"], metrics["backend_reason"] = engine.name, "engine passed to optimize"
-    check = cross_check(searched, ev, engine.name, reference.name, scenario.objective)
+    boxes = any(o.shape == "box" for o in scenario.obstacles)
+    check = cross_check(searched, ev, engine.name, reference.name, scenario.objective, box_obstacles=boxes,
+                        same_engine=engine is reference)
     metrics["cross_check"] = check
     result = Result(scenario, seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(history))
     if not check["agree"]:
+        worst = check["worst"]
         raise EngineMismatch(
             f"the {engine.name} engine and the {reference.name} reference disagree on the best sequence: "
-            f"{check['worst']} differs by {check['max_rel_diff']:.3g} (allowed {CROSS_CHECK_TOLERANCE:g})",
+            f"{worst} differs by {check['max_rel_diff']:.3g} (allowed {check['tolerances'][worst]:g})",
             result,
         )
     return result
 
 
-#: The scores compared by the cross-check: (metrics name, Evaluation attribute or RawScores field).
-_CHECKED = (("E", "E"), ("terminal_cost", "terminal"), ("objective", "objective"), ("fitness", "fitness"),
-            ("min_clearance", "clearance"), ("max_path_deviation", "deviation"), ("final_error", "final_error"),
-            ("final_q", "final_q"), ("final_qd", "final_v"))
+#: The continuous scores compared by the cross-check: (metrics name, Evaluation or RawScores field).
+_CONTINUOUS = (("E", "E"), ("terminal_cost", "terminal"), ("objective", "objective"), ("fitness", "fitness"),
+               ("min_clearance", "clearance"), ("max_path_deviation", "deviation"), ("final_error", "final_error"),
+               ("final_q", "final_q"), ("final_qd", "final_v"))
+#: The rollout's flags and counts, which must be equal.
+_DISCRETE = ("stop", "diverged", "singular", "singular_events", "saturated_events")
 
 
 def _value(ev: Evaluation, attr: str) -> np.ndarray:
-    return np.asarray(getattr(ev.raw, attr) if hasattr(ev.raw, attr) else getattr(ev, attr))[0]
+    return np.asarray(getattr(ev.raw, attr) if hasattr(ev.raw, attr) else getattr(ev, attr), dtype=float)[0]
 
 
 def cross_check(searched: Evaluation, reference: Evaluation, engine: str, reference_name: str,
-                settings: ObjectiveSettings) -> dict[str, Any]:
+                settings: ObjectiveSettings, *, box_obstacles: bool = False, same_engine: bool = False
+                ) -> dict[str, Any]:
     """Compare one sequence's scores from the search engine and the reference.
 
-    Returns the ``cross_check`` object of ``result.json``: ``engine``, ``reference``,
-    ``tolerance``, ``search_scores`` (the search engine's values), ``rel_diff`` per metric
-    (|a − b| / max(|a|, |b|, 1), the largest over a metric's entries; inf where the rollout
-    flags or stop steps differ; clearance and deviation only when the task has obstacles or a
-    path), ``max_rel_diff`` and ``worst`` (its metric), and ``agree``: within tolerance, or the
-    rollout failed (diverged or singular) in both engines, whose numbers after a blow-up no two
-    floating-point engines reproduce (``checked`` is then False).
+    Every continuous metric is compared by |a − b| / max(|a|, |b|, 1) (relative above 1,
+    absolute below; the largest over a metric's entries; NaN counts as inf), against
+    ``CROSS_CHECK_TOLERANCE``, except the clearance with box obstacles, which is held to coal's
+    box accuracy (``collision.COAL_BOX_TOLERANCE``). The rollout's flags, stop step and event
+    counts must be equal (else inf). When the rollout failed (diverged or singular) in both
+    engines only those are checked: the numbers after a blow-up are reproduced by no two
+    floating-point engines (``checked`` is then False).
+
+    Returns:
+        The ``cross_check`` object of ``result.json``: ``engine``, ``reference``,
+        ``same_engine`` (the search engine is the reference: the check is trivial),
+        ``tolerances`` and ``rel_diff`` per metric, ``max_rel_diff`` and ``worst`` (the metric
+        furthest beyond or closest to its tolerance), ``checked``, ``agree`` and
+        ``search_scores`` (the search engine's values; null where not finite or not part of
+        the task).
     """
     search_scores: dict[str, Any] = {}
     diffs: dict[str, float] = {}
+    tolerances: dict[str, float] = {}
     absent = {"min_clearance": not settings.has_obstacles, "max_path_deviation": not settings.has_path}
-    for name, attr in _CHECKED:
+    for name, attr in _CONTINUOUS:
         if absent.get(name):  # not part of the task: null in the metrics too
             search_scores[name] = None
             continue
         a, b = _value(searched, attr), _value(reference, attr)
-        search_scores[name] = a.tolist()
+        search_scores[name] = a.tolist() if np.all(np.isfinite(a)) else None
         scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), 1.0)
-        diffs[name] = float(np.max(np.abs(a - b) / scale))
-    for name in ("stop", "diverged", "singular", "singular_events"):
+        d = float(np.max(np.abs(a - b) / scale))
+        diffs[name] = d if np.isfinite(d) else float("inf")
+        tolerances[name] = COAL_BOX_TOLERANCE if name == "min_clearance" and box_obstacles else CROSS_CHECK_TOLERANCE
+    both_failed = bool(searched.raw.failed[0] and reference.raw.failed[0])
+    compared = [] if both_failed else list(diffs)
+    for name in _DISCRETE:
         a, b = getattr(searched.raw, name)[0], getattr(reference.raw, name)[0]
         search_scores[name] = a.item()
         diffs[name] = 0.0 if a == b else float("inf")
-    worst = max(diffs, key=lambda k: diffs[k])
-    both_failed = bool(searched.raw.failed[0] and reference.raw.failed[0])
+        tolerances[name] = 0.0
+        compared.append(name)
+    worst = max(compared, key=lambda k: (diffs[k] > tolerances[k], diffs[k] / max(tolerances[k], 1e-300)))
     return {
         "engine": engine,
         "reference": reference_name,
-        "tolerance": CROSS_CHECK_TOLERANCE,
+        "same_engine": bool(same_engine),
         "checked": not both_failed,
-        "agree": both_failed or diffs[worst] <= CROSS_CHECK_TOLERANCE,
+        "agree": all(diffs[k] <= tolerances[k] for k in compared),
         "max_rel_diff": diffs[worst],
         "worst": worst,
+        "tolerances": tolerances,
         "rel_diff": diffs,
         "search_scores": search_scores,
     }
 
 
 def result_metrics(
-    scenario: Scenario, genes: np.ndarray, ev: Evaluation, tr: Trajectory, wall: float, rollouts: int, diverged: int
+    scenario: Scenario, genes: np.ndarray, ev: Evaluation, tr: Trajectory, wall: float, rollouts: int, diverged: int,
+    backend: tuple[str, str] | None = None,
 ) -> dict[str, Any]:
     """The ``metrics`` object of ``result.json`` for the best sequence: its scores ``ev`` and
-    its trajectory ``tr``, both from one engine."""
-    n = scenario.arm.n
-    qd = np.asarray(scenario.goal[:n])
+    its trajectory ``tr``, both from one engine; ``backend`` is (name, reason) of the engine
+    that searched (default: the scenario's)."""
+    name, reason = backend if backend is not None else (scenario.backend_used, scenario.backend_reason)
     clearance = float(ev.clearance[0]) if scenario.obstacles else None
     deviation = float(ev.deviation[0]) if scenario.path is not None else None
     return {
         "final_q": tr.q[-1].tolist(),
         "final_qd": tr.v[-1].tolist(),
-        "final_error": float(np.abs(tr.q[-1] - qd).max()),
+        "final_error": float(ev.final_error[0]),
         "fitness": float(ev.fitness[0]),
         "E": float(ev.E[0]),
         "min_clearance": clearance,
@@ -349,6 +372,6 @@ def result_metrics(
         "singular_events": int(tr.singular_events),
         "diverged": bool(tr.diverged),
         "constraint": scenario.constraint,
-        "backend": scenario.backend_used,
-        "backend_reason": scenario.backend_reason,
+        "backend": name,
+        "backend_reason": reason,
     }

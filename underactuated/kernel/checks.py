@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..collision import Scene
+from ..collision import COAL_BOX_TOLERANCE, Scene
 from ..controllers import PSCFamily
 from ..exceptions import FastPathUnavailable
 from ..model import Arm
@@ -43,9 +43,8 @@ __all__ = [
 DYNAMICS_TOLERANCE = 1e-10
 #: Agreement of circle/sphere/capsule distances with coal checked at construction, m.
 DISTANCE_TOLERANCE = 1e-9
-#: Agreement of box distances with coal, m: coal answers boxes by GJK/EPA with its default
-#: tolerances (measured: ≤ 4e-7 m apart, ~1e-16 m overlapping); the kernel is exact.
-BOX_TOLERANCE = 1e-6
+#: Agreement of box distances with coal, m (coal's GJK accuracy; the kernel is exact).
+BOX_TOLERANCE = COAL_BOX_TOLERANCE
 #: Agreement of the kernel's PSC accelerations with ``PSCFamily.accelerations`` (relative).
 PSC_TOLERANCE = 1e-9
 

@@ -11,8 +11,6 @@ from ..urdf import ACTIVE_RGBA, LINK_RGBA, PASSIVE_RGBA
 from .api import Playback, Viewer, animate, export_html, html_cell, show, static_html
 from .scene import REGULATED_RGBA, hex_color
 
-_hex = hex_color  # the old private name, still read by tests/test_viz.py
-
 __all__ = [
     "ACTIVE_RGBA",
     "LINK_RGBA",
@@ -23,6 +21,7 @@ __all__ = [
     "ViewerError",
     "animate",
     "export_html",
+    "hex_color",
     "html_cell",
     "show",
     "static_html",

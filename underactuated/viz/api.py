@@ -139,10 +139,10 @@ class Playback:
     def running(self) -> bool:
         return self._thread.is_alive()
 
-    def stop(self) -> None:
-        """Stop streaming (returns when the thread has ended)."""
+    def stop(self, timeout: float | None = None) -> None:
+        """Stop streaming; returns when the thread has ended (or after ``timeout`` s)."""
         self._stop.set()
-        self._thread.join()
+        self._thread.join(timeout)
 
     def wait(self, timeout: float | None = None) -> bool:
         """Wait for the end of the playback; True if it ended. Re-raises a streaming error."""
@@ -362,8 +362,7 @@ class Viewer:
     def close(self) -> None:
         """Stop any streaming, disconnect and stop the server (idempotent)."""
         if self._playback is not None:
-            self._playback._stop.set()
-            self._playback._thread.join(timeout=5)
+            self._playback.stop(timeout=5)
             self._playback = None
         self._finalizer()
 

@@ -314,11 +314,10 @@ class Scene:
             extra.append(arm.from_plane(self.content.path))
         allpts = np.vstack(extra)
         if arm.plane_frame is not None:  # square the box in the plane frame (x, y and z) so labels fit
-            R, p = arm.plane_frame.rotation, arm.plane_frame.translation
-            local = (allpts - p) @ R
+            local = arm.plane_coordinates(allpts)
             lo, hi = local.min(axis=0), local.max(axis=0)
             corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-            allpts = corners @ R.T + p
+            allpts = arm.from_plane_coordinates(corners)
         return allpts.min(axis=0), allpts.max(axis=0)
 
     def _normal(self) -> np.ndarray | None:
