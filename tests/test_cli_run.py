@@ -16,8 +16,12 @@ SMALL = ["--set", "T=2.0", "--set", "segments=4", "--set", "population=6", "--se
 @pytest.mark.parametrize("scenario", ["paper-4.1-obstacle", "paper-4.2-tracking"])
 def test_run_writes_every_field_and_figure(scenario, tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", scenario, "--out", str(out), "--seed", "2", *SMALL]) == 0
+    code = main(["run", scenario, "--out", str(out), "--seed", "2", *SMALL])
     doc = json.loads((out / "result.json").read_text())
+    # exit 0 with a feasible answer, 1 (and a line saying so) when the tiny budget found none
+    assert code == (0 if doc["metrics"]["feasible"] else 1)
+    if code == 1:
+        assert "no feasible sequence found" in capsys.readouterr().err
     assert doc["seed"] == 2 and doc["scenario"] == scenario
     assert doc["config"]["segments"] == 4 and doc["config"]["T"] == 2.0
     assert {"python", "pin", "coal", "numpy", "pymoo"} <= set(doc["versions"])
@@ -47,14 +51,14 @@ def test_run_writes_every_field_and_figure(scenario, tmp_path, capsys):
     else:
         assert m["min_clearance"] is None and isinstance(m["max_path_deviation"], float)
     assert all(math.isfinite(x) for x in (m["fitness"], m["E"]))
-    data = np.load(out / "trajectory.npz")
-    assert set(data.files) >= {"t", "q", "v", "tau", "genes", "active", "tip"}
-    assert data["q"].shape == (201, 3) and data["tip"].shape == (201, 2)
-    np.testing.assert_allclose(data["q"][-1], m["final_q"])
+    with np.load(out / "trajectory.npz") as data:
+        assert set(data.files) >= {"t", "q", "v", "tau", "genes", "active", "tip"}
+        assert data["q"].shape == (201, 3) and data["tip"].shape == (201, 2)
+        np.testing.assert_allclose(data["q"][-1], m["final_q"])
     for fig in ("ga_history.png", "joints.png", "motion.png", "psc_timeline.png"):
         assert (out / fig).stat().st_size > 5000, fig
     assert len(doc["history"]) == 2
-    assert "wrote" in capsys.readouterr().out
+    assert "wrote" in capsys.readouterr().out or code == 1
 
 
 def test_run_refuses_existing_dir_and_bad_input(tmp_path, capsys):
@@ -93,3 +97,13 @@ def test_run_html_and_show(tmp_path, capsys):
     assert "http://127.0.0.1:" in capsys.readouterr().out
     assert main(["show", str(tmp_path / "missing")]) == 2
     assert "result.json" in capsys.readouterr().err
+
+
+def test_penalty_mode_does_not_call_a_collision_feasible(tmp_path, capsys):
+    out = tmp_path / "run"
+    # the paper's penalty at its weights lets the GA pass through the obstacle (docs/results.md)
+    code = main(["run", "paper-4.1-obstacle", "--out", str(out), "--set", "constraint=penalty", "--set",
+                 "population=30", "--set", "generations=30", "--quiet", "--no-figures"])
+    m = json.loads((out / "result.json").read_text())["metrics"]
+    assert m["min_clearance"] < 0 and m["search_feasible"] and not m["feasible"]
+    assert code == 1 and "no feasible sequence found" in capsys.readouterr().err

@@ -24,7 +24,7 @@ GOLDEN = json.loads((Path(__file__).parent / "golden" / "builtins.json").read_te
 #: Metrics that came from the search engine when the golden file was recorded.
 FROM_SEARCH_ENGINE = ("fitness", "E", "objective", "terminal_cost", "min_clearance", "max_path_deviation")
 #: Metrics added since (not in the golden file).
-NEW = ("metrics_engine", "cross_check")
+NEW = ("metrics_engine", "cross_check", "search_feasible")
 
 
 @pytest.mark.slow
@@ -39,6 +39,7 @@ def test_builtin_answers_are_bit_identical(name, seed):
     metrics = dict(got["metrics"])
     check = metrics.pop("cross_check")
     assert metrics.pop("metrics_engine") == "pinocchio"
+    assert metrics.pop("search_feasible") == want["metrics"]["feasible"]  # the GA's notion, as before
     assert set(metrics) == set(want["metrics"])
     search = check["search_scores"]
     for key, value in want["metrics"].items():

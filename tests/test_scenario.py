@@ -18,6 +18,7 @@ from underactuated import (
     Scenario,
     ScenarioConfig,
     ScenarioError,
+    UnderactuatedError,
     UnknownName,
     load_scenario,
     optimize,
@@ -240,3 +241,92 @@ def test_cross_check_rules():
     other_stop = cross_check(_ev(s, **failed), _ev(s, **dict(failed, stop=[401])), "a", "b", s)
     assert not other_stop["agree"] and other_stop["worst"] == "stop"
     assert not cross_check(_ev(s, saturated_events=[3]), ref, "a", "b", s)["agree"]
+
+
+# ------------------------------------------------------------------ fuzz: clear error or valid result
+BAD_VALUES = ["abc", "1.0", {"a": 1}, [[1, 2], [3]], [], None, True, 1e308, -1e308, float("nan"),
+              [1, "2", 3, 4, 5, 6], [[[[1]]]], 10**400, -1, 0, 1.5, ["0"] * 6, [True] * 6, [{"x": 1}] * 6]
+
+
+@pytest.mark.parametrize("key", [
+    "name", "robot", "x0", "goal", "weights", "passive", "kp", "kv", "T", "dt", "segments", "terminal_weight",
+    "constraint", "penalty", "path_penalty", "path_tolerance", "clearance_margin", "final_tolerance", "obstacles",
+    "path", "singular_policy", "singular_tol", "torque_limit", "backend", "seed", "description",
+    "ga.population", "ga.generations", "ga.mutation", "ga.crossover", "ga.checkpoint_every"])
+def test_any_bad_setting_is_a_clear_error_or_a_valid_scenario(key):
+    import warnings
+
+    base = load_scenario("paper-4.1-obstacle", T=1.0, segments=5, population=4, generations=1).to_dict()
+    for value in BAD_VALUES:
+        d = dict(base, ga=dict(base["ga"]))
+        if key.startswith("ga."):
+            d["ga"][key[3:]] = value
+        else:
+            d[key] = value
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            try:
+                sc = Scenario.from_config(ScenarioConfig.from_dict(d))
+                fitness = sc.evaluate(np.zeros((1, sc.segments), dtype=int))
+            except UnderactuatedError as exc:
+                assert str(exc), (key, value)
+                continue
+        assert fitness.shape == (1,) and not np.isnan(fitness).any(), (key, value)
+        for k in ("x0", "goal", "weights"):  # what was accepted is numbers, not strings taken as numbers
+            assert all(isinstance(x, float) for x in getattr(sc.config, k)), (key, value)
+
+
+def test_bad_set_values_end_in_one_error_line(capsys):
+    from underactuated.cli import main
+
+    for item in ("x0=[[1, 2], [3]]", 'weights=["1", "1", "1", "1", "1", "1"]', "T=1e400", "segments=2.5",
+                 "obstacles=5", "ga.population=[1]", "robot={a = 1}"):
+        assert main(["run", "paper-4.1-obstacle", "--set", item, "--out", "/nonexistent/never-written"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("underactuated run: error: "), (item, err)
+
+
+def test_an_overflowing_metric_is_saved_as_null_not_lost(tmp_path):
+    import warnings
+
+    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=5, population=4, generations=2, weights=[1e308] * 6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        res = optimize(sc, seed=0, progress=False)
+    assert res.metrics["E"] is None and "E" in res.metrics["non_finite"]
+    res.save(tmp_path / "run", figures=False)
+    saved = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert saved["metrics"]["E"] is None and saved["genes"] == res.genes.tolist()
+
+
+def test_work_beyond_the_limits_is_refused_before_any_rollout(capsys):
+    from underactuated.cli import main
+    from underactuated.search import work_estimate
+
+    huge = load_scenario("paper-4.1-obstacle", population=10_000_000)
+    assert work_estimate(huge)["rk4_steps"] == 1e7 * 300 * 1000
+    with pytest.raises(UnderactuatedError, match="RK4 steps exceeds the limit"):
+        optimize(huge, seed=0, progress=False)
+    wide = load_scenario("paper-4.1-obstacle", population=50_000, segments=1000, generations=1)
+    assert work_estimate(wide)["memory"] > 8 * 2**30
+    with pytest.raises(UnderactuatedError, match="GiB"):
+        optimize(wide, seed=0, progress=False)
+    assert main(["run", "paper-4.1-obstacle", "--set", "population=10000000", "--out", "/nonexistent/x"]) == 2
+    assert "--no-limits" in capsys.readouterr().err
+
+
+def test_library_calls_with_wrong_types_raise_toolkit_errors(tmp_path):
+    from underactuated import Arm, SimulationError, URDFError, partly_stable_controllers, robots, simulate
+
+    arm = robots.load("paper-3r")
+    family = partly_stable_controllers(arm)
+    with pytest.raises(SimulationError, match="x0 must be"):
+        simulate(arm, family, [0], None, np.zeros(6))
+    with pytest.raises(URDFError, match="source = 42"):
+        Arm.from_urdf(42)
+    with pytest.raises(UnderactuatedError, match="seed = 'a'"):
+        optimize(load_scenario("paper-4.1-free", T=1.0, segments=5), seed="a", progress=False)
+    bad = tmp_path / "latin1.toml"
+    bad.write_bytes(b'robot = "paper-3r"\n# caf\xe9\n')
+    with pytest.raises(ScenarioError, match="cannot be read as UTF-8"):
+        load_scenario(bad)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+import json
+import pathlib
 import pickle
 
 import numpy as np
@@ -38,37 +40,94 @@ def test_ga_finds_the_enumerated_optimum(small):
     assert result.metrics["rollouts"] < len(genes)  # it did not just enumerate
 
 
-def test_resume_equals_uninterrupted(small, tmp_path):
+@pytest.mark.parametrize("kill_at", [3, 7, 11])
+def test_resume_equals_uninterrupted(small, tmp_path, kill_at):
     sc = small.replace(checkpoint_every=3)
     full = optimize(sc, seed=1, progress=False)
 
     class Killed(Exception):
         pass
 
-    def kill_at_7(line):
-        if line.generation == 7:
+    def kill(line):
+        if line.generation == kill_at:
             raise Killed
 
     with pytest.raises(Killed):
-        optimize(sc, seed=1, checkpoint_dir=tmp_path, callback=kill_at_7, progress=False)
-    saved = pickle.loads((tmp_path / "checkpoint.pkl").read_bytes())
-    assert len(saved["history"]) == 6  # the last checkpoint before the kill
+        optimize(sc, seed=1, checkpoint_dir=tmp_path, callback=kill, progress=False)
+    saved = json.loads((tmp_path / "checkpoint.json").read_text())  # plain data, no pickle
+    assert saved["generation"] == len(saved["history"]) == 3 * (kill_at // 3)  # the last one before the kill
     resumed = optimize(sc, seed=1, checkpoint_dir=tmp_path, resume=True, progress=False)
     np.testing.assert_array_equal(resumed.genes, full.genes)
     assert resumed.fitness == full.fitness
     assert [h.best_objective for h in resumed.history] == [h.best_objective for h in full.history]
+    assert [h.evaluations for h in resumed.history] == [h.evaluations for h in full.history]
     assert resumed.metrics["rollouts"] == full.metrics["rollouts"]
 
 
 def test_resume_refuses_a_corrupt_or_foreign_checkpoint(small, tmp_path):
-    (tmp_path / "checkpoint.pkl").write_bytes(b"not a pickle")
+    (tmp_path / "checkpoint.json").write_text("{not json")
     with pytest.raises(UnderactuatedError, match="corrupt"):
         optimize(small, seed=0, checkpoint_dir=tmp_path, resume=True, progress=False)
     optimize(small.replace(generations=2), seed=0, checkpoint_dir=tmp_path, progress=False)
-    with pytest.raises(UnderactuatedError, match="another run"):
+    with pytest.raises(UnderactuatedError, match="another run: seed 0 -> 5"):
         optimize(small.replace(generations=2), seed=5, checkpoint_dir=tmp_path, resume=True, progress=False)
+    with pytest.raises(UnderactuatedError, match=r"another run: ga.generations 2 -> 12; segments 5 -> 6"):
+        optimize(small.replace(segments=6), seed=0, checkpoint_dir=tmp_path, resume=True, progress=False)
+    # the checkpoint period cannot change the result: it does not block a resume
+    optimize(small.replace(generations=2, checkpoint_every=7), seed=0, checkpoint_dir=tmp_path, resume=True,
+             progress=False)
     with pytest.raises(UnderactuatedError, match="nothing to resume"):
         optimize(small, seed=0, checkpoint_dir=tmp_path / "empty", resume=True, progress=False)
+    doc = json.loads((tmp_path / "checkpoint.json").read_text())
+    doc["population"]["X"][0][0] = 99
+    (tmp_path / "checkpoint.json").write_text(json.dumps(doc))
+    with pytest.raises(UnderactuatedError, match="corrupt .*genes outside 0..2"):
+        optimize(small.replace(generations=2), seed=0, checkpoint_dir=tmp_path, resume=True, progress=False)
+
+
+def test_a_planted_pickle_never_runs(small, tmp_path):
+    marker = tmp_path / "pwned"
+
+    class Payload:
+        def __reduce__(self):
+            return (pathlib.Path.touch, (marker,))
+
+    (tmp_path / "checkpoint.pkl").write_bytes(pickle.dumps(Payload()))
+    with pytest.raises(UnderactuatedError, match="never loaded"):
+        optimize(small, seed=0, checkpoint_dir=tmp_path, resume=True, progress=False)
+    assert not marker.exists()
+    pickle.loads((tmp_path / "checkpoint.pkl").read_bytes())  # the payload is live: loading it runs it
+    assert marker.exists()
+
+
+def test_resume_refuses_a_changed_robot(tmp_path):
+    from underactuated import robots
+
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(robots.path("paper-3r").read_text())
+    toml = tmp_path / "mine.toml"
+    toml.write_text('robot = "arm.urdf"\nx0 = [0,0,0,0,0,0]\ngoal = [0.5,0.5,0.5,0,0,0]\nT = 1.0\nsegments = 4\n'
+                    "weights = [1,1,1,0.1,0.1,0.1]\n[ga]\npopulation = 4\ngenerations = 3\ncheckpoint_every = 1\n")
+    out = tmp_path / "run"
+
+    def stop(line):
+        if line.generation == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        optimize(load_scenario(toml), seed=0, checkpoint_dir=out, callback=stop, progress=False)
+    # the same project in another folder resumes: the URDF's content is what counts, not its path
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    for f in (urdf, toml):
+        (moved / f.name).write_text(f.read_text())
+    full = optimize(load_scenario(toml), seed=0, progress=False)
+    resumed = optimize(load_scenario(moved / "mine.toml"), seed=0, checkpoint_dir=out, resume=True,
+                       progress=False)
+    np.testing.assert_array_equal(resumed.genes, full.genes)
+    urdf.write_text(urdf.read_text().replace('<mass value="0.3"', '<mass value="0.31"', 1))
+    with pytest.raises(UnderactuatedError, match="the robot's URDF content changed"):
+        optimize(load_scenario(toml), seed=0, checkpoint_dir=out, resume=True, progress=False)
 
 
 def test_evaluate_hook_orders_feasible_first(small):

@@ -108,18 +108,19 @@ def test_passive_item_of_wrong_type(item):
 
 
 # ---------------------------------------------------------------- lengths, masses, COM
-@pytest.mark.parametrize("value", [0.0, -0.1])
-def test_non_positive_length(value):
+@pytest.mark.parametrize("value", [0.0, -0.1, 1e-5, 1e16])
+def test_length_out_of_bounds(value):
     raises_spec_error(
-        rf"lengths\[1\] = {value} m: link lengths must be > 0",
+        rf"lengths\[1\] = {re.escape(str(value))} m: link lengths must be in 0.0001..1000 m",
         lengths=(0.3, value, 0.3),
         coms=(0.15, 0.0, 0.15),
     )
 
 
-@pytest.mark.parametrize("value", [0.0, -0.2])
-def test_non_positive_mass(value):
-    raises_spec_error(rf"masses\[2\] = {value} kg", masses=(0.3, 0.3, value))
+@pytest.mark.parametrize("value", [0.0, -0.2, 1e-300, 1e7])
+def test_mass_out_of_bounds(value):
+    raises_spec_error(rf"masses\[2\] = {re.escape(str(value))} kg: link masses must be in 1e-06..1e\+06 kg",
+                      masses=(0.3, 0.3, value))
 
 
 @pytest.mark.parametrize("com", [0.31, -0.01, 1.0])

@@ -470,3 +470,12 @@ def test_xml_checks_agree_with_pinocchio_on_example_robot_data():
         if ours != theirs:
             disagree.append((path.name, ours, theirs))
     assert disagree == []
+
+
+@pytest.mark.parametrize("mass", ["1e-300", "1e9"])
+def test_a_urdf_mass_outside_the_physical_bounds_is_refused(mass):
+    from underactuated import robots
+
+    xml = robots.path("paper-3r").read_text().replace('<mass value="0.3"/>', f'<mass value="{mass}"/>', 1)
+    with pytest.raises(URDFError, match="kg is outside 1e-12..1e\\+06 kg"):
+        Arm.from_urdf(xml)

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .exceptions import EngineMismatch, UnderactuatedError
+from .exceptions import EngineMismatch, RunInterrupted, UnderactuatedError
 
 
 def _floats(text: str) -> list[float]:
@@ -80,31 +81,43 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .results import check_output_dir
+    from .rundir import RunLock, check_output_dir, safe_run_name
     from .scenario import load_scenario, parse_overrides
-    from .search import optimize
+    from .search import MAX_MEMORY, MAX_RK4_STEPS, check_work, optimize
 
     scenario = load_scenario(args.scenario, **parse_overrides(args.set))
+    if not args.no_limits:
+        check_work(scenario)  # before the output directory is touched
     seed = scenario.seed if args.seed is None else args.seed  # checked by optimize, before any work
-    out = Path(args.out or f"runs/{scenario.name}-seed{seed}")
+    out = Path(args.out) if args.out else Path("runs") / f"{safe_run_name(scenario.name)}-seed{seed}"
     check_output_dir(out, force=args.force, resume=args.resume)
     show = None if not args.quiet else False
     print(
         f"running {scenario.name}: {scenario.arm.n} joints, {scenario.n_psc} PSCs, K = {scenario.segments}, "
         f"population {scenario.population} x {scenario.generations} generations, seed {seed} -> {out}"
     )
-    try:
-        result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show)
-    except EngineMismatch as exc:  # keep the finished run for inspection, then fail
-        if exc.result is not None:
-            exc.result.save(out, force=True, figures=False)
-            print(f"wrote {out / 'result.json'} (its cross_check failed)", file=sys.stderr)
-        raise
-    result.save(out, force=True, figures=not args.no_figures)
-    if args.html:
-        from .viz import export_html
+    with RunLock(out):  # one run per directory, for the whole run
+        try:
+            result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show,
+                              limits=None if args.no_limits else (MAX_RK4_STEPS, MAX_MEMORY))
+        except RunInterrupted as exc:  # one line: where the checkpoint is and how to go on
+            again = ["underactuated", "run", args.scenario, "--out", str(out), "--resume"]
+            again += ["--seed", str(args.seed)] if args.seed is not None else []
+            for item in args.set:
+                again += ["--set", item]
+            hint = f"; resume with: {shlex.join(again)}" if exc.checkpoint is not None else ""
+            print(f"underactuated run: {exc}{hint}", file=sys.stderr)
+            return exc.exit_code
+        except EngineMismatch as exc:  # keep the finished run for inspection, then fail
+            if exc.result is not None:
+                exc.result.save(out, force=True, figures=False)
+                print(f"wrote {out / 'result.json'} (its cross_check failed)", file=sys.stderr)
+            raise
+        result.save(out, force=True, figures=not args.no_figures)
+        if args.html:
+            from .viz import export_html
 
-        export_html(result, out / "animation.html")
+            export_html(result, out / "animation.html")
     m = result.metrics
     fmt = lambda x: "null" if x is None else f"{x:.4g}"  # noqa: E731
     print(
@@ -113,6 +126,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"feasible {m['feasible']}  {m['rollouts']} rollouts in {m['wall_time_s']:.1f} s"
     )
     print(f"wrote {out / 'result.json'}")
+    if not m["feasible"]:  # exit code 1: the run finished but found nothing that meets the task
+        why = "its rollout diverged" if m["diverged"] else "it violates a constraint of the task"
+        print(f"underactuated run: no feasible sequence found: the best one is infeasible ({why}; min clearance "
+              f"{fmt(m['min_clearance'])} m, max path deviation {fmt(m['max_path_deviation'])} m, final error "
+              f"{m['final_error']:.4g} rad)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -134,8 +153,11 @@ def _cmd_show(args: argparse.Namespace) -> int:
     import time
 
     from .results import load_result
+    from .rundir import check_outside_run_files
     from .viz import Viewer, export_html
 
+    if args.html is not None:  # never over a file of the run (result.json, trajectory.npz, ...)
+        check_outside_run_files(args.result_dir, args.html)
     result = load_result(args.result_dir)
     if args.html is not None:
         out = export_html(result, args.html, speed=args.speed, loop=False)
@@ -211,6 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--html", action="store_true", help="also write DIR/animation.html (self-contained)")
+    r.add_argument("--no-limits", action="store_true",
+                   help="run even beyond the work and memory limits (search.MAX_RK4_STEPS, MAX_MEMORY)")
     r.set_defaults(func=_cmd_run)
 
     b = sub.add_parser("bench", help="rollouts/s of the naive, batched and compiled paths, side by side")
@@ -238,3 +262,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:  # e.g. an output folder that does not exist
         print(f"underactuated {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # outside a search (which stops cleanly by itself)
+        print(f"underactuated {args.command}: interrupted", file=sys.stderr)
+        return 130

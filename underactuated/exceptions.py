@@ -71,3 +71,18 @@ class FastPathUnavailable(UnderactuatedError):
     def __init__(self, reason: str):
         self.reason = reason
         super().__init__(f"compiled fast path unavailable: {reason}")
+
+
+class RunInterrupted(UnderactuatedError):
+    """SIGINT or SIGTERM stopped a search after a finished generation.
+
+    Attributes: ``signal`` (its name), ``generation`` and ``generations`` (done, planned),
+    ``checkpoint`` (the file written, or None without a checkpoint directory), ``exit_code``
+    (130 for SIGINT, 143 for SIGTERM, as a shell reports them).
+    """
+
+    def __init__(self, signal: str, generation: int, generations: int, checkpoint: object = None):
+        self.signal, self.generation, self.generations, self.checkpoint = signal, generation, generations, checkpoint
+        self.exit_code = 143 if signal == "SIGTERM" else 130
+        where = f"; checkpoint {checkpoint}" if checkpoint is not None else "; no checkpoint directory, nothing kept"
+        super().__init__(f"interrupted by {signal} after generation {generation}/{generations}{where}")

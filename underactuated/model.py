@@ -94,6 +94,8 @@ class Arm:
             URDFError: missing file, malformed URDF, or not a serial revolute chain.
             PassiveJointError: bad or missing passive joints.
         """
+        if not isinstance(source, (str, Path)):
+            raise URDFError(f"source = {source!r}: give a URDF file path, URDF XML text or a shipped robot name")
         text = str(source).lstrip("\ufeff")
         if isinstance(source, str) and not text.lstrip().startswith("<") and not is_file(Path(text)):
             from ._resources import robot_names, robot_urdf_path

@@ -182,12 +182,18 @@ def state_cost(q: np.ndarray, v: np.ndarray, goal: np.ndarray, weights: np.ndarr
     n = q.shape[-1]
     eq = q[:, 1:] - goal[:n]
     ev = v[:, 1:] - goal[n:]
-    per_sample = eq**2 @ weights[:n] + ev**2 @ weights[n:]
+    with np.errstate(over="ignore", invalid="ignore"):  # extreme weights: E = inf, handled by evaluate
+        per_sample = eq**2 @ weights[:n] + ev**2 @ weights[n:]
     return per_sample.sum(axis=1), per_sample[:, -1]
 
 
 def evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     """Objective, constraints and scalar fitness of ``raw`` under ``settings`` (module doc)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # extreme settings: inf is handled below
+        return _evaluate(raw, settings)
+
+
+def _evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     s = settings
     failed = raw.failed
     F = raw.E + s.terminal_weight * raw.terminal
@@ -206,5 +212,5 @@ def evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     G[failed, 1:] = np.maximum(G[failed, 1:], 0.0)  # a failed rollout's partial scores still count
     F = np.where(np.isfinite(F), F, INFEASIBLE)
     violation = np.maximum(G, 0.0).sum(axis=1)
-    fitness = np.where(violation > 0, s.infeasible_fitness(violation), F)
+    fitness = np.where(violation > 0, np.minimum(s.infeasible_fitness(violation), np.finfo(float).max), F)
     return Evaluation(raw, F, G, violation, fitness)

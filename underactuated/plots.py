@@ -12,6 +12,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
+from .rundir import atomic_write
+
 if TYPE_CHECKING:
     from .collision import Obstacle
     from .model import Arm
@@ -145,23 +147,42 @@ def plot_timeline(tr: Trajectory, n_psc: int) -> Figure:
     return fig
 
 
+def render_figures(result: Result) -> dict[str, bytes]:
+    """The four figures of a result (``ga_history.png`` only with a history) as PNG bytes, by
+    file name; nothing is written."""
+    import io
+
+    sc = result.scenario
+    makers = {
+        "ga_history.png": (lambda: plot_history(result.history)) if result.history else None,
+        "joints.png": lambda: plot_joints(result.trajectory, np.asarray(sc.goal), sc.arm.passive),
+        "motion.png": lambda: plot_motion(sc.arm, result.trajectory, sc.obstacles, sc.path_points),
+        "psc_timeline.png": lambda: plot_timeline(result.trajectory, sc.n_psc),
+    }
+    rendered = {}
+    for name, make in makers.items():
+        if make is None:
+            continue
+        fig = make()
+        try:
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=110)
+        finally:
+            plt.close(fig)
+        rendered[name] = buf.getvalue()
+    return rendered
+
+
 def save_figures(result: Result, out) -> list[str]:
-    """Write the four figures of a result as PNG into ``out``; return their file names."""
+    """Write the four figures of a result as PNG into ``out``, each through a temporary file
+    moved into place (a symlink at a figure's name is replaced, not followed); return their file
+    names. ``results.save_result`` uses ``render_figures`` and writes them itself, before
+    ``result.json``."""
     from pathlib import Path
 
     out = Path(out)
-    sc = result.scenario
-    figs = {
-        "ga_history.png": plot_history(result.history) if result.history else None,
-        "joints.png": plot_joints(result.trajectory, np.asarray(sc.goal), sc.arm.passive),
-        "motion.png": plot_motion(sc.arm, result.trajectory, sc.obstacles, sc.path_points),
-        "psc_timeline.png": plot_timeline(result.trajectory, sc.n_psc),
-    }
     written = []
-    for name, fig in figs.items():
-        if fig is None:
-            continue
-        fig.savefig(out / name, dpi=110)
-        plt.close(fig)
+    for name, data in render_figures(result).items():
+        atomic_write(out / name, data)
         written.append(name)
     return written

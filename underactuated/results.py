@@ -7,13 +7,31 @@ differences under ``cross_check``) and ``history`` (one object per generation). 
 the scenario TOML's nesting (``ga`` a table); the flat ``config`` of older files still loads.
 ``DIR/trajectory.npz``: ``t, q, v, tau, genes, active, tip`` and the rollout's flags ``stop,
 diverged, singular, singular_events, saturated_events``. Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
-``psc_timeline.png``. ``DIR/checkpoint.pkl`` is the GA checkpoint of a run in progress.
+``psc_timeline.png``. ``DIR/checkpoint.json`` (``checkpoint.pkl`` in older runs) is the GA
+checkpoint of a run in progress; ``DIR/.lock`` (``RunLock``) marks a run in progress.
+
+Writing is safe against symlinks, kills and concurrent runs (the mechanics are in ``rundir``):
+
+- every file is written by ``atomic_write`` (a fresh temporary file in the directory, moved into
+  place), so a symlink planted at a file's name is replaced, never followed, and a reader never
+  sees a part of a file; a run directory that is itself a symlink is refused;
+- ``result.json`` is the commit marker, written last: ``save_result`` renders everything in
+  memory first, then removes an old ``result.json``, writes the other files, then
+  ``result.json``. A directory with a ``result.json`` holds one complete run; a kill part way
+  leaves no ``result.json`` (``load_result`` then says it is not a run directory);
+- a run holds ``RunLock(DIR)`` from its start to its end; a second run into the same directory
+  is refused with "in use by PID ...";
+- ``--force`` (``force=True``) replaces exactly ``FORCE_REPLACES`` (``RESULT_FILES`` and the
+  checkpoint files) and leaves every other file alone.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
+import math
+import os
 import platform
 from dataclasses import dataclass
 from importlib import metadata
@@ -23,6 +41,17 @@ from typing import Any
 import numpy as np
 
 from .exceptions import UnderactuatedError
+from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directory's API, as before)
+    CHECKPOINT_FILES,
+    FORCE_REPLACES,
+    RESULT_FILES,
+    RunLock,
+    atomic_write,
+    check_output_dir,
+    fsync_dir,
+    os_reason,
+    refuse_symlink,
+)
 from .scenario import Scenario, ScenarioConfig
 from .simulate import Trajectory
 
@@ -63,7 +92,8 @@ class Result:
     history: tuple[Generation, ...]
 
     def save(self, out: str | Path, force: bool = False, figures: bool = True) -> Path:
-        """Write the run directory ``out`` (module doc); return its path."""
+        """Write the run directory ``out`` (``save_result``; module doc); return its path. Does
+        not take ``RunLock``: the caller holds it for the whole run."""
         return save_result(self, out, force=force, figures=figures)
 
     @staticmethod
@@ -72,7 +102,6 @@ class Result:
         return load_result(out)
 
 
-RESULT_FILES = ("result.json", "trajectory.npz", "ga_history.png", "joints.png", "motion.png", "psc_timeline.png")
 
 
 def versions() -> dict[str, str]:
@@ -85,28 +114,33 @@ def versions() -> dict[str, str]:
     return out
 
 
-def check_output_dir(out: str | Path, force: bool = False, resume: bool = False) -> Path:
-    """Refuse an existing output directory unless ``force`` or ``resume`` (before any work)."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise UnderactuatedError(f"output path {str(out)!r} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (force or resume):
-        raise UnderactuatedError(
-            f"output directory {str(out)!r} exists and is not empty; pass --force to write into it "
-            "(only the result files are replaced, nothing else is deleted) or --resume to continue a run"
-        )
-    return out
 
 
-def save_result(result: Result, out: str | Path, force: bool = False, figures: bool = True) -> Path:
-    """Write ``result`` into the run directory ``out`` (module doc); return the path."""
-    out = Path(out)
-    if out.is_dir() and (out / "result.json").exists() and not force:
-        raise UnderactuatedError(f"{out / 'result.json'} exists; pass force=True (--force) to replace it")
-    out.mkdir(parents=True, exist_ok=True)
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+def _trajectory_npz(result: Result) -> bytes:
     tr = result.trajectory
+    buf = io.BytesIO()
     np.savez_compressed(
-        out / "trajectory.npz",
+        buf,
         t=tr.t,
         q=tr.q,
         v=tr.v,
@@ -120,6 +154,10 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
         singular_events=tr.singular_events,
         saturated_events=tr.saturated_events,
     )
+    return buf.getvalue()
+
+
+def _result_json(result: Result) -> bytes:
     doc = {
         "scenario": result.scenario.name,
         "config": result.scenario.to_dict(),
@@ -129,43 +167,227 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
         "metrics": result.metrics,
         "history": [dataclasses.asdict(h) for h in result.history],
     }
-    tmp = out / "result.json.tmp"
-    tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    tmp.replace(out / "result.json")
-    if figures:
-        from .plots import save_figures
+    try:
+        return (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode()
+    except ValueError as exc:
+        raise UnderactuatedError(f"result.json cannot hold this result ({exc}); nothing was written") from exc
 
-        save_figures(result, out)
+
+def save_result(result: Result, out: str | Path, force: bool = False, figures: bool = True) -> Path:
+    """Write ``result`` into the run directory ``out`` (module doc); return the path.
+
+    Everything is rendered in memory first (a failure leaves the directory as it was); then an
+    existing ``result.json`` is removed, ``trajectory.npz`` and the figures are written with
+    ``atomic_write``, files of ``RESULT_FILES`` the new result does not have (figures when
+    ``figures=False``) are removed so the directory never mixes two runs, and ``result.json`` is
+    written last. An existing ``result.json`` is refused unless ``force``. A run directory that
+    is a symlink is refused.
+
+    This does not take ``RunLock(out)``: the caller holds it for the whole run (``run`` does), so
+    that a second run cannot interleave its checkpoints and results with this one.
+    """
+    out = Path(out)
+    refuse_symlink(out)
+    if out.exists() and not out.is_dir():
+        raise UnderactuatedError(f"output path {str(out)!r} exists and is not a directory")
+    marker = out / "result.json"
+    if (marker.exists() or marker.is_symlink()) and not force:
+        raise UnderactuatedError(f"{marker} exists; pass force=True (--force) to replace it")
+    doc = _result_json(result)
+    files = {"trajectory.npz": _trajectory_npz(result)}
+    if figures:
+        from .plots import render_figures
+
+        files.update(render_figures(result))
+    out.mkdir(parents=True, exist_ok=True)
+    if marker.exists() or marker.is_symlink():
+        os.unlink(marker)  # from here until the end the directory is not a (complete) run
+        fsync_dir(out)
+    for name, data in files.items():
+        atomic_write(out / name, data)
+    for name in RESULT_FILES:
+        if name != "result.json" and name not in files and ((out / name).is_symlink() or (out / name).exists()):
+            os.unlink(out / name)  # another run's file
+    fsync_dir(out)
+    atomic_write(marker, doc)
+    fsync_dir(out)
     return out
 
 
+
+
+# ------------------------------------------------------------------------------------ load
+_TRAJECTORY_KEYS = (
+    "t",
+    "q",
+    "v",
+    "tau",
+    "genes",
+    "active",
+    "tip",
+    "stop",
+    "diverged",
+    "singular",
+    "singular_events",
+    "saturated_events",
+)
+_REQUIRED = ("config", "seed", "genes", "metrics")
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _read_doc(path: Path) -> dict[str, Any]:
+    try:
+        doc = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise UnderactuatedError(f"{path} is unreadable: {os_reason(exc)}") from exc
+    except (ValueError, RecursionError) as exc:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        raise UnderactuatedError(f"{path} is not valid JSON (damaged or truncated?): {exc}") from exc
+    if not isinstance(doc, dict):
+        raise UnderactuatedError(
+            f"{path} holds a JSON {type(doc).__name__}, not the object of a run ({', '.join(_REQUIRED)}, history)"
+        )
+    missing = [k for k in _REQUIRED if k not in doc]
+    if missing:
+        raise UnderactuatedError(f"{path} lacks {', '.join(missing)} (a run's result.json has {', '.join(_REQUIRED)})")
+    if not isinstance(doc["config"], dict):
+        raise UnderactuatedError(f"{path}: 'config' must be an object of scenario settings, got {doc['config']!r:.80}")
+    if not _is_int(doc["seed"]):
+        raise UnderactuatedError(f"{path}: 'seed' must be an integer, got {doc['seed']!r:.80}")
+    genes = doc["genes"]
+    if not isinstance(genes, list) or not genes or not all(_is_int(g) and g >= 0 for g in genes):
+        raise UnderactuatedError(f"{path}: 'genes' must be a non-empty list of PSC indices, got {genes!r:.80}")
+    m = doc["metrics"]
+    if not isinstance(m, dict) or not _is_number(m.get("fitness")):
+        raise UnderactuatedError(f"{path}: 'metrics' must be an object with a finite number 'fitness', got {m!r:.80}")
+    history = doc.get("history", [])
+    if not isinstance(history, list):
+        raise UnderactuatedError(f"{path}: 'history' must be a list of generations, got {history!r:.80}")
+    names = [f.name for f in dataclasses.fields(Generation)]
+    for i, h in enumerate(history):
+        ok = isinstance(h, dict) and sorted(h) == sorted(names)
+        ok = ok and _is_int(h["generation"]) and _is_int(h["evaluations"])
+        ok = ok and all(
+            isinstance(h[k], (int, float)) and not isinstance(h[k], bool)
+            for k in ("best_fitness", "best_objective", "best_violation", "feasible_fraction")
+        )
+        ok = ok and (h["mean_objective_feasible"] is None or _is_number(h["mean_objective_feasible"]))
+        if not ok:
+            raise UnderactuatedError(
+                f"{path}: history[{i}] must be an object with {', '.join(names)} (numbers), got {h!r:.120}"
+            )
+    return doc
+
+
+def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
+    try:
+        return Scenario.from_config(ScenarioConfig.from_dict(doc["config"]))
+    except UnderactuatedError as exc:
+        raise UnderactuatedError(f"{path}: 'config' is not a valid scenario: {exc}") from exc
+    except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError, RecursionError) as exc:
+        raise UnderactuatedError(f"{path}: 'config' is not a valid scenario ({type(exc).__name__}: {exc})") from exc
+
+
+def _read_arrays(path: Path) -> dict[str, np.ndarray]:
+    if not path.is_file():
+        raise UnderactuatedError(f"{path} is missing: the run directory is incomplete")
+    try:
+        with open(path, "rb") as fh:  # np.load(path) leaks its file when the zip is damaged
+            data = np.load(fh, allow_pickle=False)
+            if not isinstance(data, np.lib.npyio.NpzFile):
+                raise UnderactuatedError(f"{path} is not an .npz archive")
+            with data:
+                arrays = {k: data[k] for k in data.files if k in _TRAJECTORY_KEYS}
+    except OSError as exc:
+        raise UnderactuatedError(f"{path} is unreadable: {os_reason(exc)}") from exc
+    except UnderactuatedError:
+        raise
+    except Exception as exc:  # a damaged zip raises any of a dozen types (BadZipFile, EOFError, zlib.error, ...)
+        raise UnderactuatedError(f"{path} is damaged or truncated ({type(exc).__name__}: {exc})") from exc
+    missing = [k for k in _TRAJECTORY_KEYS if k not in arrays]
+    if missing:
+        raise UnderactuatedError(
+            f"{path} lacks the arrays {', '.join(missing)} (a run's has {', '.join(_TRAJECTORY_KEYS)})"
+        )
+    return arrays
+
+
+def _trajectory_of(arrays: dict[str, np.ndarray], path: Path, scenario: Scenario, genes: np.ndarray) -> Trajectory:
+    def bad(key: str, what: str) -> UnderactuatedError:
+        a = arrays[key]
+        return UnderactuatedError(f"{path}: {key!r} ({a.dtype}, shape {a.shape}) must be {what}")
+
+    for key, a in arrays.items():
+        if a.dtype.kind not in "biuf":
+            raise bad(key, "numeric")
+    n = scenario.arm.n
+    t = arrays["t"]
+    if t.ndim != 1 or len(t) < 1:
+        raise bad("t", "1-D sample times (N+1,)")
+    n1 = len(t)
+    for key in ("q", "v", "tau"):
+        if arrays[key].shape != (n1, n):
+            raise bad(key, f"({n1}, {n}): one row per sample, one column per joint of the arm")
+    active = arrays["active"]
+    if active.shape != (n1,) or active.dtype.kind not in "iu":
+        raise bad("active", f"integer PSC indices ({n1},)")
+    tip = arrays["tip"]
+    if tip.ndim != 2 or tip.shape[0] != n1 or tip.shape[1] not in (0, 2, 3):
+        raise bad("tip", f"({n1}, 2), ({n1}, 3) or ({n1}, 0)")
+    if arrays["genes"].dtype.kind not in "iu" or not np.array_equal(arrays["genes"], genes):
+        raise UnderactuatedError(
+            f"{path}: its genes differ from result.json's: the directory mixes files of two runs"
+        )
+    flags = {}
+    for key in ("stop", "diverged", "singular", "singular_events", "saturated_events"):
+        a = arrays[key]
+        if a.shape != () or (key in ("diverged", "singular")) != (a.dtype.kind == "b"):
+            raise bad(key, "a boolean" if key in ("diverged", "singular") else "an integer")
+        if key not in ("diverged", "singular") and (a.dtype.kind not in "iu" or a < 0):
+            raise bad(key, "a non-negative integer")
+        flags[key] = a.item()
+    if flags["stop"] >= n1:
+        raise bad("stop", f"an index of a sample, below {n1}")
+    return Trajectory(
+        t=t,
+        q=arrays["q"],
+        v=arrays["v"],
+        tau=arrays["tau"],
+        active=active,
+        tip=tip if tip.size else None,
+        genes=arrays["genes"],
+        diverged=bool(flags["diverged"]),
+        singular=bool(flags["singular"]),
+        singular_events=int(flags["singular_events"]),
+        saturated_events=int(flags["saturated_events"]),
+        stop=int(flags["stop"]),
+    )
+
+
 def load_result(out: str | Path) -> Result:
-    """Read a run directory written by ``save_result``."""
+    """Read a run directory written by ``save_result``. A damaged one (truncated or missing
+    files, missing keys, wrong types, files of two runs) raises ``UnderactuatedError`` naming
+    the file and what is wrong."""
     out = Path(out)
     path = out / "result.json"
     if not path.is_file():
         raise UnderactuatedError(f"no result.json in {str(out)!r}: not a run directory")
-    try:
-        doc: dict[str, Any] = json.loads(path.read_text())
-        data = np.load(out / "trajectory.npz")
-    except (OSError, ValueError) as exc:
-        raise UnderactuatedError(f"run directory {str(out)!r} is unreadable: {exc}") from exc
-    scenario = Scenario.from_config(ScenarioConfig.from_dict(doc["config"]))
+    doc = _read_doc(path)
+    scenario = _scenario_of(doc, path)
+    genes = np.asarray(doc["genes"])
+    if len(genes) != scenario.segments or genes.max() >= scenario.n_psc:
+        raise UnderactuatedError(
+            f"{path}: 'genes' must be {scenario.segments} PSC indices below {scenario.n_psc} (its config's "
+            f"segments and PSCs), got {doc['genes']!r:.80}"
+        )
+    npz = out / "trajectory.npz"
+    tr = _trajectory_of(_read_arrays(npz), npz, scenario, genes)
     m = doc["metrics"]
-    tip = data["tip"] if data["tip"].size else None
-    tr = Trajectory(
-        t=data["t"],
-        q=data["q"],
-        v=data["v"],
-        tau=data["tau"],
-        active=data["active"],
-        tip=tip,
-        genes=data["genes"],
-        diverged=bool(data["diverged"]),
-        singular=bool(data["singular"]),
-        singular_events=int(data["singular_events"]),
-        saturated_events=int(data["saturated_events"]),
-        stop=int(data["stop"]),
-    )
     history = tuple(Generation(**h) for h in doc.get("history", []))
-    return Result(scenario, int(doc["seed"]), np.asarray(doc["genes"]), float(m["fitness"]), m, tr, history)
+    return Result(scenario, int(doc["seed"]), genes, float(m["fitness"]), m, tr, history)

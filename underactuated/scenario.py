@@ -64,7 +64,36 @@ def _is_int(value: Any) -> bool:
 
 def _as_float(value: Any) -> Any:
     """TOML integers as floats; anything else unchanged (validated by the caller)."""
-    return float(value) if _is_int(value) else value
+    if not _is_int(value):
+        return value
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf  # refused as not finite by the caller
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+#: Largest number of RK4 steps T / dt of one rollout (a scenario beyond it is refused).
+MAX_STEPS = 1_000_000
+
+
+def _numbers(key: str, values: tuple[Any, ...], depth: int = 1) -> tuple[Any, ...]:
+    """``values`` as floats, each a finite number (or, at depth 2, a list of them)."""
+    out = []
+    for v in values:
+        if depth == 2:
+            if isinstance(v, (str, bytes, Mapping)) or not isinstance(v, (list, tuple)):
+                raise ScenarioError(f"{key} must be a list of points (lists of numbers), got the entry {v!r}")
+            out.append(_numbers(key, tuple(v)))
+            continue
+        f = _as_float(v) if _is_number(v) else None
+        if f is None or not math.isfinite(f):
+            raise ScenarioError(f"{key} entries must be finite numbers (m, rad, s), got {v!r}")
+        out.append(f)
+    return tuple(out)
 
 
 # ---------------------------------------------------------------------------------- config
@@ -150,13 +179,29 @@ class ScenarioConfig:
 
     def __post_init__(self) -> None:
         put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
+        for key in ("name", "robot", "description", "constraint", "backend", "singular_policy"):
+            if not isinstance(getattr(self, key), str):
+                raise ScenarioError(f"{key} = {getattr(self, key)!r}: must be a string")
         for key in ("x0", "goal", "weights", "kp", "kv", "passive"):
             put(key, _tuple(key, getattr(self, key)))
+        for key in ("x0", "goal", "weights"):
+            if getattr(self, key) is None:
+                raise ScenarioError(f"{key} is required: a list of 2n numbers ([q; v])")
+        for key in ("x0", "goal", "weights", "kp", "kv"):
+            if getattr(self, key) is not None:
+                put(key, _numbers(key, getattr(self, key)))
+        if self.passive is not None and not all(isinstance(j, str) or _is_int(j) for j in self.passive):
+            raise ScenarioError(f"passive = {list(self.passive)!r}: joint names or 0-based indices")
+        if isinstance(self.obstacles, (str, bytes, Mapping)) or not isinstance(self.obstacles, (list, tuple)):
+            raise ScenarioError(f"obstacles must be a list of [[obstacles]] tables, got {self.obstacles!r}")
+        for o in self.obstacles:
+            if not isinstance(o, (Obstacle, Mapping)):
+                raise ScenarioError(f"each obstacle must be a table (shape, center, ...), got {o!r}")
         put("obstacles", tuple(o if isinstance(o, Obstacle) else Obstacle.from_dict(o) for o in self.obstacles))
-        if isinstance(self.torque_limit, list):
-            put("torque_limit", tuple(self.torque_limit))
-        if isinstance(self.path, list):
-            put("path", tuple(tuple(p) if isinstance(p, (list, tuple)) else p for p in self.path))
+        if self.torque_limit is not None and not isinstance(self.torque_limit, str):
+            put("torque_limit", _numbers("torque_limit", tuple(_tuple("torque_limit", self.torque_limit))))
+        if self.path is not None and not isinstance(self.path, str):
+            put("path", _numbers("path", _tuple("path", self.path), depth=2))
         if isinstance(self.ga, Mapping):
             unknown = sorted(set(self.ga) - set(GA_KEYS))
             if unknown:
@@ -171,9 +216,11 @@ class ScenarioConfig:
             if not isinstance(value, float) or not math.isfinite(value):
                 raise ScenarioError(f"{key} = {value!r}: must be a finite number")
         try:
-            time_grid(self.T, self.dt)
-        except SimulationError as exc:
-            raise ScenarioError(str(exc)) from exc
+            steps = time_grid(self.T, self.dt)
+        except (SimulationError, OverflowError) as exc:
+            raise ScenarioError(f"T = {self.T}, dt = {self.dt}: {exc}") from exc
+        if steps > MAX_STEPS:
+            raise ScenarioError(f"T / dt = {steps} RK4 steps per rollout; at most {MAX_STEPS} are allowed")
         for key, low in (("segments", 1), ("seed", 0)):
             value = getattr(self, key)
             if not _is_int(value) or value < low:
@@ -390,8 +437,10 @@ def _path_points(config: ScenarioConfig, arm: Arm) -> np.ndarray | None:
     if isinstance(config.path, str):  # "tip-line" (checked by the config)
         n = arm.n
         return arm.tip_position(np.stack([np.asarray(config.x0[:n]), np.asarray(config.goal[:n])]))
-    pts = np.asarray(config.path, dtype=float)
     d = 2 if arm.planar else 3
+    if len({len(p) for p in config.path}) != 1:
+        raise ScenarioError(f"path must be a list of >= 2 points of {d} coordinates (m), got {config.path!r}")
+    pts = np.asarray(config.path, dtype=float)
     if pts.ndim != 2 or pts.shape[0] < 2 or pts.shape[1] != d or not np.all(np.isfinite(pts)):
         raise ScenarioError(f"path must be a list of >= 2 points of {d} coordinates (m), got {config.path!r}")
     return pts
@@ -541,7 +590,11 @@ def load_scenario(name_or_path: str | Path, **overrides: Any) -> Scenario:
             raise UnknownName("scenario", text, builtin_names())
         if not path.is_file():
             raise ScenarioError(f"scenario file {text!r} does not exist; built-in names: {', '.join(builtin_names())}")
-        raw, name, base_dir = path.read_text(), path.stem, str(path.resolve().parent)
+        try:
+            raw = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"scenario file {text!r} cannot be read as UTF-8 text: {exc}") from exc
+        name, base_dir = path.stem, str(path.resolve().parent)
     try:
         data = tomllib.loads(raw)
     except tomllib.TOMLDecodeError as exc:

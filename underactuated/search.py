@@ -7,16 +7,18 @@ pymoo's GA ranks by constraint violation first, then by objective (feasibility f
 tournament selection on the same rule, elitist survival and duplicate elimination. The whole
 population of a generation is scored by one batched call. One integer seed gives one result.
 
-Checkpoints: every ``checkpoint_every`` generations the algorithm (with its random state) is
-pickled to ``checkpoint.pkl`` in the run directory; ``optimize(..., resume=True)`` continues
-from it to the same final result as an uninterrupted run.
+Checkpoints: every ``checkpoint_every`` generations the GA's state (population, random state,
+history) is written as data to ``checkpoint.json`` in the run directory (``checkpoint``);
+``optimize(..., resume=True)`` validates it against the run and continues from it to the same
+final result as an uninterrupted run. SIGINT (Ctrl-C) and SIGTERM finish the generation in
+progress, write a checkpoint and raise ``RunInterrupted``; a second signal stops at once.
 """
 
 from __future__ import annotations
 
-import os
-import pickle
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -30,19 +32,20 @@ from pymoo.operators.crossover.ux import UniformCrossover
 from pymoo.operators.sampling.rnd import IntegerRandomSampling
 from pymoo.operators.selection.tournament import TournamentSelection
 
+from . import checkpoint
 from .collision import COAL_BOX_TOLERANCE
 from .engines import Engine
-from .exceptions import EngineMismatch, UnderactuatedError
+from .exceptions import EngineMismatch, RunInterrupted, UnderactuatedError
 from .objectives import Evaluation, ObjectiveSettings, evaluate
 from .results import Generation, Result
-from .scenario import Scenario, ScenarioConfig
+from .scenario import Scenario
 from .simulate import Trajectory
 
 #: Largest difference allowed between the search engine's and the reference engine's metrics of
 #: the best sequence (relative above 1, absolute below: |a − b| / max(|a|, |b|, 1)).
 CROSS_CHECK_TOLERANCE = 1e-9
 
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = checkpoint.FILE
 
 
 class CategoricalMutation(Mutation):
@@ -80,12 +83,6 @@ class SwitchingProblem(Problem):
         self.diverged += int(ev.diverged.sum())
         out["F"] = ev.objective[:, None]
         out["G"] = ev.G
-
-    def __getstate__(self) -> dict[str, Any]:  # checkpoints hold the GA, not the arm
-        state = self.__dict__.copy()
-        state["scenario"] = None
-        state["engine"] = None
-        return state
 
 
 def _compare(pop, P, random_state=None, **kwargs):
@@ -144,6 +141,35 @@ class _Progress:
             sys.stderr.write("\n")
 
 
+#: Default limits of one run, checked before any rollout (``optimize(..., limits=...)``, CLI
+#: ``--no-limits``): RK4 steps over the whole search (a paper run is 3e7) and memory, bytes.
+MAX_RK4_STEPS = 2e10
+MAX_MEMORY = 8 * 2**30
+
+
+def work_estimate(scenario: Scenario) -> dict[str, float]:
+    """What a run will cost at most: ``rollouts`` (population × generations), ``rk4_steps``
+    (× T/dt) and ``memory`` (bytes: a generation's trajectories and segment records)."""
+    P, G, K, N, n = (scenario.population, scenario.generations, scenario.segments, scenario.n_steps,
+                     scenario.arm.n)
+    return {"rollouts": float(P * G), "rk4_steps": float(P * G * N),
+            "memory": float(P * (K * (2 * n + 9) + 4 * (N + 1) * n) * 8)}
+
+
+def check_work(scenario: Scenario, max_rk4_steps: float = MAX_RK4_STEPS, max_memory: float = MAX_MEMORY) -> None:
+    """Refuse, before any work, a run beyond the limits (the error says how to raise them)."""
+    w = work_estimate(scenario)
+    if w["rk4_steps"] > max_rk4_steps:
+        raise UnderactuatedError(
+            f"population x generations x T/dt = {w['rk4_steps']:.3g} RK4 steps exceeds the limit {max_rk4_steps:.3g} "
+            "(a paper run is 3e7); lower the budget, or pass limits=None (CLI: --no-limits) to run it anyway")
+    if w["memory"] > max_memory:
+        raise UnderactuatedError(
+            f"a generation needs about {w['memory'] / 2**30:.3g} GiB (population x (segments and T/dt)), over the "
+            f"limit {max_memory / 2**30:.3g} GiB; lower population, segments or T/dt, or pass limits=None "
+            "(CLI: --no-limits)")
+
+
 def check_seed(seed: Any) -> int:
     """A GA seed: an integer >= 0 (the error names the bad value)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -160,6 +186,7 @@ def optimize(
     resume: bool = False,
     progress: bool | None = None,
     engine: Engine | None = None,
+    limits: tuple[float, float] | None = (MAX_RK4_STEPS, MAX_MEMORY),
 ) -> Result:
     """Find the best switching sequence of ``scenario`` with pymoo's GA.
 
@@ -179,12 +206,16 @@ def optimize(
         progress: show a progress bar on stderr (default: when stderr is a terminal).
         engine: score with this engine (built from ``scenario.task``) instead of the
             scenario's own.
+        limits: (RK4 steps, memory in bytes) a run may take (``work_estimate``), checked before
+            any rollout; None: no limit.
 
     Raises:
         EngineMismatch: the search engine and the reference disagree on the best sequence by
             more than ``CROSS_CHECK_TOLERANCE`` (its ``result`` attribute holds the run).
     """
     seed = scenario.seed if seed is None else check_seed(seed)  # the config's seed is checked
+    if limits is not None:
+        check_work(scenario, *limits)
     ckpt = Path(checkpoint_dir) / CHECKPOINT if checkpoint_dir is not None else None
     setup_start = time.perf_counter()
     engine = scenario.engine_for(engine)
@@ -194,57 +225,43 @@ def optimize(
     problem = SwitchingProblem(scenario, engine)
     history: list[Generation] = []
     elapsed_before = 0.0
+    algorithm = _algorithm(scenario)
+    algorithm.setup(problem, termination=("n_gen", scenario.generations), seed=seed, verbose=False)
     if resume:
-        if ckpt is None or not ckpt.is_file():
-            raise UnderactuatedError(f"nothing to resume: no checkpoint at {ckpt}")
-        try:
-            with open(ckpt, "rb") as fh:
-                saved = pickle.load(fh)
-            algorithm, history, elapsed_before = saved["algorithm"], list(saved["history"]), saved["elapsed"]
-            if saved["seed"] != seed or ScenarioConfig.from_dict(saved["config"]) != scenario.config:
-                raise UnderactuatedError(
-                    f"checkpoint {ckpt} belongs to another run (seed {saved['seed']}, or other settings); "
-                    "resume with the same scenario and seed, or start afresh without --resume"
-                )
-        except UnderactuatedError:
-            raise
-        except Exception as exc:
-            raise UnderactuatedError(
-                f"checkpoint {ckpt} is corrupt ({type(exc).__name__}: {exc}); delete it to start afresh"
-            ) from exc
-        restored = algorithm.problem
-        restored.scenario, restored.engine = scenario, engine
-        problem = restored
-    else:
-        algorithm = _algorithm(scenario)
-        algorithm.setup(problem, termination=("n_gen", scenario.generations), seed=seed, verbose=False)
+        if ckpt is None:
+            raise UnderactuatedError("nothing to resume: no checkpoint directory was given")
+        state = checkpoint.load(ckpt, scenario, seed)
+        checkpoint.restore(algorithm, state)
+        history, elapsed_before = list(state["history"]), state["elapsed"]
+        problem.rollouts, problem.diverged = state["rollouts"], state["diverged"]
     show = sys.stderr.isatty() if progress is None else progress
     bar = _Progress(scenario.generations, show)
-    try:
-        while algorithm.has_next():
-            algorithm.next()
-            line = _history_line(algorithm, len(history) + 1)
-            history.append(line)
-            bar.update(line)
-            if ckpt is not None and (line.generation % scenario.checkpoint_every == 0 or not algorithm.has_next()):
-                ckpt.parent.mkdir(parents=True, exist_ok=True)
-                tmp = ckpt.with_suffix(".tmp")
-                with open(tmp, "wb") as fh:
-                    pickle.dump(
-                        {
-                            "algorithm": algorithm,
-                            "history": history,
-                            "seed": seed,
-                            "config": scenario.to_dict(),
-                            "elapsed": elapsed_before + time.perf_counter() - start,
-                        },
-                        fh,
-                    )
-                os.replace(tmp, ckpt)
-            if callback is not None:
-                callback(line)
-    finally:
-        bar.close()
+
+    def save_checkpoint() -> None:
+        ckpt.parent.mkdir(parents=True, exist_ok=True)
+        checkpoint.save(ckpt, algorithm, scenario, seed, history, elapsed_before + time.perf_counter() - start,
+                        problem.rollouts, problem.diverged)
+
+    with _Signals() as signals:
+        try:
+            while algorithm.has_next():
+                algorithm.next()
+                line = _history_line(algorithm, len(history) + 1)
+                history.append(line)
+                bar.update(line)
+                saved = False
+                if ckpt is not None and (line.generation % scenario.checkpoint_every == 0
+                                         or not algorithm.has_next()):
+                    save_checkpoint()
+                    saved = True
+                if callback is not None:
+                    callback(line)
+                if signals.received is not None:
+                    if ckpt is not None and not saved:
+                        save_checkpoint()
+                    raise RunInterrupted(signals.received, line.generation, scenario.generations, ckpt)
+        finally:
+            bar.close()
     best = algorithm.opt[0]
     genes = np.asarray(best.X).round().astype(np.intp)
     searched = scenario.score(genes[None, :], engine)
@@ -270,6 +287,30 @@ def optimize(
             result,
         )
     return result
+
+
+class _Signals:
+    """While active (in the main thread), SIGINT and SIGTERM set ``received`` (the signal's name)
+    instead of stopping the process; a second signal gets the default behaviour."""
+
+    def __init__(self) -> None:
+        self.received: str | None = None
+        self._old: dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.received = signal.Signals(signum).name
+        for sig, old in self._old.items():  # the next one stops at once
+            signal.signal(sig, old)
+
+    def __enter__(self) -> _Signals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
 
 
 #: The continuous scores compared by the cross-check: (metrics name, Evaluation or RawScores field).
@@ -315,8 +356,9 @@ def cross_check(searched: Evaluation, reference: Evaluation, engine: str, refere
             continue
         a, b = _value(searched, attr), _value(reference, attr)
         search_scores[name] = a.tolist() if np.all(np.isfinite(a)) else None
-        scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), 1.0)
-        d = float(np.max(np.abs(a - b) / scale))
+        with np.errstate(invalid="ignore", over="ignore"):  # inf == inf agrees; NaN never does
+            scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), 1.0)
+            d = float(np.max(np.where(a == b, 0.0, np.abs(a - b) / scale)))
         diffs[name] = d if np.isfinite(d) else float("inf")
         tolerances[name] = COAL_BOX_TOLERANCE if name == "min_clearance" and box_obstacles else CROSS_CHECK_TOLERANCE
     both_failed = bool(searched.raw.failed[0] and reference.raw.failed[0])
@@ -342,6 +384,18 @@ def cross_check(searched: Evaluation, reference: Evaluation, engine: str, refere
     }
 
 
+def _truly_feasible(scenario: Scenario, ev: Evaluation) -> bool:
+    """Collision-free (clearance >= margin), on the path (deviation <= tolerance), within the
+    final tolerance and not failed, whatever the constraint handling; in penalty mode the GA's
+    own notion (``search_feasible``) ignores the first two."""
+    s = scenario.objective
+    ok = not bool(ev.failed[0])
+    ok &= not s.has_obstacles or bool(ev.clearance[0] >= s.clearance_margin)
+    ok &= not s.has_path or bool(ev.deviation[0] <= s.path_tolerance)
+    ok &= s.final_tolerance is None or bool(ev.final_error[0] <= s.final_tolerance)
+    return ok
+
+
 def result_metrics(
     scenario: Scenario, genes: np.ndarray, ev: Evaluation, tr: Trajectory, wall: float, rollouts: int, diverged: int,
     backend: tuple[str, str] | None = None,
@@ -352,7 +406,7 @@ def result_metrics(
     name, reason = backend if backend is not None else (scenario.backend_used, scenario.backend_reason)
     clearance = float(ev.clearance[0]) if scenario.obstacles else None
     deviation = float(ev.deviation[0]) if scenario.path is not None else None
-    return {
+    return _finite_or_null({
         "final_q": tr.q[-1].tolist(),
         "final_qd": tr.v[-1].tolist(),
         "final_error": float(ev.final_error[0]),
@@ -365,7 +419,8 @@ def result_metrics(
         "wall_time_s": float(wall),
         "rollouts": int(rollouts),
         "diverged_fraction": float(diverged / rollouts) if rollouts else 0.0,
-        "feasible": bool(ev.feasible[0]),
+        "feasible": bool(_truly_feasible(scenario, ev)),
+        "search_feasible": bool(ev.feasible[0]),
         "objective": float(ev.objective[0]),
         "terminal_cost": float(ev.terminal[0]),
         "final_velocity_norm": float(np.linalg.norm(tr.v[-1])),
@@ -374,4 +429,23 @@ def result_metrics(
         "constraint": scenario.constraint,
         "backend": name,
         "backend_reason": reason,
-    }
+    })
+
+
+def _finite_or_null(metrics: dict[str, Any]) -> dict[str, Any]:
+    """Metrics with every non-finite number (extreme settings can overflow one) as null, and
+    their names under ``non_finite`` (result.json holds no NaN or inf; a finished run is kept)."""
+    bad = []
+
+    def clean(key: str, v: Any) -> Any:
+        if isinstance(v, float) and not np.isfinite(v):
+            bad.append(key)
+            return None
+        if isinstance(v, list):
+            return [clean(key, x) for x in v]
+        return v
+
+    out = {k: clean(k, v) for k, v in metrics.items()}
+    if bad:
+        out["non_finite"] = sorted(set(bad))
+    return out

@@ -202,8 +202,13 @@ def check_inputs(
         raise SimulationError(f"gene {bad} is not a PSC index; allowed 0..{len(family) - 1}")
     if g.shape[1] > N:
         raise SimulationError(f"K = {g.shape[1]} segments exceed the N = {N} time steps")
-    x0 = np.asarray(x0, dtype=float)
-    if x0.shape[-1] != 2 * n or x0.ndim not in (1, 2):
+    try:
+        x0 = np.asarray(x0, dtype=float)
+        x_goal = np.asarray(x_goal, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SimulationError(f"x0 and x_goal must be arrays of numbers (2n,) = [q; v], got {x0!r}, {x_goal!r}"
+                              ) from exc
+    if x0.ndim not in (1, 2) or x0.shape[-1] != 2 * n:
         raise SimulationError(f"x0 must be (2n,) = ({2 * n},) [q; v] or (B, {2 * n}), got shape {x0.shape}")
     if x0.ndim == 2 and x0.shape[0] != g.shape[0]:
         raise SimulationError(

@@ -20,6 +20,10 @@ import numpy as np
 from .exceptions import PassiveJointError, SpecError
 
 PLANES = ("horizontal", "vertical")
+#: Link lengths and masses the toolkit accepts (m, kg): outside them floating point loses the
+#: physics (Pinocchio drops the COM of near-massless links; coal's distances lose their digits).
+LENGTH_BOUNDS = (1e-4, 1e3)
+MASS_BOUNDS = (1e-6, 1e6)
 
 
 def _array(name: str, value: Any) -> np.ndarray:
@@ -111,10 +115,12 @@ class ArmSpec:
             value = getattr(self, key)
             s(self, key, _floats(key, default if value is None else value, n))
         for i, (length, mass, com) in enumerate(zip(self.lengths, self.masses, self.coms, strict=True)):
-            if length <= 0:
-                raise SpecError(f"lengths[{i}] = {length} m: link lengths must be > 0")
-            if mass <= 0:
-                raise SpecError(f"masses[{i}] = {mass} kg: link masses must be > 0")
+            if not LENGTH_BOUNDS[0] <= length <= LENGTH_BOUNDS[1]:
+                raise SpecError(f"lengths[{i}] = {length} m: link lengths must be in {LENGTH_BOUNDS[0]:g}"
+                                f"..{LENGTH_BOUNDS[1]:g} m (where coal's distances and the dynamics stay meaningful)")
+            if not MASS_BOUNDS[0] <= mass <= MASS_BOUNDS[1]:
+                raise SpecError(f"masses[{i}] = {mass} kg: link masses must be in {MASS_BOUNDS[0]:g}"
+                                f"..{MASS_BOUNDS[1]:g} kg (Pinocchio drops the COM of lighter links)")
             if not 0.0 <= com <= length:
                 raise SpecError(
                     f"coms[{i}] = {com} m lies outside link {i + 1} (allowed: 0 to {length} m)"

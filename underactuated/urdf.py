@@ -20,7 +20,10 @@ import yourdfpy as yd
 from lxml import etree
 
 from .exceptions import URDFError
-from .spec import ArmSpec
+from .spec import MASS_BOUNDS, ArmSpec
+
+#: Non-zero link masses a URDF may give, kg (real robots ship 1e-9 kg virtual links).
+URDF_MASS_BOUNDS = (1e-12, MASS_BOUNDS[1])
 
 PASSIVE_RGBA = (0.85, 0.20, 0.15, 1.0)
 ACTIVE_RGBA = (0.15, 0.35, 0.80, 1.0)
@@ -378,7 +381,11 @@ def _check_xml(root: etree._Element) -> None:
             mass = inertial.find("mass")
             if mass is None:
                 raise URDFError(f"{where}: <inertial> needs a <mass>")
-            _numbers(mass, "value", 1, where, required=True, minimum=0.0)
+            m = float(_numbers(mass, "value", 1, where, required=True, minimum=0.0)[0])
+            if m != 0.0 and not URDF_MASS_BOUNDS[0] <= m <= URDF_MASS_BOUNDS[1]:
+                raise URDFError(f"{where}: <mass value={m:g}> kg is outside {URDF_MASS_BOUNDS[0]:g}.."
+                                f"{URDF_MASS_BOUNDS[1]:g} kg (or 0, massless): Pinocchio drops the centre of mass "
+                                "of lighter links")
             inertia = inertial.find("inertia")
             if inertia is None:
                 raise URDFError(f"{where}: <inertial> needs an <inertia>")

@@ -1,0 +1,319 @@
+"""The run directory: safe writes, the lock of a run in progress, and the checks made before any
+work (see ``results`` for what a run directory holds).
+
+- ``atomic_write``: a fresh temporary file in the directory, moved into place: a symlink planted
+  at a file's name is replaced, never followed, and a reader never sees a part of a file; a run
+  directory that is itself a symlink is refused.
+- ``RunLock(DIR)`` is held by a run from its start to its end; a second run into the same
+  directory is refused with "in use by PID ...".
+- ``check_output_dir`` refuses a non-empty directory unless ``--force`` (which replaces exactly
+  ``FORCE_REPLACES``) or ``--resume``, and writes a probe file before the search.
+- ``safe_run_name`` and ``check_outside_run_files`` keep default paths and ``show --html`` from
+  escaping or overwriting a run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import secrets
+import socket
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from .exceptions import UnderactuatedError
+
+try:  # serialises taking and breaking a RunLock between processes (POSIX)
+    import fcntl
+except ImportError:  # pragma: no cover - Windows
+    fcntl = None  # type: ignore[assignment]
+
+
+RESULT_FILES = ("result.json", "trajectory.npz", "ga_history.png", "joints.png", "motion.png", "psc_timeline.png")
+
+
+#: The GA checkpoint of a run in progress (``checkpoint.json``; ``checkpoint.pkl`` of older runs).
+CHECKPOINT_FILES = ("checkpoint.json", "checkpoint.pkl")
+
+
+#: Exactly the files ``--force`` (``force=True``) may replace or remove; nothing else is touched.
+FORCE_REPLACES = RESULT_FILES + CHECKPOINT_FILES
+
+
+#: The lock file of a run in progress (``RunLock``).
+LOCK_FILE = ".lock"
+
+
+#: ``force`` in words, for error and help messages.
+FORCE_TEXT = f"--force replaces exactly {', '.join(FORCE_REPLACES)} and leaves every other file alone"
+
+
+def atomic_write(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a fresh temporary file in the same folder, moved into
+    place: a reader sees the old file or the new one, never a part, and a symlink at ``path`` is
+    replaced, not followed."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+_SAFE_NAME = re.compile(r"[A-Za-z0-9._-]+")
+
+
+def safe_run_name(name: str) -> str:
+    """``name`` if it can name a run directory (``runs/{name}-seed{seed}``) without leaving it:
+    only the characters ``[A-Za-z0-9._-]``, not starting with ``.``; else ``UnderactuatedError``."""
+    if not isinstance(name, str) or not _SAFE_NAME.fullmatch(name) or name.startswith("."):
+        raise UnderactuatedError(
+            f"scenario name {name!r} cannot name a run directory: use only the characters [A-Za-z0-9._-], "
+            "not starting with '.' (or give --out)"
+        )
+    return name
+
+
+def os_reason(exc: OSError) -> str:
+    """The OS's words for ``exc`` (e.g. "Permission denied")."""
+    return exc.strerror or type(exc).__name__
+
+
+def refuse_symlink(out: Path) -> None:
+    if out.is_symlink():
+        raise UnderactuatedError(
+            f"run directory {str(out)!r} is a symbolic link (to {os.readlink(out)!r}); a run directory must be a "
+            "real directory: give its real path"
+        )
+
+
+def check_output_dir(out: str | Path, force: bool = False, resume: bool = False) -> Path:
+    """Check the run directory ``out`` before any work: refuse a symlink, a file, or a
+    non-empty directory unless ``force`` (``FORCE_TEXT``) or ``resume``; then create it and
+    write and remove a probe file (``atomic_write``), so that a directory that cannot be
+    created or written is reported now, not after the search. Return the path."""
+    out = Path(out)
+    refuse_symlink(out)
+    if out.exists() and not out.is_dir():
+        raise UnderactuatedError(f"output path {str(out)!r} exists and is not a directory")
+    if out.is_dir() and not (force or resume):
+        try:
+            present = sorted(p.name for p in out.iterdir() if p.name != LOCK_FILE)
+        except OSError as exc:
+            raise UnderactuatedError(f"cannot read output directory {str(out)!r}: {os_reason(exc)}") from exc
+        if present:
+            raise UnderactuatedError(
+                f"output directory {str(out)!r} exists and is not empty; pass --force to write into it "
+                f"({FORCE_TEXT}) or --resume to continue a run"
+            )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UnderactuatedError(f"cannot create output directory {str(out)!r}: {os_reason(exc)}") from exc
+    probe = out / f".write-probe.{os.getpid()}.{secrets.token_hex(4)}"
+    try:
+        atomic_write(probe, b"probe\n")
+        probe.unlink()
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            probe.unlink()
+        raise UnderactuatedError(f"cannot write into output directory {str(out)!r}: {os_reason(exc)}") from exc
+    return out
+
+
+# ---------------------------------------------------------------------------------- RunLock
+def _pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists on this host (a zombie counts as finished)."""
+    if pid <= 0:
+        return False
+    if os.name == "nt":  # pragma: no cover - os.kill(pid, 0) would terminate it there
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, under another user
+        pass
+    except (OSError, OverflowError, ValueError):
+        return False
+    with contextlib.suppress(OSError, IndexError):
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        if state in ("Z", "X"):
+            return False
+    return True
+
+
+def _read_lock(path: Path) -> dict[str, Any] | None:
+    """The holder ``{"pid", "host", "token"}`` of a lock file, or None if it is unreadable."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return None
+    try:
+        raw = os.read(fd, 4096)
+    except OSError:
+        return None
+    finally:
+        os.close(fd)
+    try:
+        holder = json.loads(raw.decode())
+    except ValueError:
+        return None
+    if (
+        not isinstance(holder, dict)
+        or type(holder.get("pid")) is not int
+        or not isinstance(holder.get("host"), str)
+        or not isinstance(holder.get("token"), str)
+    ):
+        return None
+    return holder
+
+
+@contextlib.contextmanager
+def _directory_mutex(out: Path):
+    """Hold an exclusive ``flock`` on the directory ``out`` itself while a lock is taken,
+    broken or released (no extra file); without ``flock`` (Windows, some network file
+    systems) nothing is held."""
+    fd = None
+    if fcntl is not None:
+        try:
+            fd = os.open(out, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError:
+            if fd is not None:
+                os.close(fd)
+            fd = None
+    try:
+        yield
+    finally:
+        if fd is not None:
+            os.close(fd)  # releases the flock
+
+
+class RunLock:
+    """``with RunLock(out): ...`` holds the run directory ``out`` for one run.
+
+    Taking it creates ``out/.lock`` exclusively (``O_CREAT | O_EXCL``) with this process's PID and
+    host name (JSON). A lock held by a live process (on another host: any lock) is refused with
+    ``UnderactuatedError("run directory ... is in use by PID ...")``; a lock whose PID no longer
+    exists on this host (or that its writer left empty) is stale and taken over silently. The lock
+    is removed on exit, also when the body raises. Taking, breaking and removing a lock are
+    serialised between processes with a ``flock`` on the directory. ``save_result`` does not take
+    the lock: the caller holds it around the whole run (search, checkpoints and results).
+    """
+
+    def __init__(self, out: str | Path):
+        self.out = Path(out)
+        self.path = self.out / LOCK_FILE
+        self._token: str | None = None
+
+    @property
+    def held(self) -> bool:
+        return self._token is not None
+
+    def __enter__(self) -> RunLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.release()
+
+    def _refusal(self, holder: dict[str, Any]) -> UnderactuatedError:
+        host = holder["host"]
+        where = "" if host == socket.gethostname() else f" on host {host!r}"
+        return UnderactuatedError(
+            f"run directory {self.out} is in use by PID {holder['pid']}{where} (lock {self.path}); wait until that "
+            f"run ends or choose another --out (delete {self.path} only if no run uses the directory)"
+        )
+
+    def acquire(self) -> RunLock:
+        """Take the lock (see the class doc); create ``out`` if needed."""
+        if self._token is not None:
+            raise UnderactuatedError(f"the lock {self.path} is already held by this RunLock")
+        refuse_symlink(self.out)
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UnderactuatedError(f"cannot create run directory {str(self.out)!r}: {os_reason(exc)}") from exc
+        token = secrets.token_hex(8)
+        here = socket.gethostname()
+        body = (json.dumps({"pid": os.getpid(), "host": here, "token": token}) + "\n").encode()
+        flags = os.O_CREAT | os.O_EXCL | os.O_WRONLY | getattr(os, "O_NOFOLLOW", 0)
+        with _directory_mutex(self.out):
+            for _ in range(3):
+                try:
+                    fd = os.open(self.path, flags, 0o644)
+                except FileExistsError:
+                    holder = _read_lock(self.path)
+                    if holder is not None and (holder["host"] != here or _pid_alive(holder["pid"])):
+                        raise self._refusal(holder) from None
+                    # stale: its process is gone, or (under the mutex) its writer died before writing it
+                    with contextlib.suppress(FileNotFoundError):
+                        os.unlink(self.path)
+                    continue
+                except OSError as exc:
+                    raise UnderactuatedError(f"cannot create the lock {self.path}: {os_reason(exc)}") from exc
+                try:
+                    os.write(fd, body)
+                    os.fsync(fd)
+                except OSError as exc:
+                    os.close(fd)
+                    with contextlib.suppress(OSError):
+                        os.unlink(self.path)
+                    raise UnderactuatedError(f"cannot write the lock {self.path}: {os_reason(exc)}") from exc
+                os.close(fd)
+                self._token = token
+                return self
+        raise UnderactuatedError(f"could not take the lock {self.path}: it keeps reappearing")
+
+    def release(self) -> None:
+        """Remove the lock if this RunLock holds it (never someone else's); never raises."""
+        if self._token is None:
+            return
+        token, self._token = self._token, None
+        with contextlib.suppress(OSError), _directory_mutex(self.out):
+            holder = _read_lock(self.path)
+            if holder is not None and holder["token"] == token:
+                os.unlink(self.path)
+
+
+# ------------------------------------------------------------------------------------ save
+def fsync_dir(out: Path) -> None:
+    """Make the renames and removals in ``out`` so far durable (where the OS allows it)."""
+    with contextlib.suppress(OSError, AttributeError):
+        fd = os.open(out, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def check_outside_run_files(run_dir: str | Path, path: str | Path) -> Path:
+    """``path`` if writing it cannot replace a file of the run directory ``run_dir``
+    (``FORCE_REPLACES`` and the lock), also through a symlink or a hard link; else
+    ``UnderactuatedError``."""
+    path = Path(path)
+    target = path.resolve()
+    base = Path(run_dir).resolve()
+    for name in (*FORCE_REPLACES, LOCK_FILE):
+        own = base / name
+        same = target == own
+        if not same and path.exists() and own.exists():
+            with contextlib.suppress(OSError):
+                same = os.path.samefile(path, own)
+        if same:
+            raise UnderactuatedError(
+                f"{str(path)!r} is the run directory's own {name}: writing it would destroy the run; "
+                f"give a file outside {', '.join(FORCE_REPLACES)} (e.g. {base / 'animation.html'})"
+            )
+    return path
