@@ -501,3 +501,18 @@ def test_a_zip_with_a_bad_member_crc_is_a_clear_error(run):
     path.write_bytes(bytes(data))
     with pytest.raises(UnderactuatedError, match="trajectory.npz is damaged"):
         load_result(run)
+
+
+def test_the_html_export_replaces_a_planted_symlink(tmp_path):
+    from underactuated import load_scenario
+    from underactuated.viz import export_html
+
+    sc = load_scenario("paper-4.1-obstacle", T=0.5, segments=2)
+    outside = tmp_path / "outside.txt"
+    outside.write_text("keep me")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "animation.html").symlink_to(outside)
+    export_html(sc.trajectory([0, 1]), run / "animation.html", scenario=sc)
+    assert outside.read_text() == "keep me"
+    assert not (run / "animation.html").is_symlink() and (run / "animation.html").stat().st_size > 100_000

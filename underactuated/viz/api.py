@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..exceptions import ViewerError
+from ..rundir import atomic_write
 from .recording import RecordingWindow
 from .scene import Scene, SceneContent
 from .server import ServerWindow, require_meshcat, start_server, stop_server
@@ -443,13 +444,13 @@ def export_html(
     """Write ``static_html(source, scenario, **kwargs)`` to ``path`` (folders are created).
 
     The file inlines meshcat's JavaScript (about 1 MB) and the animation; it needs no server
-    and no network. Returns the path.
+    and no network. It is written through a temporary file moved into place (a symlink at
+    ``path`` is replaced, not followed). Returns the path.
     """
     out = Path(path)
     text = static_html(source, scenario, **kwargs)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
-    return out
+    return atomic_write(out, text.encode("utf-8"))
 
 
 def html_cell(source: Result | Trajectory | None, scenario: Scenario | None = None, *, height: int = 400,
