@@ -140,12 +140,11 @@ def _pid_alive(pid: int) -> bool:
         return True
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (OverflowError, ValueError):
         return False
-    except PermissionError:  # it exists, under another user
-        pass
-    except (OSError, OverflowError, ValueError):
-        return False
+    except OSError as exc:  # PermissionError: it exists, under another user
+        if not isinstance(exc, PermissionError):
+            return False
     with contextlib.suppress(OSError, IndexError):
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
         if state in ("Z", "X"):

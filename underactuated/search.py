@@ -45,8 +45,6 @@ from .simulate import Trajectory
 #: the best sequence (relative above 1, absolute below: |a − b| / max(|a|, |b|, 1)).
 CROSS_CHECK_TOLERANCE = 1e-9
 
-CHECKPOINT = checkpoint.FILE
-
 
 class CategoricalMutation(Mutation):
     """Each gene, with probability ``prob_var``, becomes a uniformly drawn *other* category."""
@@ -216,7 +214,7 @@ def optimize(
     seed = scenario.seed if seed is None else check_seed(seed)  # the config's seed is checked
     if limits is not None:
         check_work(scenario, *limits)
-    ckpt = Path(checkpoint_dir) / CHECKPOINT if checkpoint_dir is not None else None
+    ckpt = Path(checkpoint_dir) / checkpoint.FILE if checkpoint_dir is not None else None
     setup_start = time.perf_counter()
     engine = scenario.engine_for(engine)
     engine.warmup()  # compile (or load from numba's cache) before the clock
