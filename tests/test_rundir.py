@@ -321,17 +321,35 @@ def test_check_output_dir_refuses_a_read_only_directory(tmp_path):
         out.chmod(0o700)
 
 
+@pytest.mark.skipif(not Path("/sys/kernel").is_dir(), reason="needs Linux sysfs")
+def test_check_output_dir_refuses_a_directory_nobody_can_write(tmp_path):
+    """sysfs takes no new files, not even from root: the probe fails before any work."""
+    with pytest.raises(UnderactuatedError, match=r"cannot write into output directory '/sys'"):
+        check_output_dir("/sys", force=True)
+    with pytest.raises(UnderactuatedError, match=r"cannot create output directory '/sys/underactuated-run'"):
+        check_output_dir("/sys/underactuated-run")
+
+
 def test_force_names_exactly_what_it_replaces(run, result):
     (run / "notes.txt").write_text("mine")
     with pytest.raises(UnderactuatedError) as err:
         check_output_dir(run)
-    for name in (*RESULT_FILES, *CHECKPOINT_FILES):
+    for name in (*RESULT_FILES, *CHECKPOINT_FILES, "animation.html"):
         assert name in str(err.value), name
-    assert set(FORCE_REPLACES) == {*RESULT_FILES, "checkpoint.json", "checkpoint.pkl"}
+    assert set(FORCE_REPLACES) == {*RESULT_FILES, "animation.html", "checkpoint.json", "checkpoint.pkl"}
     check_output_dir(run, force=True)
     save_result(result, run, force=True)
     assert (run / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in run.iterdir()) == sorted([*RESULT_FILES, "notes.txt"])
+
+
+def test_the_animation_is_written_with_the_result_and_a_stale_one_removed(run, result):
+    save_result(result, run, force=True, figures=False, html=True)
+    page = run / "animation.html"
+    assert page.stat().st_size > 100_000 and "meshcat" in page.read_text().lower()
+    assert page.stat().st_mtime_ns <= (run / "result.json").stat().st_mtime_ns  # result.json last
+    save_result(result, run, force=True, figures=False)  # a re-run without --html: no stale page beside it
+    assert not page.exists()
 
 
 def test_a_directory_with_only_a_lock_counts_as_empty(tmp_path):

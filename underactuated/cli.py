@@ -7,6 +7,7 @@ import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from .exceptions import EngineMismatch, RunInterrupted, UnderactuatedError
 
@@ -23,7 +24,7 @@ def _joints(text: str) -> list[str | int]:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    from .spec import ArmSpec
+    from .spec import MAX_LINKS, ArmSpec
     from .urdf import generate_urdf
 
     n = args.links
@@ -35,8 +36,8 @@ def _cmd_generate(args: argparse.Namespace) -> int:
             raise UnderactuatedError(f"--{name} takes one value or {n} (one per link), got {len(values)}")
         return values * n if len(values) == 1 else values
 
-    if n < 2:
-        raise UnderactuatedError(f"--links {n}: an arm needs at least 2 links")
+    if not 2 <= n <= MAX_LINKS:
+        raise UnderactuatedError(f"--links {n}: an arm needs 2 to {MAX_LINKS} links (spec.MAX_LINKS)")
     lengths = per_link(args.length, "length")
     spec = ArmSpec(
         lengths=lengths,
@@ -88,6 +89,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, **parse_overrides(args.set))
     if not args.no_limits:
         check_work(scenario)  # before the output directory is touched
+    if args.html:  # the page is made with the result: refuse now one that cannot be made
+        from .viz import check_playback
+
+        check_playback(scenario.T)
     seed = scenario.seed if args.seed is None else args.seed  # checked by optimize, before any work
     out = Path(args.out) if args.out else Path("runs") / f"{safe_run_name(scenario.name)}-seed{seed}"
     check_output_dir(out, force=args.force, resume=args.resume)
@@ -113,11 +118,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 exc.result.save(out, force=True, figures=False)
                 print(f"wrote {out / 'result.json'} (its cross_check failed)", file=sys.stderr)
             raise
-        result.save(out, force=True, figures=not args.no_figures)
-        if args.html:
-            from .viz import export_html
-
-            export_html(result, out / "animation.html")
+        result.save(out, force=True, figures=not args.no_figures, html=args.html)
     m = result.metrics
     fmt = lambda x: "null" if x is None else f"{x:.4g}"  # noqa: E731
     print(
@@ -174,8 +175,16 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the CLI's failure contract: a bad argument is one line ``PROG: error: ...``
+    (naming where the usage is), exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (usage: {self.prog} -h)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="underactuated",
         description="Plan and track motions of underactuated arms by switching partly stable controllers.",
     )

@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from .exceptions import ScenarioError
 from .model import Arm
+from .spec import LENGTH_BOUNDS
 
 SHAPES = ("circle", "sphere", "box", "capsule")
 #: Thickness (m) of the prism that a 2-D box becomes across the plane of motion.
@@ -35,6 +36,9 @@ PRISM_DEPTH = 1.0
 #: Accuracy of coal's box distances, m: coal answers boxes by GJK/EPA with its default
 #: tolerances (measured: within 4e-7 m of the exact distance apart, ~1e-16 m overlapping).
 COAL_BOX_TOLERANCE = 1e-6
+#: Largest obstacle coordinate and extent, m (``spec.LENGTH_BOUNDS``: the scale at which coal's
+#: distances keep their sub-millimetre digits, as for the links).
+OBSTACLE_MAX = LENGTH_BOUNDS[1]
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,11 @@ class Obstacle:
             raise ScenarioError(f"box obstacle size = {self.size!r}: 2 or 3 extents, each > 0 (m)")
         if not math.isfinite(self.angle):
             raise ScenarioError(f"obstacle angle = {self.angle}: must be finite (rad)")
+        for key, values in (("center", c), ("radius", (self.radius,)), ("length", (self.length,)),
+                            ("size", self.size)):
+            if any(abs(x) > OBSTACLE_MAX for x in values):
+                raise ScenarioError(f"obstacle {key} = {getattr(self, key)!r}: each value must be within "
+                                    f"±{OBSTACLE_MAX:g} m (beyond it coal's distances lose their digits)")
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Obstacle:

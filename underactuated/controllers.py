@@ -26,6 +26,7 @@ Either way the number of singular steps is counted and reported.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -41,6 +42,8 @@ PAPER_KV = (2.0, 4.0, 2.0)
 DEFAULT_KP = 8.0
 DEFAULT_KV = 4.0
 SINGULAR_POLICIES = ("infeasible", "collocated")
+#: Most PSCs a family may have (C(n, m) grows fast: C(20, 10) = 184,756).
+MAX_PSCS = 10_000
 
 
 @dataclass(frozen=True)
@@ -239,6 +242,10 @@ def partly_stable_controllers(
         limit = limit.copy()
         limit[list(arm.passive)] = 0.0  # τ_P = 0 always; a negative passive entry must not clip 0 away from 0
     active, m = arm.active, len(arm.active)
+    if math.comb(arm.n, m) > MAX_PSCS:
+        raise SimulationError(
+            f"C({arm.n}, {m}) = {math.comb(arm.n, m)} partly stable controllers; at most {MAX_PSCS} are generated "
+            f"(controllers.MAX_PSCS): make fewer joints passive or use fewer links")
     sets = [active] + [S for S in itertools.combinations(range(arm.n), m) if S != active]
     controllers = tuple(
         PSC(index=k, regulated=S, free=tuple(i for i in range(arm.n) if i not in S), collocated=(S == active))

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import PassiveJointError, ResourceNotFound, SimulationError, URDFError
-from .spec import ArmSpec, resolve_joints
+from .spec import MAX_LINKS, ArmSpec, resolve_joints
 from .urdf import ParsedURDF, generate_urdf, is_file, parse_urdf, short_repr
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
@@ -65,6 +65,8 @@ class Arm:
     plane_frame: pin.SE3 | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        if self.model.nv > MAX_LINKS:  # before Pinocchio's data, which grows as nv³
+            raise URDFError(f"the model has {self.model.nv} joints; at most {MAX_LINKS} are allowed (spec.MAX_LINKS)")
         object.__setattr__(self, "data", self.model.createData())
         object.__setattr__(self, "plane_frame", _plane_frame(self.model))
 
@@ -373,21 +375,24 @@ def _plane_frame(model: pin.Model) -> pin.SE3 | None:
     joint 1, z along the joint axes; x along joint 1's own x axis projected into the plane
     (for generated arms: the frame of joint 1, links along x).
     """
-    data = model.createData()
-    pin.forwardKinematics(model, data, pin.neutral(model))
+    # joint placements at q = 0 (revolute joints are the identity there), composed root to tip:
+    # O(n), without a pin.Data (whose size grows as n³)
+    placements: list[pin.SE3] = [pin.SE3.Identity()]
     axes, origins = [], []
     for j in range(1, model.njoints):
         local = joint_axis(model, j)
         if local is None:
             return None
-        axes.append(data.oMi[j].rotation @ local)
-        origins.append(data.oMi[j].translation.copy())
+        oMi = placements[model.parents[j]] * model.jointPlacements[j]
+        placements.append(oMi)
+        axes.append(oMi.rotation @ local)
+        origins.append(oMi.translation.copy())
     z = axes[0] / np.linalg.norm(axes[0])
     if any(np.linalg.norm(np.cross(z, a)) > 1e-9 for a in axes):
         return None
-    x = data.oMi[1].rotation[:, 0]
+    x = placements[1].rotation[:, 0]
     x = x - z * (z @ x)
     if np.linalg.norm(x) < 1e-9:
-        x = data.oMi[1].rotation[:, 1] - z * (z @ data.oMi[1].rotation[:, 1])
+        x = placements[1].rotation[:, 1] - z * (z @ placements[1].rotation[:, 1])
     x /= np.linalg.norm(x)
     return pin.SE3(np.column_stack([x, np.cross(z, x), z]), origins[0])

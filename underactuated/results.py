@@ -21,8 +21,8 @@ Writing is safe against symlinks, kills and concurrent runs (the mechanics are i
   leaves no ``result.json`` (``load_result`` then says it is not a run directory);
 - a run holds ``RunLock(DIR)`` from its start to its end; a second run into the same directory
   is refused with "in use by PID ...";
-- ``--force`` (``force=True``) replaces exactly ``FORCE_REPLACES`` (``RESULT_FILES`` and the
-  checkpoint files) and leaves every other file alone.
+- ``--force`` (``force=True``) replaces exactly ``FORCE_REPLACES`` (``RESULT_FILES``,
+  ``animation.html`` and the checkpoint files) and leaves every other file alone.
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directo
     CHECKPOINT_FILES,
     FORCE_REPLACES,
     RESULT_FILES,
+    VIEW_FILES,
     RunLock,
     atomic_write,
     check_output_dir,
@@ -91,10 +92,10 @@ class Result:
     trajectory: Trajectory
     history: tuple[Generation, ...]
 
-    def save(self, out: str | Path, force: bool = False, figures: bool = True) -> Path:
+    def save(self, out: str | Path, force: bool = False, figures: bool = True, html: bool = False) -> Path:
         """Write the run directory ``out`` (``save_result``; module doc); return its path. Does
         not take ``RunLock``: the caller holds it for the whole run."""
-        return save_result(self, out, force=force, figures=figures)
+        return save_result(self, out, force=force, figures=figures, html=html)
 
     @staticmethod
     def load(out: str | Path) -> Result:
@@ -173,14 +174,16 @@ def _result_json(result: Result) -> bytes:
         raise UnderactuatedError(f"result.json cannot hold this result ({exc}); nothing was written") from exc
 
 
-def save_result(result: Result, out: str | Path, force: bool = False, figures: bool = True) -> Path:
+def save_result(result: Result, out: str | Path, force: bool = False, figures: bool = True,
+                html: bool = False) -> Path:
     """Write ``result`` into the run directory ``out`` (module doc); return the path.
 
     Everything is rendered in memory first (a failure leaves the directory as it was); then an
     existing ``result.json`` is removed, ``trajectory.npz`` and the figures are written with
-    ``atomic_write``, files of ``RESULT_FILES`` the new result does not have (figures when
-    ``figures=False``) are removed so the directory never mixes two runs, and ``result.json`` is
-    written last. An existing ``result.json`` is refused unless ``force``. A run directory that
+    ``atomic_write``, files of ``RESULT_FILES`` and ``VIEW_FILES`` the new result does not
+    have (figures when ``figures=False``, ``animation.html`` unless ``html``: the page of
+    ``viz.static_html``) are removed so the directory never mixes two runs, and ``result.json``
+    is written last. An existing ``result.json`` is refused unless ``force``. A run directory that
     is a symlink is refused.
 
     This does not take ``RunLock(out)``: the caller holds it for the whole run (``run`` does), so
@@ -199,13 +202,17 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
         from .plots import render_figures
 
         files.update(render_figures(result))
+    if html:
+        from .viz import static_html
+
+        files[VIEW_FILES[0]] = static_html(result).encode()
     out.mkdir(parents=True, exist_ok=True)
     if marker.exists() or marker.is_symlink():
         os.unlink(marker)  # from here until the end the directory is not a (complete) run
         fsync_dir(out)
     for name, data in files.items():
         atomic_write(out / name, data)
-    for name in RESULT_FILES:
+    for name in (*RESULT_FILES, *VIEW_FILES):
         if name != "result.json" and name not in files and ((out / name).is_symlink() or (out / name).exists()):
             os.unlink(out / name)  # another run's file
     fsync_dir(out)

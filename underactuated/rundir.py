@@ -39,8 +39,13 @@ RESULT_FILES = ("result.json", "trajectory.npz", "ga_history.png", "joints.png",
 CHECKPOINT_FILES = ("checkpoint.json", "checkpoint.pkl")
 
 
+#: The self-contained animation ``run --html`` writes beside the result (``save_result(html=True)``);
+#: ``show --html`` may write it too, so it is the one result file that is not protected.
+VIEW_FILES = ("animation.html",)
+
+
 #: Exactly the files ``--force`` (``force=True``) may replace or remove; nothing else is touched.
-FORCE_REPLACES = RESULT_FILES + CHECKPOINT_FILES
+FORCE_REPLACES = RESULT_FILES + VIEW_FILES + CHECKPOINT_FILES
 
 
 #: The lock file of a run in progress (``RunLock``).
@@ -299,12 +304,13 @@ def fsync_dir(out: Path) -> None:
 
 def check_outside_run_files(run_dir: str | Path, path: str | Path) -> Path:
     """``path`` if writing it cannot replace a file of the run directory ``run_dir``
-    (``FORCE_REPLACES`` and the lock), also through a symlink or a hard link; else
-    ``UnderactuatedError``."""
+    (``FORCE_REPLACES`` but ``VIEW_FILES``, and the lock), also through a symlink or a hard
+    link; else ``UnderactuatedError``."""
     path = Path(path)
     target = path.resolve()
     base = Path(run_dir).resolve()
-    for name in (*FORCE_REPLACES, LOCK_FILE):
+    protected = [name for name in FORCE_REPLACES if name not in VIEW_FILES]
+    for name in (*protected, LOCK_FILE):
         own = base / name
         same = target == own
         if not same and path.exists() and own.exists():
@@ -313,6 +319,6 @@ def check_outside_run_files(run_dir: str | Path, path: str | Path) -> Path:
         if same:
             raise UnderactuatedError(
                 f"{str(path)!r} is the run directory's own {name}: writing it would destroy the run; "
-                f"give a file outside {', '.join(FORCE_REPLACES)} (e.g. {base / 'animation.html'})"
+                f"give a file outside {', '.join(protected)} (e.g. {base / VIEW_FILES[0]})"
             )
     return path

@@ -24,6 +24,11 @@ PLANES = ("horizontal", "vertical")
 #: physics (Pinocchio drops the COM of near-massless links; coal's distances lose their digits).
 LENGTH_BOUNDS = (1e-4, 1e3)
 MASS_BOUNDS = (1e-6, 1e6)
+#: Most joints an arm may have. Pinocchio's ``Data`` holds third-order derivative tensors of
+#: n³ doubles each (about 70 MB at 100 joints, 4 GB at 400), and an arm needs a few of them.
+MAX_LINKS = 100
+#: Largest principal moment of inertia of a link, kg m²: the heaviest and longest link allowed.
+INERTIA_MAX = MASS_BOUNDS[1] * LENGTH_BOUNDS[1] ** 2
 
 
 def _array(name: str, value: Any) -> np.ndarray:
@@ -65,7 +70,8 @@ class ArmSpec:
             within [0, length].
         inertias: per link, izz about the COM (kg m²) or the full tensor
             (ixx, ixy, ixz, iyy, iyz, izz) about the COM; ``None`` means a uniform rod,
-            izz = iyy = m l²/12 and ixx = m r²/2 with r the link radius.
+            izz = iyy = m l²/12 and ixx = m r²/2 with r the link radius (at most 2 izz).
+            Principal moments must be > 0, at most ``INERTIA_MAX`` and meet the triangle inequality.
         passive: 0-based indices of the passive (unactuated) joints; at least one joint active.
         damping: viscous joint damping (n,), N m s/rad, ≥ 0.
         friction: Coulomb joint friction (n,), N m, ≥ 0.
@@ -99,6 +105,9 @@ class ArmSpec:
         n = max(_array(key, getattr(self, key)).size for key in ("lengths", "masses", "coms"))
         if n < 2:
             raise SpecError(f"an arm needs n >= 2 links, got n = {n}")
+        if n > MAX_LINKS:
+            raise SpecError(f"n = {n} links: at most {MAX_LINKS} are allowed (spec.MAX_LINKS; Pinocchio's data "
+                            "grows as n³: about 70 MB at 100 joints, 4 GB at 400)")
         s = object.__setattr__
         s(self, "lengths", _floats("lengths", self.lengths, n))
         s(self, "masses", _floats("masses", self.masses, n))
@@ -166,23 +175,27 @@ class ArmSpec:
         for i, value in enumerate(raw):
             m, length, r = self.masses[i], self.lengths[i], self.radius[i]
             rod = m * length**2 / 12.0
-            if value is None:
-                full = (m * r**2 / 2.0, 0.0, 0.0, rod, 0.0, rod)
+            given = None if value is None else _inertia_tensor(f"inertias[{i}]", value)
+            if given is None or len(given) == 1:
+                izz = rod if given is None else given[0]
+                # axial moment m r²/2, capped at 2 izz where a squat link would break the triangle inequality
+                full = (min(m * r**2 / 2.0, 2.0 * izz), 0.0, 0.0, izz, 0.0, izz)
             else:
-                t = _inertia_tensor(f"inertias[{i}]", value)
-                full = (m * r**2 / 2.0, 0.0, 0.0, t[0], 0.0, t[0]) if len(t) == 1 else t
-            tensor = np.array(
-                [
-                    [full[0], full[1], full[2]],
-                    [full[1], full[3], full[4]],
-                    [full[2], full[4], full[5]],
-                ]
-            )
-            if np.linalg.eigvalsh(tensor).min() <= 0:
+                full = given
+            tensor = np.array([[full[0], full[1], full[2]], [full[1], full[3], full[4]], [full[2], full[4], full[5]]])
+            eig = np.linalg.eigvalsh(tensor)
+            if eig[0] <= 0:
                 raise SpecError(
                     f"inertias[{i}] = {value!r} gives a tensor that is not positive definite "
-                    f"(eigenvalues {np.linalg.eigvalsh(tensor).round(12).tolist()}); "
-                    "all eigenvalues must be > 0"
+                    f"(eigenvalues {eig.round(12).tolist()}); all eigenvalues must be > 0"
+                )
+            if eig[2] > INERTIA_MAX:
+                raise SpecError(f"inertias[{i}] = {value!r}: principal moment {eig[2]:g} kg m² exceeds "
+                                f"{INERTIA_MAX:g} kg m² (the heaviest, longest link allowed)")
+            if eig[2] > (eig[0] + eig[1]) * (1 + 1e-9):
+                raise SpecError(
+                    f"inertias[{i}] = {value!r}: principal moments {eig.round(12).tolist()} kg m² break the "
+                    "triangle inequality (each must be <= the sum of the other two for a real rigid body)"
                 )
             out.append(tuple(float(x) for x in full))
         return tuple(out)

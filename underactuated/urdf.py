@@ -20,10 +20,20 @@ import yourdfpy as yd
 from lxml import etree
 
 from .exceptions import URDFError
-from .spec import MASS_BOUNDS, ArmSpec
+from .spec import INERTIA_MAX, LENGTH_BOUNDS, MASS_BOUNDS, MAX_LINKS, ArmSpec
 
 #: Non-zero link masses a URDF may give, kg (real robots ship 1e-9 kg virtual links).
 URDF_MASS_BOUNDS = (1e-12, MASS_BOUNDS[1])
+#: Largest URDF text read, bytes, and most XML elements in it (meshes are separate files: a
+#: real robot's URDF is well under 1 MB and a few thousand elements).
+MAX_URDF_BYTES = 16 * 2**20
+MAX_URDF_ELEMENTS = 100_000
+#: Most <joint> elements read (of any type, in any tree): the parsers' own limit, far above
+#: what an arm may have (``spec.MAX_LINKS`` movable joints in its chain).
+MAX_URDF_JOINTS = 2_000
+#: Largest offset, geometry extent or mesh scale in a URDF, m: beyond it coal's distances and
+#: the kinematics lose the millimetres that clearances are made of.
+URDF_LENGTH_MAX = LENGTH_BOUNDS[1]
 
 PASSIVE_RGBA = (0.85, 0.20, 0.15, 1.0)
 ACTIVE_RGBA = (0.15, 0.35, 0.80, 1.0)
@@ -237,6 +247,13 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
         if not is_file(path):
             raise URDFError(f"URDF file {short_repr(str(source))} does not exist (expected a path or XML text)")
         try:
+            size = path.stat().st_size
+        except OSError as exc:
+            raise URDFError(f"cannot read URDF file {str(path)!r}: {exc}") from None
+        if size > MAX_URDF_BYTES:
+            raise URDFError(f"URDF file {str(path)!r} has {size} bytes; at most {MAX_URDF_BYTES} are read "
+                            "(urdf.MAX_URDF_BYTES: a URDF keeps its meshes in separate files)")
+        try:
             text = path.read_bytes().decode("utf-8-sig")
         except UnicodeDecodeError as exc:
             raise URDFError(f"URDF file {str(path)!r} is not UTF-8 text: {exc}") from None
@@ -244,6 +261,9 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
             raise URDFError(f"cannot read URDF file {str(path)!r}: {exc}") from None
         base_dir = path.resolve().parent
     text = text.lstrip()  # whitespace before an XML declaration is an error to libxml2, harmless here
+    if len(text) > MAX_URDF_BYTES:
+        raise URDFError(f"URDF text has {len(text)} characters; at most {MAX_URDF_BYTES} are read "
+                        "(urdf.MAX_URDF_BYTES: a URDF keeps its meshes in separate files)")
     try:
         parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
         root = etree.fromstring(text.encode(), parser=parser)
@@ -277,6 +297,9 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
     mimic = [f"{j.name} (mimics {j.mimic.joint})" for j in movable if j.mimic is not None]
     if mimic:
         raise URDFError(f"mimic joints are not independent degrees of freedom: {', '.join(mimic)}")
+    if len(movable) > MAX_LINKS:  # before the chain is walked and before Pinocchio's data (n³)
+        raise URDFError(f"URDF has {len(movable)} revolute joints; an arm may have at most {MAX_LINKS} "
+                        "(spec.MAX_LINKS; Pinocchio's data grows as n³: about 70 MB at 100 joints, 4 GB at 400)")
     chain = _serial_order(robot, movable)
     has_tx = bool(tx_joints)
     passive = tuple(
@@ -305,7 +328,7 @@ _SHAPES = {"box": (("size", 3),), "cylinder": (("radius", 1), ("length", 1)), "s
 
 
 def _numbers(element: etree._Element, attr: str, count: int, where: str, required: bool = False,
-             minimum: float | None = None) -> np.ndarray | None:
+             minimum: float | None = None, bound: float | None = None) -> np.ndarray | None:
     """The ``count`` finite numbers of ``element``'s attribute ``attr`` (None if absent)."""
     raw = element.get(attr)
     if raw is None:
@@ -322,13 +345,16 @@ def _numbers(element: etree._Element, attr: str, count: int, where: str, require
         raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> must be finite")
     if minimum is not None and np.any(values < minimum):
         raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> must be >= {minimum:g}")
+    if bound is not None and np.any(np.abs(values) > bound):
+        raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> must be within ±{bound:g} "
+                        "(larger values leave distances and dynamics without meaningful digits)")
     return values
 
 
 def _check_origin(parent: etree._Element, where: str) -> None:
     origin = parent.find("origin")
     if origin is not None:
-        _numbers(origin, "xyz", 3, where)
+        _numbers(origin, "xyz", 3, where, bound=URDF_LENGTH_MAX)
         _numbers(origin, "rpy", 3, where)
 
 
@@ -342,10 +368,10 @@ def _check_geometry(element: etree._Element, where: str) -> None:
     if shape.tag == "mesh":
         if not (shape.get("filename") or "").strip():
             raise URDFError(f"{where}: <mesh> needs a 'filename' attribute")
-        _numbers(shape, "scale", 3, where)
+        _numbers(shape, "scale", 3, where, bound=URDF_LENGTH_MAX)
     elif shape.tag in _SHAPES:
         for attr, count in _SHAPES[shape.tag]:
-            _numbers(shape, attr, count, where, required=True, minimum=0.0)
+            _numbers(shape, attr, count, where, required=True, minimum=0.0, bound=URDF_LENGTH_MAX)
     else:
         raise URDFError(f"{where}: unsupported shape <{shape.tag}> (URDF has box, cylinder, sphere, mesh)")
     material = element.find("material")
@@ -371,6 +397,14 @@ def _check_xml(root: etree._Element) -> None:
         raise URDFError(f"the root element is <{root.tag}>; a URDF's root element is <robot>")
     if not root.get("name"):
         raise URDFError("<robot> needs a 'name' attribute")
+    elements = sum(1 for _ in root.iter())
+    if elements > MAX_URDF_ELEMENTS:
+        raise URDFError(f"URDF has {elements} XML elements; at most {MAX_URDF_ELEMENTS} are read "
+                        "(urdf.MAX_URDF_ELEMENTS)")
+    joints = len(root.findall("joint"))
+    if joints > MAX_URDF_JOINTS:
+        raise URDFError(f"URDF has {joints} <joint> elements; at most {MAX_URDF_JOINTS} are read "
+                        "(urdf.MAX_URDF_JOINTS)")
     links: list[str] = []
     for link in root.findall("link"):
         name = _unique_name(link, links)
@@ -390,7 +424,7 @@ def _check_xml(root: etree._Element) -> None:
             if inertia is None:
                 raise URDFError(f"{where}: <inertial> needs an <inertia>")
             for attr in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                _numbers(inertia, attr, 1, where, required=True)
+                _numbers(inertia, attr, 1, where, required=True, bound=INERTIA_MAX)
         for kind in ("visual", "collision"):
             for element in link.findall(kind):
                 _check_geometry(element, f"{where} <{kind}>")

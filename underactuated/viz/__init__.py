@@ -9,17 +9,19 @@ the motion with no server. Layout: ``api`` (this public API), ``scene`` (what is
 from ..exceptions import ViewerError
 from ..urdf import ACTIVE_RGBA, LINK_RGBA, PASSIVE_RGBA
 from .api import Playback, Viewer, animate, export_html, html_cell, show, static_html
-from .scene import REGULATED_RGBA, hex_color
+from .scene import MAX_FRAMES, REGULATED_RGBA, check_playback, hex_color
 
 __all__ = [
     "ACTIVE_RGBA",
     "LINK_RGBA",
+    "MAX_FRAMES",
     "PASSIVE_RGBA",
     "REGULATED_RGBA",
     "Playback",
     "Viewer",
     "ViewerError",
     "animate",
+    "check_playback",
     "export_html",
     "hex_color",
     "html_cell",

@@ -42,6 +42,9 @@ BACKGROUND_RGB = ((0.98, 0.98, 0.98), (0.86, 0.87, 0.89))  # top, bottom of the 
 
 #: meshcat node under which everything is drawn.
 ROOT = "underactuated"
+#: Most frames an animation may have (11 min at 30 fps): each is a pose of every node, kept in
+#: memory and in the page.
+MAX_FRAMES = 20_000
 _ROBOT = f"{ROOT}/robot"
 
 
@@ -60,6 +63,20 @@ def _material(rgba: Sequence[float]):
 
 
 # ------------------------------------------------------------------------------ what is drawn
+
+def check_playback(motion: float, speed: float = 1.0, fps: float = 30.0) -> None:
+    """Refuse a playback of ``motion`` seconds at ``speed`` and ``fps`` that is not a finite
+    number of frames or more than ``MAX_FRAMES`` (``ViewerError`` naming the speed that works)."""
+    if not (math.isfinite(speed) and speed > 0):
+        raise ViewerError(f"speed = {speed}: must be a finite number > 0 (1 = real time)")
+    if not (math.isfinite(fps) and fps > 0):
+        raise ViewerError(f"fps = {fps}: must be a finite number > 0")
+    if motion / speed * fps + 1 > MAX_FRAMES:
+        raise ViewerError(
+            f"speed = {speed:g} at fps = {fps:g} plays {motion:g} s of motion in {motion / speed:g} s, "
+            f"{motion / speed * fps:.3g} frames; at most {MAX_FRAMES} are made (viz.scene.MAX_FRAMES): use speed >= "
+            f"{motion * fps / (MAX_FRAMES - 1):.3g} or a lower fps")
+
 @dataclass(frozen=True)
 class SceneContent:
     """What is drawn with the arm.
@@ -389,11 +406,8 @@ class Scene:
     # -------------------------------------------------------------------------- animation
     def frames(self, tr: Trajectory, speed: float, fps: float) -> tuple[np.ndarray, np.ndarray]:
         """Playback times ``(F,)``, s, and the trajectory sample ``(F,)`` shown at each."""
-        if not (math.isfinite(speed) and speed > 0):
-            raise ViewerError(f"speed = {speed}: must be a finite number > 0 (1 = real time)")
-        if not (math.isfinite(fps) and fps > 0):
-            raise ViewerError(f"fps = {fps}: must be a finite number > 0")
         t = np.asarray(tr.t, dtype=float)
+        check_playback(t[-1] - t[0], speed, fps)
         duration = (t[-1] - t[0]) / speed
         play = np.arange(0.0, duration + 1e-9, 1.0 / fps)
         if duration - play[-1] > 1e-9:
