@@ -30,6 +30,7 @@ from underactuated.collision import Scene
 from underactuated.exceptions import SimulationError
 from underactuated.kernel import CompiledEngine
 from underactuated.objectives import RawScores
+from underactuated.task import Schedule
 
 #: name -> factory(task). The reference of "pinocchio" is "pinocchio-serial"; of the others, "pinocchio".
 ENGINES = {
@@ -197,3 +198,112 @@ def test_the_contract(name):
         e.trajectory(np.zeros((2, K), dtype=int))
     with pytest.raises(SimulationError, match="allowed 0..2"):
         e.trajectory(np.full(K, 3))
+
+
+# ------------------------------------------------------------------ schedules: real genes
+SCHEDULED = ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical", "collocated-policy",
+             "torque-limit"]
+
+
+def random_schedule(t: Task, B: int, k: int, seed: int = 0) -> Schedule:
+    """Per-row, per-PSC gains 0.5x..4x the family's and random segment starts."""
+    rng = np.random.default_rng(seed)
+    C, n = len(t.controllers), t.n
+    kp = t.controllers.kp * np.exp(rng.uniform(np.log(0.5), np.log(4.0), (B, C, n)))
+    kv = t.controllers.kv * np.exp(rng.uniform(np.log(0.5), np.log(4.0), (B, C, n)))
+    starts = np.stack([np.concatenate([[0], np.sort(rng.choice(np.arange(1, t.N), k - 1, replace=False))])
+                       for _ in range(B)])
+    return Schedule(kp, kv, starts)
+
+
+@pytest.mark.parametrize("case", SCHEDULED)
+@pytest.mark.parametrize("name", ENGINES)
+def test_scheduled_raw_scores_match_the_reference(name, case):
+    g = genes(case)
+    sched = random_schedule(task(case), len(g), g.shape[1], seed=len(case))
+    raw, ref = engine(name, case).score(g, sched), reference_of(name, case).score(g, sched)
+    for key in FLAGS:
+        np.testing.assert_array_equal(getattr(raw, key), getattr(ref, key), err_msg=key)
+    ok = ~ref.failed
+    assert ok[0]  # row 0, the collocated PSC alone, is always defined
+    np.testing.assert_allclose(raw.E[ok], ref.E[ok], rtol=1e-9, atol=1e-12)
+    boxes = task(case).has_obstacles and any(o.shape == "box" for o in task(case).scene.obstacles)
+    np.testing.assert_allclose(raw.clearance[ok], ref.clearance[ok], rtol=0, atol=1e-6 if boxes else 1e-9)
+    np.testing.assert_allclose(raw.deviation[ok], ref.deviation[ok], rtol=0, atol=1e-9)
+    for key in ("final_q", "final_v"):
+        np.testing.assert_allclose(getattr(raw, key)[ok], getattr(ref, key)[ok], rtol=0, atol=1e-9, err_msg=key)
+    plain = engine(name, case).score(g)  # the schedule matters: the scores differ from the paper's
+    assert not np.allclose(plain.final_q[ok], raw.final_q[ok])
+
+
+@pytest.mark.parametrize("name", ENGINES)
+def test_scheduled_trajectory_matches_the_reference_and_switches_at_its_starts(name):
+    case = "paper-4.1-obstacle"
+    t = task(case)
+    seq = np.array([0, 1, 0, 2, 0, 1, 0, 2, 0, 0])
+    sched = random_schedule(t, 1, K, seed=3)
+    ours, ref = engine(name, case).trajectory(seq, sched), reference_of(name, case).trajectory(seq, sched)
+    for key in ("q", "v", "tau", "tip"):
+        b = getattr(ref, key)
+        np.testing.assert_allclose(getattr(ours, key), b, rtol=0, atol=1e-9 * max(1.0, np.abs(b).max()), err_msg=key)
+    want = seq[np.searchsorted(sched.starts[0], np.arange(t.N + 1), side="right") - 1]  # the PSC of each step
+    live = np.arange(t.N + 1) <= ours.stop  # after a stop the last sample repeats
+    assert live.sum() > t.N // 4
+    fell_back = live & (ours.active != want)
+    assert np.all(ours.active[fell_back] == 0) and fell_back.sum() < 0.5 * live.sum()  # only singular fallbacks
+    np.testing.assert_array_equal(ours.active, ref.active)
+
+
+@pytest.mark.parametrize("name", ENGINES)
+def test_the_neutral_schedule_is_no_schedule_bit_for_bit(name):
+    """The family's own gains and K equal segments, given as a schedule, score exactly as None."""
+    from underactuated.kernel.params import segment_boundaries
+
+    case = "paper-4.1-obstacle"
+    t, g = task(case), genes(case)
+    C, n = len(t.controllers), t.n
+    neutral = Schedule(np.broadcast_to(t.controllers.kp, (1, C, n)), np.broadcast_to(t.controllers.kv, (1, C, n)),
+                       segment_boundaries(t.N, K)[None, :])
+    a, b = engine(name, case).score(g, neutral), engine(name, case).score(g)
+    for key in ("E", "terminal", "clearance", "final_q", "final_v", "stop", "singular_events"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
+
+
+@pytest.mark.parametrize("name", ENGINES)
+def test_scheduled_gains_impose_their_pd_error_dynamics(name):
+    """Under the collocated PSC alone the actuated joints' errors obey ë + kv ė + kp e = 0 with
+    the schedule's gains (closed form by the matrix exponential), not the family's."""
+    case = "paper-4.1-obstacle"
+    t = task(case)
+    C, n = len(t.controllers), t.n
+    kp = np.full((1, C, n), 2.0 * np.asarray(t.controllers.kp))
+    kv = np.full((1, C, n), 0.5 * np.asarray(t.controllers.kv))
+    kp[0, 1:] = 99.0  # other PSCs' gains must not leak into PSC 0
+    sched = Schedule(kp, kv, np.arange(K)[None, :] * (t.N // K))
+    tr = engine(name, case).trajectory(np.zeros(K, dtype=int), sched)
+    ts = tr.t
+    for j in t.arm.active:
+        A = np.array([[0.0, 1.0], [-kp[0, 0, j], -kv[0, 0, j]]])
+        w, V = np.linalg.eig(A)
+        e0 = np.array([t.x0[j] - t.goal[j], t.x0[n + j]])
+        e = np.real(V @ (np.exp(np.outer(w, ts)) * np.linalg.solve(V, e0)[:, None]))[0]
+        np.testing.assert_allclose(tr.q[:, j] - t.goal[j], e, atol=1e-7)
+
+
+@pytest.mark.parametrize("name", ENGINES)
+def test_bad_schedules_are_refused(name):
+    case = "paper-4.1-obstacle"
+    t, e = task(case), engine(name, case)
+    C, n = len(t.controllers), t.n
+    good = random_schedule(t, 2, K)
+    g = np.zeros((2, K), dtype=int)
+    with pytest.raises(SimulationError, match=r"schedule.kp must be"):
+        e.score(g, Schedule(np.ones((2, C + 1, n)), good.kv, good.starts))
+    with pytest.raises(SimulationError, match="finite and > 0"):
+        e.score(g, Schedule(-good.kp, good.kv, good.starts))
+    bad = good.starts.copy()
+    bad[0, 2] = bad[0, 1]
+    with pytest.raises(SimulationError, match="increase strictly"):
+        e.score(g, Schedule(good.kp, good.kv, bad))
+    with pytest.raises(SimulationError, match="schedule must be"):
+        e.score(g, {"kp": 1})

@@ -240,7 +240,7 @@ def test_generate_fuzz_clear_error_or_a_loadable_urdf(tmp_path, capsys):
     loaded = refused = 0
     for case in range(120):
         tame = case % 2 == 0  # half the cases draw from the first, sensible values only
-        pick = lambda values: str(rng.choice(values[:2] if tame else values))  # noqa: E731
+        pick = lambda values, tame=tame: str(rng.choice(values[:2] if tame else values))  # noqa: E731
         args = ["generate", "--links", pick(GENERATE_VALUES["--links"]), "--passive",
                 pick(GENERATE_VALUES["--passive"])]
         for flag, values in GENERATE_VALUES.items():

@@ -116,6 +116,7 @@ class PSCFamily:
         q_goal: np.ndarray,
         v_goal: np.ndarray | None = None,
         a_goal: np.ndarray | None = None,
+        gains: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """The PSC's q̈ for a batch of states, each with its own PSC.
 
@@ -125,6 +126,9 @@ class PSCFamily:
             M_P: passive rows of the mass matrix ``(B, p, n)``, kg m².
             h_P: passive entries of h ``(B, p)``, N m.
             q_goal, v_goal, a_goal: desired state ``(n,)`` or ``(B, n)``; v and a default to 0.
+            gains: per-state gains ``(kp, kv)``, each ``(B, C, n)`` (per PSC and joint; the PSC
+                actually used, the collocated one after a singular fallback, gives them);
+                default: the family's ``kp``, ``kv``.
 
         Returns:
             ``(qdd, singular)``: q̈ ``(B, n)`` in rad/s², and a ``(B,)`` bool mask of the states
@@ -133,9 +137,20 @@ class PSCFamily:
         B, n = q.shape
         err_q = q_goal - q
         err_v = (0.0 if v_goal is None else v_goal) - v
-        pd = self.kp * err_q + self.kv * err_v
-        if a_goal is not None:
-            pd = pd + a_goal
+        err_q = np.broadcast_to(err_q, (B, n))
+        err_v = np.broadcast_to(err_v, (B, n))
+        if gains is None:
+            pd_all = self.kp * err_q + self.kv * err_v
+            if a_goal is not None:
+                pd_all = pd_all + a_goal
+
+        def pd(rows: np.ndarray, c: int) -> np.ndarray:
+            """The PD law of PSC c at ``rows`` (B', n)."""
+            if gains is None:
+                return pd_all[rows]
+            out = gains[0][rows, c] * err_q[rows] + gains[1][rows, c] * err_v[rows]
+            return out if a_goal is None else out + np.broadcast_to(a_goal, (B, n))[rows]
+
         qdd = np.empty((B, n))
         singular = np.zeros(B, dtype=bool)
         P = list(self.arm.passive)
@@ -162,7 +177,7 @@ class PSCFamily:
                     use[rows[bad]] = 0
                     rows = rows[~bad]
                     A = A[~bad]
-            qdd_S = pd[rows][:, S]
+            qdd_S = pd(rows, c.index)[:, S]
             rhs = -h_P[rows] - np.einsum("bps,bs->bp", M_P[rows][:, :, S], qdd_S)
             qdd[np.ix_(rows, S)] = qdd_S
             qdd[np.ix_(rows, U)] = np.linalg.solve(A, rhs[..., None])[..., 0]
@@ -170,7 +185,7 @@ class PSCFamily:
         if fallback.size:
             c = self.controllers[0]
             S, U = list(c.regulated), list(c.free)
-            qdd_S = pd[fallback][:, S]
+            qdd_S = pd(fallback, 0)[:, S]
             rhs = -h_P[fallback] - np.einsum("bps,bs->bp", M_P[fallback][:, :, S], qdd_S)
             qdd[np.ix_(fallback, S)] = qdd_S
             qdd[np.ix_(fallback, U)] = np.linalg.solve(M_P[fallback][:, :, U], rhs[..., None])[..., 0]

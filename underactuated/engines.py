@@ -26,7 +26,7 @@ import numpy as np
 from .exceptions import FastPathUnavailable, ScenarioError, SimulationError
 from .objectives import RawScores, state_cost
 from .simulate import BatchTrajectory, PooledDynamics, SerialDynamics, Trajectory, rollout
-from .task import Task
+from .task import Schedule, Task
 
 #: What a scenario's ``backend`` may ask for.
 BACKENDS = ("auto", "pinocchio", "compiled")
@@ -38,11 +38,12 @@ class Engine(Protocol):
     name: str
     task: Task
 
-    def score(self, genes: Any) -> RawScores:
-        """Raw scores of a population ``genes (B, K)`` of PSC indices."""
+    def score(self, genes: Any, schedule: Schedule | None = None) -> RawScores:
+        """Raw scores of a population ``genes (B, K)`` of PSC indices (with per-row gains and
+        segment starts if ``schedule``; else the family's gains and equal segments)."""
         ...
 
-    def trajectory(self, genes: Any) -> Trajectory:
+    def trajectory(self, genes: Any, schedule: Schedule | None = None) -> Trajectory:
         """The full rollout of one sequence ``genes (K,)``, with tip positions."""
         ...
 
@@ -101,13 +102,18 @@ class PinocchioEngine:
     def __repr__(self) -> str:
         return f"PinocchioEngine({self.task.arm.name}, pooled={self.pooled})"
 
-    def _rollouts(self, g: np.ndarray, kinematics: bool) -> BatchTrajectory:
+    def _rollouts(self, g: np.ndarray, kinematics: bool, schedule: Schedule | None = None) -> BatchTrajectory:
         task = self.task
         x0 = np.broadcast_to(task.x0, (g.shape[0], 2 * task.n))
         if self.pooled or g.shape[0] <= 1:
             return rollout(self._dynamics, task.controllers, g.astype(np.intp), x0, task.goal, task.N, task.dt,
-                           kinematics)
-        parts = [self._rollouts(g[b:b + 1], kinematics) for b in range(g.shape[0])]
+                           kinematics, schedule)
+
+        def row(a: np.ndarray, b: int) -> np.ndarray:
+            return a if a.shape[0] == 1 else a[b:b + 1]
+
+        parts = [self._rollouts(g[b:b + 1], kinematics, None if schedule is None else Schedule(
+            row(schedule.kp, b), row(schedule.kv, b), row(schedule.starts, b))) for b in range(g.shape[0])]
         return BatchTrajectory(
             t=parts[0].t, tip=np.concatenate([p.tip for p in parts]) if kinematics else None,
             **{k: np.concatenate([getattr(p, k) for p in parts])
@@ -115,27 +121,29 @@ class PinocchioEngine:
                          "saturated_events", "stop")},
         )
 
-    def rollouts(self, genes: Any, kinematics: bool = False) -> BatchTrajectory:
-        """Simulate a population ``genes (B, K)``; tip positions too if ``kinematics``."""
-        return self._rollouts(self.task.check_genes(genes), kinematics)
+    def rollouts(self, genes: Any, kinematics: bool = False, schedule: Schedule | None = None) -> BatchTrajectory:
+        """Simulate a population ``genes (B, K)`` (with ``schedule``, see ``Engine.score``);
+        tip positions too if ``kinematics``."""
+        g = self.task.check_genes(genes)
+        return self._rollouts(g, kinematics, self.task.check_schedule(schedule, *g.shape))
 
-    def score(self, genes: Any) -> RawScores:
+    def score(self, genes: Any, schedule: Schedule | None = None) -> RawScores:
         """Raw scores of a population ``genes (B, K)`` (``raw_scores`` of its rollouts)."""
-        return raw_scores(self.task, self.rollouts(genes))
+        return raw_scores(self.task, self.rollouts(genes, schedule=schedule))
 
-    def trajectory(self, genes: Any) -> Trajectory:
+    def trajectory(self, genes: Any, schedule: Schedule | None = None) -> Trajectory:
         """The rollout of one sequence ``genes (K,)`` with tip positions."""
         g = np.asarray(genes)
         if g.ndim != 1:
             raise SimulationError(f"trajectory takes one sequence (K,), got shape {g.shape}")
-        return self.rollouts(g[None, :], kinematics=True)[0]
+        return self.rollouts(g[None, :], kinematics=True, schedule=schedule)[0]
 
-    def score_with_trajectory(self, genes: Any) -> tuple[RawScores, Trajectory]:
+    def score_with_trajectory(self, genes: Any, schedule: Schedule | None = None) -> tuple[RawScores, Trajectory]:
         """Raw scores and the trajectory of one sequence ``genes (K,)`` from one rollout."""
         g = np.asarray(genes)
         if g.ndim != 1:
             raise SimulationError(f"score_with_trajectory takes one sequence (K,), got shape {g.shape}")
-        bt = self.rollouts(g[None, :], kinematics=True)
+        bt = self.rollouts(g[None, :], kinematics=True, schedule=schedule)
         return raw_scores(self.task, bt), bt[0]
 
     def warmup(self) -> float:

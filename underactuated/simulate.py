@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -234,16 +235,27 @@ def rollout(
     N: int,
     dt: float,
     kinematics: bool,
+    schedule: Any = None,
 ) -> BatchTrajectory:
     """Integrate validated inputs (``check_inputs``): genes ``(B, K)``, x0 ``(B, 2n)``, x_goal
     ``(2n,)``, N steps of ``dt`` s, with M, h, τ and q̈ from ``dynamics``; tip positions too if
-    ``kinematics``."""
+    ``kinematics``. A ``task.Schedule`` (validated by ``Task.check_schedule``) gives each
+    rollout its own gains and segment starts; None: the family's gains, K equal segments."""
     arm = family.arm
     n, P = arm.n, list(arm.passive)
     B, K = genes.shape
     q_goal = x_goal[:n]
     seg = (np.arange(N + 1) * K) // N
     seg[-1] = K - 1
+    gains = None
+    if schedule is not None:  # per rollout: segment of each sample (B, N + 1) and gains (B, C, n)
+        steps = np.arange(N + 1)
+        seg_rows = np.zeros((B, N + 1), dtype=np.intp)
+        for b, row in enumerate(np.broadcast_to(schedule.starts, (B, K))):
+            seg_rows[b] = np.searchsorted(row, steps, side="right") - 1
+        seg_rows[:, -1] = K - 1
+        C = len(family)
+        gains = (np.broadcast_to(schedule.kp, (B, C, n)), np.broadcast_to(schedule.kv, (B, C, n)))
     q = np.empty((B, N + 1, n))
     v = np.empty((B, N + 1, n))
     tau = np.zeros((B, N + 1, n))
@@ -259,7 +271,8 @@ def rollout(
 
     def stage(rows, qs, vs, gene):
         M_P, h, M = dynamics.dynamics(qs, vs)
-        qdd, sing = family.accelerations(gene, qs, vs, M_P, h[:, P], q_goal)
+        g = None if gains is None else (gains[0][rows], gains[1][rows])
+        qdd, sing = family.accelerations(gene, qs, vs, M_P, h[:, P], q_goal, gains=g)
         t = dynamics.torque(qs, vs, qdd, h, None if M is None else M)
         t[:, P] = 0.0
         t, sat = family.saturate(t)
@@ -271,7 +284,7 @@ def rollout(
         rows = np.flatnonzero(alive)
         if rows.size == 0:
             break
-        gene = genes[rows, seg[i]]
+        gene = genes[rows, seg[i]] if gains is None else genes[rows, seg_rows[rows, i]]
         qi, vi = q[rows, i], v[rows, i]
         a1, t1, s1 = stage(rows, qi, vi, gene)
         tau[rows, i] = t1

@@ -21,6 +21,36 @@ from .simulate import check_inputs, time_grid
 
 
 @dataclass(frozen=True, eq=False)
+class Schedule:
+    """Per-rollout PD gains and switching instants beside the PSC sequence (what a search's
+    real genes decode to; ``None`` in an engine call means the family's gains and K equal
+    segments, the paper's).
+
+    Attributes:
+        kp, kv: gains ``(B, C, n)`` per rollout, PSC and joint (each PSC uses its regulated
+            joints' entries), > 0; a leading axis of 1 applies to every rollout.
+        starts: first RK4 step of each segment ``(B, K)`` int64: ``starts[:, 0] = 0``,
+            strictly increasing, below N; a leading axis of 1 applies to every rollout.
+    """
+
+    kp: np.ndarray
+    kv: np.ndarray
+    starts: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kv"):
+            value = np.ascontiguousarray(getattr(self, name), dtype=float)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        starts = np.ascontiguousarray(self.starts, dtype=np.int64)
+        starts.setflags(write=False)
+        object.__setattr__(self, "starts", starts)
+
+    def __len__(self) -> int:
+        return max(self.kp.shape[0], self.starts.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
 class Task:
     """A rollout task.
 
@@ -87,6 +117,27 @@ class Task:
             g = g[None, :]
         g, _, _ = check_inputs(self.arm, self.controllers, g, self.x0, self.goal, self.N)
         return np.ascontiguousarray(g, dtype=np.int64)
+
+    def check_schedule(self, schedule: Schedule | None, B: int, K: int) -> Schedule | None:
+        """Validate a ``Schedule`` for ``B`` rollouts of ``K`` segments (None passes through).
+        Raises ``SimulationError`` naming the bad value."""
+        if schedule is None:
+            return None
+        if not isinstance(schedule, Schedule):
+            raise SimulationError(f"schedule must be a task.Schedule or None, got {type(schedule).__name__}")
+        C, n, N = len(self.controllers), self.n, self.N
+        for name in ("kp", "kv"):
+            g = getattr(schedule, name)
+            if g.ndim != 3 or g.shape[0] not in (1, B) or g.shape[1:] != (C, n):
+                raise SimulationError(f"schedule.{name} must be (B = {B} or 1, C = {C}, n = {n}), got {g.shape}")
+            if not (np.all(np.isfinite(g)) and np.all(g > 0)):
+                raise SimulationError(f"schedule.{name}: gains must be finite and > 0")
+        st = schedule.starts
+        if st.ndim != 2 or st.shape[0] not in (1, B) or st.shape[1] != K:
+            raise SimulationError(f"schedule.starts must be (B = {B} or 1, K = {K}), got {st.shape}")
+        if st.size and (np.any(st[:, 0] != 0) or np.any(np.diff(st, axis=1) <= 0) or np.any(st[:, -1] >= N)):
+            raise SimulationError(f"schedule.starts: each row must start at 0 and increase strictly below N = {N}")
+        return schedule
 
     def path_deviation(self, tip: np.ndarray) -> np.ndarray:
         """Max distance of tip positions ``(B, N+1, d)`` from the desired path ``(B,)``, m."""

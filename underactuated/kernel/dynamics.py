@@ -20,8 +20,6 @@ from .params import (
     J_FRIC,
     J_GQ,
     J_IZZ,
-    J_KP,
-    J_KV,
     J_LIM,
     J_MASS,
     J_OX,
@@ -297,14 +295,15 @@ def is_singular(c, M, passive, ctrl, tol, A, G):
 
 
 @njit(cache=True, inline="always")
-def psc_accelerations(c, q, v, J, M, passive, ctrl, A, S):
-    """The PSC c's q̈ into S[S_QDD] (S[S_H] holds h): the regulated joints' PD law, the free
-    joints from the passive rows M[P,U] q̈_U = −h_P − M[P,S] q̈_S."""
+def psc_accelerations(c, q, v, J, KP, KV, M, passive, ctrl, A, S):
+    """The PSC c's q̈ into S[S_QDD] (S[S_H] holds h): the regulated joints' PD law with the
+    gains ``KP[c], KV[c]`` (C, n), the free joints from the passive rows
+    M[P,U] q̈_U = −h_P − M[P,S] q̈_S."""
     n = q.shape[0]
     p = passive.shape[0]
     m = n - p
     for j in range(n):
-        S[S_PD, j] = J[j, J_KP] * (J[j, J_GQ] - q[j]) + J[j, J_KV] * (0.0 - v[j])
+        S[S_PD, j] = KP[c, j] * (J[j, J_GQ] - q[j]) + KV[c, j] * (0.0 - v[j])
     for a in range(p):
         for b in range(p):
             A[a, b] = M[passive[a], ctrl[c, 1 + m + b]]

@@ -12,7 +12,7 @@ from numba import get_num_threads
 from ..exceptions import FastPathUnavailable, SimulationError
 from ..objectives import RawScores
 from ..simulate import Trajectory
-from ..task import Task
+from ..task import Schedule, Task
 from .cache import ReuseCache
 from .checks import chain_dynamics, chain_geometry, self_check
 from .params import (
@@ -33,6 +33,7 @@ from .params import (
     RES_TERM,
     KernelGrid,
     controller_table,
+    gain_tables,
     geometry_params,
     joint_table,
     kernel_chain,
@@ -94,6 +95,7 @@ class CompiledEngine:
                                     family.singular_tol, family.singular_policy == "infeasible",
                                     family.torque_limit is not None)
         self._kscene = kernel_scene(self.geometry, self.n, task.path_points)
+        self._gains = gain_tables(family)
         self.reuse = bool(reuse)
         self._K: int | None = None
         self._grid = KernelGrid(self.N, task.dt, np.zeros(1, dtype=np.int64))
@@ -126,8 +128,9 @@ class CompiledEngine:
 
     # ------------------------------------------------------------------ scoring
     def _run(self, genes: np.ndarray, starts: np.ndarray, i0s: np.ndarray, store: bool,
-             grid: KernelGrid | None = None) -> tuple[np.ndarray, np.ndarray]:
+             grid: KernelGrid | None = None, schedule: Schedule | None = None) -> tuple[np.ndarray, np.ndarray]:
         B, K = genes.shape
+        grid = self._grid if grid is None else grid
         res = np.empty((B, NRES + 2 * self.n))
         recs = np.empty((B, K if store else 1, 2 * self.n + NREC))
         # longest rollouts first, dealt round-robin to the threads: they finish together
@@ -135,30 +138,37 @@ class CompiledEngine:
         inverse = np.empty_like(order)
         inverse[order] = np.arange(B)
         g, st, i0 = (np.ascontiguousarray(a[order]) for a in (genes, starts, i0s))
+        if schedule is None:
+            segs, (KP, KV) = grid.boundaries[None, :], self._gains
+        else:
+            # writable copies: numba compiles read-only arrays as another type
+            pick = lambda a: np.array(a if a.shape[0] == 1 else a[order], order="C")  # noqa: E731
+            segs, KP, KV = pick(schedule.starts), pick(schedule.kp), pick(schedule.kv)
         threads = max(1, min(get_num_threads(), B))
-        score_batch(g, st, i0, self._grid if grid is None else grid, self._kchain, self._kscene, res, recs, store,
-                    threads)
+        score_batch(g, segs, KP, KV, st, i0, grid, self._kchain, self._kscene, res, recs, store, threads)
         return res[inverse], recs[inverse]
 
-    def score(self, genes: Any) -> RawScores:
-        """Raw scores of a population ``genes (B, K)`` (or one sequence ``(K,)``) of PSC indices.
+    def score(self, genes: Any, schedule: Schedule | None = None) -> RawScores:
+        """Raw scores of a population ``genes (B, K)`` (or one sequence ``(K,)``) of PSC indices,
+        with the family's gains and equal segments, or those of ``schedule``.
 
         Returns:
             ``objectives.RawScores`` (clearance inf without obstacles, deviation 0 without a path).
 
         Raises:
-            SimulationError: bad genes (``Task.check_genes``).
+            SimulationError: bad genes (``Task.check_genes``) or schedule (``Task.check_schedule``).
         """
         g = self.task.check_genes(genes)
         B, K = g.shape
+        schedule = self.task.check_schedule(schedule, B, K)
         self._setup_segments(K)
         self.stats["rows"] += B
         width = NRES + 2 * self.n
         if B == 0:
             return self._unpack(np.empty((0, width)))
-        if not self.reuse:
+        if not self.reuse or schedule is not None:  # prefixes are shared only under one schedule
             starts = np.broadcast_to(self._fresh_start(), (B, 2 * self.n + NREC)).copy()
-            res, _ = self._run(g, starts, np.zeros(B, dtype=np.int64), False)
+            res, _ = self._run(g, starts, np.zeros(B, dtype=np.int64), False, schedule=schedule)
             self.stats["unique"] += B
             self.stats["simulated"] += B
             self.stats["steps_simulated"] += int(np.minimum(res[:, RES_STOP] + 1, self.N).sum())
@@ -184,19 +194,26 @@ class CompiledEngine:
             saturated_events=res[:, RES_NSAT].astype(np.int64),
         )
 
-    def trajectory(self, genes: Any) -> Trajectory:
-        """The full rollout of one sequence ``genes (K,)``, computed by the kernel, as a
-        ``simulate.Trajectory`` (t, q, v, tau, active, tip in plane coordinates, flags).
+    def trajectory(self, genes: Any, schedule: Schedule | None = None) -> Trajectory:
+        """The full rollout of one sequence ``genes (K,)`` (with ``schedule`` of one row, or the
+        family's gains and equal segments), computed by the kernel, as a ``simulate.Trajectory``
+        (t, q, v, tau, active, tip in plane coordinates, flags).
 
         Raises:
-            SimulationError: ``genes`` is not one valid sequence.
+            SimulationError: ``genes`` is not one valid sequence, or a bad ``schedule``.
         """
         g = np.asarray(genes)
         if g.ndim != 1:
             raise SimulationError(f"trajectory takes one sequence (K,), got shape {g.shape}")
         g = self.task.check_genes(g)[0]
+        schedule = self.task.check_schedule(schedule, 1, g.size)
         grid = KernelGrid(self.N, self.task.dt, segment_boundaries(self.N, g.size))
-        res, q, v, tau, active, tip = record_trajectory(g, self._fresh_start(), grid, self._kchain, self._kscene)
+        if schedule is None:
+            seg, KP, KV = grid.boundaries, self._gains[0][0], self._gains[1][0]
+        else:
+            seg, KP, KV = (np.array(a[0], order="C") for a in (schedule.starts, schedule.kp, schedule.kv))
+        res, q, v, tau, active, tip = record_trajectory(g, seg, KP, KV, self._fresh_start(), grid, self._kchain,
+                                                        self._kscene)
         return Trajectory(
             t=np.arange(self.N + 1) * self.task.dt, q=q, v=v, tau=tau, active=active.astype(np.intp), tip=tip,
             genes=g.astype(np.intp), diverged=bool(res[RES_DIV] > 0.5), singular=bool(res[RES_SING] > 0.5),
@@ -210,7 +227,8 @@ class CompiledEngine:
         grid = KernelGrid(self.N, self.task.dt, segment_boundaries(self.N, 1))
         genes = np.zeros((1, 1), dtype=np.int64)
         self._run(genes, self._fresh_start()[None, :].copy(), np.zeros(1, dtype=np.int64), True, grid)
-        record_trajectory(genes[0], self._fresh_start(), grid, self._kchain, self._kscene)
+        record_trajectory(genes[0], grid.boundaries, self._gains[0][0], self._gains[1][0], self._fresh_start(), grid,
+                          self._kchain, self._kscene)
         return time.perf_counter() - start
 
     # ------------------------------------------------------------------ the kernel's pieces

@@ -280,6 +280,15 @@ def joint_table(chain: ChainParams, family: PSCFamily | None = None, goal: np.nd
     return J
 
 
+def gain_tables(family: PSCFamily) -> tuple[np.ndarray, np.ndarray]:
+    """The family's own PD gains as per-PSC tables ``(KP, KV)``, each (1, C, n): the same gains
+    for every PSC, the layout of a ``task.Schedule`` of one row."""
+    C, n = len(family), family.arm.n
+    KP = np.ascontiguousarray(np.broadcast_to(np.asarray(family.kp, dtype=float), (1, C, n)))
+    KV = np.ascontiguousarray(np.broadcast_to(np.asarray(family.kv, dtype=float), (1, C, n)))
+    return KP, KV
+
+
 def controller_table(family: PSCFamily) -> np.ndarray:
     """The PSC table (C, 1 + n) int64: per PSC its collocated flag, regulated and free joints."""
     return np.array([[int(c.collocated), *c.regulated, *c.free] for c in family], dtype=np.int64)

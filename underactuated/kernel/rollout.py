@@ -19,6 +19,8 @@ from .geometry import min_clearance, path_distance, tip_point
 from .params import (
     J_GQ,
     J_GV,
+    J_KP,
+    J_KV,
     J_WQ,
     J_WV,
     NRES,
@@ -92,6 +94,13 @@ def probe(q, v, index, chain, scene):
     acc = np.empty((B, n))
     clr = np.full(B, math.inf)
     tip = np.empty((B, 2))
+    C = ctrl.shape[0]
+    KP = np.empty((C, n))
+    KV = np.empty((C, n))
+    for c in range(C):
+        for j in range(n):
+            KP[c, j] = J[j, J_KP]
+            KV[c, j] = J[j, J_KV]
     for b in range(B):
         Mb = M[b]
         kinematics(q[b], J, S)
@@ -105,7 +114,7 @@ def probe(q, v, index, chain, scene):
         if ctrl[c, 0] == 0 and is_singular(c, Mb, passive, ctrl, tol, A, G):
             c = 0
             singular[b] = True
-        psc_accelerations(c, q[b], v[b], J, Mb, passive, ctrl, A, S)
+        psc_accelerations(c, q[b], v[b], J, KP, KV, Mb, passive, ctrl, A, S)
         qdd[b] = S[S_QDD]
         torque_and_forward(J, Mb, L, passive, has_limit, S)
         acc[b] = S[S_QDD]
@@ -129,11 +138,12 @@ def _sample_cost(q, v, J):
 
 
 @njit(cache=True)
-def rollout_row(genes, start, i0, grid, chain, scene, res, rec, store, record, out):
-    """One rollout of ``genes (K,)`` from the state record ``start`` at sample ``i0`` (0, or
-    the first step of a segment, with the record left there by an identical prefix), on the
-    time grid ``grid`` (``KernelGrid``) with ``chain`` (``KernelChain``) and ``scene``
-    (``KernelScene``).
+def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, store, record, out):
+    """One rollout of ``genes (K,)`` whose segment k starts at step ``seg[k]`` (``seg[0] = 0``,
+    increasing), with the PD gains ``KP, KV (C, n)`` per PSC, from the state record ``start``
+    at sample ``i0`` (0, or the first step of a segment, with the record left there by an
+    identical prefix), on the time grid ``grid`` (``KernelGrid``; its boundaries place the
+    records) with ``chain`` (``KernelChain``) and ``scene`` (``KernelScene``).
 
     Writes the result row ``res`` and, if ``store``, the record of every later segment boundary
     into ``rec (K, R)`` (row k: the state at the first step of segment k and the partial sums
@@ -181,6 +191,9 @@ def rollout_row(genes, start, i0, grid, chain, scene, res, rec, store, record, o
     nb = 1  # next segment boundary to record
     while nb < K and boundaries[nb] <= i0:
         nb += 1
+    sg = 0  # the segment of step i: the last k with seg[k] <= i
+    while sg + 1 < K and seg[sg + 1] <= i0:
+        sg += 1
     new_sample = i0 == 0  # sample i's clearance and deviation are still to be counted
     need_cost = True  # the frozen state's cost is still to be computed
     for i in range(i0, N + 1):
@@ -224,7 +237,9 @@ def rollout_row(genes, start, i0, grid, chain, scene, res, rec, store, record, o
             nb += 1
         # ---- step i (only stage 1 at i = N: the torque of the last sample)
         if alive:
-            gene = genes[K - 1] if i == N else genes[(i * K) // N]
+            while sg + 1 < K and seg[sg + 1] <= i:
+                sg += 1
+            gene = genes[K - 1] if i == N else genes[sg]
             any_singular = False
             for st in range(1 if i == N else 4):  # the RK4 stages of simulate.rollout
                 if st == 1:
@@ -255,7 +270,7 @@ def rollout_row(genes, start, i0, grid, chain, scene, res, rec, store, record, o
                     c = 0  # fall back to the collocated PSC for this stage
                     nsing += 1.0
                     any_singular = True
-                psc_accelerations(c, qs, vs, J, M, passive, ctrl, A, S)
+                psc_accelerations(c, qs, vs, J, KP, KV, M, passive, ctrl, A, S)
                 if torque_and_forward(J, M, L, passive, has_limit, S):
                     nsat += 1.0
                 for j in range(n):
@@ -315,11 +330,13 @@ def rollout_row(genes, start, i0, grid, chain, scene, res, rec, store, record, o
 
 
 @njit(cache=True, parallel=True)
-def score_batch(genes, starts, i0s, grid, chain, scene, res, recs, store, threads):
-    """Score the rows of ``genes (B, K)`` from their start records ``starts (B, R)`` at samples
-    ``i0s (B,)`` into ``res (B, NRES + 2n)`` (and, if ``store``, their segment-boundary records
-    into ``recs (B, K, R)``), in parallel: worker t takes rows t, t + threads, ... (rows come
-    sorted by decreasing work, so the workers finish together whatever numba's own chunking)."""
+def score_batch(genes, segs, KPs, KVs, starts, i0s, grid, chain, scene, res, recs, store, threads):
+    """Score the rows of ``genes (B, K)`` with their segment starts ``segs (B, K)`` and gains
+    ``KPs, KVs (B, C, n)`` (a leading axis of 1: the same for every row) from their start
+    records ``starts (B, R)`` at samples ``i0s (B,)`` into ``res (B, NRES + 2n)`` (and, if
+    ``store``, their segment-boundary records into ``recs (B, K, R)``), in parallel: worker t
+    takes rows t, t + threads, ... (rows come sorted by decreasing work, so the workers finish
+    together whatever numba's own chunking)."""
     B = genes.shape[0]
     N, dt, boundaries = grid.N, grid.dt, grid.boundaries
     J, gx, gy, ctrl, passive, tol = chain.J, chain.gx, chain.gy, chain.ctrl, chain.passive, chain.tol
@@ -340,17 +357,19 @@ def score_batch(genes, starts, i0s, grid, chain, scene, res, recs, store, thread
         dummy = np.empty((1, n))
         out_t = Recording(dummy, dummy, dummy, np.empty(1, dtype=np.int64), np.empty((1, 2)))
         for b in range(t, B, threads):
-            rollout_row(genes[b].copy(), starts[b].copy(), i0s[b], grid_t, chain_t, scene_t, res_b, recs_b,
-                        store, record, out_t)
+            r = b if segs.shape[0] > 1 else 0
+            w = b if KPs.shape[0] > 1 else 0
+            rollout_row(genes[b].copy(), segs[r].copy(), KPs[w].copy(), KVs[w].copy(), starts[b].copy(), i0s[b],
+                        grid_t, chain_t, scene_t, res_b, recs_b, store, record, out_t)
             res[b] = res_b
             if store:
                 recs[b] = recs_b
 
 
 @njit(cache=True)
-def record_trajectory(genes, start, grid, chain, scene):
-    """One recorded rollout of ``genes (K,)`` from the state record ``start``: (result row, q, v,
-    tau, active, tip)."""
+def record_trajectory(genes, seg, KP, KV, start, grid, chain, scene):
+    """One recorded rollout of ``genes (K,)`` with segment starts ``seg (K,)`` and gains
+    ``KP, KV (C, n)`` from the state record ``start``: (result row, q, v, tau, active, tip)."""
     N = grid.N
     n = chain.J.shape[0]
     res = np.empty(NRES + 2 * n)
@@ -358,5 +377,5 @@ def record_trajectory(genes, start, grid, chain, scene):
     out = Recording(np.empty((N + 1, n)), np.empty((N + 1, n)), np.zeros((N + 1, n)), np.zeros(N + 1, dtype=np.int64),
                     np.empty((N + 1, 2)))
     record = N >= 0  # True and store False, as run-time bools (see score_batch)
-    rollout_row(genes, start, N - N, grid, chain, scene, res, rec, not record, record, out)
+    rollout_row(genes, seg, KP, KV, start, N - N, grid, chain, scene, res, rec, not record, record, out)
     return res, out.q, out.v, out.tau, out.active, out.tip
