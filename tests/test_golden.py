@@ -24,7 +24,7 @@ GOLDEN = json.loads((Path(__file__).parent / "golden" / "builtins.json").read_te
 #: Metrics that came from the search engine when the golden file was recorded.
 FROM_SEARCH_ENGINE = ("fitness", "E", "objective", "terminal_cost", "min_clearance", "max_path_deviation")
 #: Metrics added since (not in the golden file).
-NEW = ("metrics_engine", "cross_check", "search_feasible")
+NEW = ("metrics_engine", "cross_check", "search_feasible", "stages", "schedule", "final_velocity_max")
 
 
 @pytest.mark.slow
@@ -40,6 +40,12 @@ def test_builtin_answers_are_bit_identical(name, seed):
     check = metrics.pop("cross_check")
     assert metrics.pop("metrics_engine") == "pinocchio"
     assert metrics.pop("search_feasible") == want["metrics"]["feasible"]  # the GA's notion, as before
+    stages = metrics.pop("stages")  # the paper's search: the GA alone, on the paper's gains and segments
+    assert [s["stage"] for s in stages] == ["ga"] and stages[0]["rollouts"] == want["metrics"]["rollouts"]
+    schedule = metrics.pop("schedule")
+    assert schedule["gains_mode"] == "fixed" and schedule["durations_mode"] == "equal"
+    assert len(schedule["switching_times"]) == len(want["genes"]) - 1
+    assert metrics.pop("final_velocity_max") == max(abs(v) for v in want["metrics"]["final_qd"])
     assert set(metrics) == set(want["metrics"])
     search = check["search_scores"]
     for key, value in want["metrics"].items():

@@ -50,19 +50,23 @@ def fingerprint(scenario: Scenario) -> dict[str, Any]:
 
 
 def save(path: Path, algorithm: GA, scenario: Scenario, seed: int, history: list[Generation], elapsed: float,
-         rollouts: int, diverged: int) -> Path:
-    """Write the state after the last finished generation to ``path`` (atomically)."""
+         rollouts: int, diverged: int, stages: dict[str, Any] | None = None) -> Path:
+    """Write the state after the last finished generation (and, once the GA is done, after the
+    last finished stage: ``stages``, the next stage's index, the best row and the stage log) to
+    ``path`` (atomically)."""
     pop = algorithm.pop
+    X = np.asarray(pop.get("X"))
+    mixed = scenario.space.n_real > 0
     doc = {
         "format": FORMAT,
         "seed": seed,
         "config": scenario.to_dict(),
         "robot": fingerprint(scenario),
-        "generation": len(history),
+        "generation": sum(1 for h in history if h.stage == "ga"),
         "n_eval": int(algorithm.evaluator.n_eval),
         "rng": algorithm.random_state.bit_generator.state,
         "population": {
-            "X": np.asarray(pop.get("X")).astype(np.int64).tolist(),
+            "X": X.astype(float).tolist() if mixed else X.astype(np.int64).tolist(),
             "F": np.asarray(pop.get("F"), dtype=float).tolist(),
             "G": np.asarray(pop.get("G"), dtype=float).tolist(),
             "CV": np.asarray(pop.get("CV"), dtype=float).tolist(),
@@ -76,13 +80,17 @@ def save(path: Path, algorithm: GA, scenario: Scenario, seed: int, history: list
         "rollouts": int(rollouts),
         "diverged": int(diverged),
     }
+    if stages is not None:
+        doc["stages"] = {"next": int(stages["next"]), "genes": np.asarray(stages["genes"]).astype(int).tolist(),
+                         "reals": None if stages["reals"] is None else np.asarray(stages["reals"], float).tolist(),
+                         "log": stages["log"]}
     return atomic_write(path, (json.dumps(doc, allow_nan=True) + "\n").encode())
 
 
 def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for k, v in d.items():
-        if isinstance(v, dict) and k == "ga":
+        if isinstance(v, dict) and k in ("ga", "search"):
             out.update(_flat(v, f"{prefix}{k}."))
         else:
             out[f"{prefix}{k}"] = v
@@ -144,17 +152,20 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             raise UnderactuatedError(
                 f"checkpoint {path} belongs to another run: {'; '.join(diffs)}. Resume with the same "
                 "scenario, settings and seed, or start afresh without --resume")
-        P, K = scenario.population, scenario.segments
+        P, K, D = scenario.population, scenario.segments, scenario.space.n_real
         c = scenario.objective.n_constraints
         pop = doc["population"]
         state = {
-            "X": _array(pop, "X", (P, K), np.int64),
+            "X": _array(pop, "X", (P, K + D), float if D else np.int64),
             "F": _array(pop, "F", (P, 1), float),
             "G": _array(pop, "G", (P, c), float),
             "CV": _array(pop, "CV", (P, 1), float),
         }
-        if state["X"].min() < 0 or state["X"].max() >= scenario.n_psc:
+        ints, reals = state["X"][:, :K], state["X"][:, K:]
+        if ints.min() < 0 or ints.max() > scenario.n_psc - 1 or not np.all(np.isfinite(state["X"])):
             raise ValueError(f"population.X holds genes outside 0..{scenario.n_psc - 1}")
+        if reals.size and (reals.min() < 0 or reals.max() > 1):
+            raise ValueError("population.X holds real genes outside [0, 1]")
         for key in ("n_gen", "n_iter", "rank"):
             values = pop[key]
             if not isinstance(values, list) or len(values) != P or not all(
@@ -169,8 +180,10 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         if not isinstance(generation, int) or not 1 <= generation <= scenario.generations:
             raise ValueError(f"generation {generation!r} is not in 1..{scenario.generations}")
         state["history"] = [Generation(**h) for h in doc["history"]]
-        if len(state["history"]) != generation:
-            raise ValueError(f"the history has {len(state['history'])} lines for generation {generation}")
+        ga_lines = sum(1 for h in state["history"] if h.stage == "ga")
+        if ga_lines != generation:
+            raise ValueError(f"the history has {ga_lines} GA lines for generation {generation}")
+        state["stages"] = _stages(doc.get("stages"), scenario)
         rng = doc["rng"]
         if not isinstance(rng, dict) or rng.get("bit_generator") != "PCG64":
             raise ValueError("rng is not a PCG64 state")
@@ -186,6 +199,33 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         raise
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise UnderactuatedError(f"checkpoint {path} is corrupt ({exc}); delete it to start afresh") from exc
+
+
+def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
+    """The validated stage block of a checkpoint (None before the GA is done)."""
+    if raw is None:
+        return None
+    K, D, names = scenario.segments, scenario.space.n_real, scenario.search.stages
+    if not isinstance(raw, dict):
+        raise ValueError("stages must be an object")
+    nxt = raw.get("next")
+    if not isinstance(nxt, int) or isinstance(nxt, bool) or not 1 <= nxt <= len(names):
+        raise ValueError(f"stages.next {nxt!r} is not in 1..{len(names)}")
+    genes = np.array(raw.get("genes"), dtype=np.int64)
+    if genes.shape != (K,) or genes.min() < 0 or genes.max() >= scenario.n_psc:
+        raise ValueError(f"stages.genes must be {K} PSC indices")
+    reals = raw.get("reals")
+    if (reals is None) != (D == 0):
+        raise ValueError(f"stages.reals must be {D} numbers" if D else "stages.reals must be null")
+    if reals is not None:
+        reals = np.array(reals, dtype=float)
+        if reals.shape != (D,) or not np.all((reals >= 0) & (reals <= 1)):
+            raise ValueError(f"stages.reals must be {D} numbers in [0, 1]")
+    log = raw.get("log")
+    if not isinstance(log, list) or len(log) != nxt or not all(
+            isinstance(e, dict) and e.get("stage") == names[i] for i, e in enumerate(log)):
+        raise ValueError(f"stages.log must hold the {nxt} stages done, {list(names[:nxt])}")
+    return {"next": nxt, "genes": genes, "reals": reals, "log": log}
 
 
 def restore(algorithm: GA, state: dict[str, Any]) -> None:

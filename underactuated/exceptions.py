@@ -81,8 +81,11 @@ class RunInterrupted(UnderactuatedError):
     (130 for SIGINT, 143 for SIGTERM, as a shell reports them).
     """
 
-    def __init__(self, signal: str, generation: int, generations: int, checkpoint: object = None):
+    def __init__(self, signal: str, generation: int, generations: int, checkpoint: object = None,
+                 stage: str | None = None):
         self.signal, self.generation, self.generations, self.checkpoint = signal, generation, generations, checkpoint
+        self.stage = stage
         self.exit_code = 143 if signal == "SIGTERM" else 130
         where = f"; checkpoint {checkpoint}" if checkpoint is not None else "; no checkpoint directory, nothing kept"
-        super().__init__(f"interrupted by {signal} after generation {generation}/{generations}{where}")
+        when = f"after generation {generation}/{generations}" if stage is None else f"in {stage} (the GA is done)"
+        super().__init__(f"interrupted by {signal} {when}{where}")

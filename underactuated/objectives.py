@@ -108,6 +108,7 @@ class ObjectiveSettings:
         penalty: λ of eq. (12); path_penalty: λ₁ of eq. (13).
         path_tolerance: ε, m; clearance_margin: required clearance, m (feasibility mode).
         final_tolerance: max |q(T) − q_goal| allowed, rad, in both modes (None: no such constraint).
+        rest_tolerance: max |q̇(T)| allowed, rad/s, in both modes (None: no such constraint).
     """
 
     constraint: str = "feasibility"
@@ -119,6 +120,7 @@ class ObjectiveSettings:
     path_tolerance: float = 0.019
     clearance_margin: float = 0.0
     final_tolerance: float | None = None
+    rest_tolerance: float | None = None
 
     def __post_init__(self) -> None:
         if self.constraint not in CONSTRAINTS:
@@ -132,6 +134,8 @@ class ObjectiveSettings:
             cols += ["clearance"] * self.has_obstacles + ["deviation"] * self.has_path
         if self.final_tolerance is not None:
             cols.append("final_error")
+        if self.rest_tolerance is not None:
+            cols.append("final_velocity")
         return tuple(cols)
 
     @property
@@ -207,6 +211,7 @@ def _evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
         "clearance": lambda: s.clearance_margin - raw.clearance,
         "deviation": lambda: raw.deviation - s.path_tolerance,
         "final_error": lambda: raw.final_error - s.final_tolerance,  # an option in both modes
+        "final_velocity": lambda: np.abs(raw.final_v).max(axis=1, initial=0.0) - s.rest_tolerance,  # at rest
     }
     G = np.stack([column[name]() for name in s.columns], axis=1)
     G[failed, 1:] = np.maximum(G[failed, 1:], 0.0)  # a failed rollout's partial scores still count

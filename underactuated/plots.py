@@ -43,7 +43,12 @@ def plot_history(history: Sequence[Generation]) -> Figure:
     ax2.plot(gen, [h.feasible_fraction for h in history], color="C2", alpha=0.6, label="feasible fraction")
     ax2.set_ylim(0, 1.05)
     ax2.set_ylabel("feasible fraction")
-    ax.set_title("GA history")
+    stage_of = [getattr(h, "stage", "ga") for h in history]
+    for i in range(1, len(stage_of)):  # where a later stage (CMA-ES, polish) begins
+        if stage_of[i] != stage_of[i - 1]:
+            ax.axvline(gen[i], color="0.5", lw=0.8, ls=":")
+            ax.text(gen[i], 1.0, f" {stage_of[i]}", transform=ax.get_xaxis_transform(), fontsize=7, va="top")
+    ax.set_title("search history" if len(set(stage_of)) > 1 else "GA history")
     lines = ax.get_legend_handles_labels()
     lines2 = ax2.get_legend_handles_labels()
     ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], loc="upper right", fontsize=8)
@@ -135,15 +140,25 @@ def plot_motion(
     return fig
 
 
-def plot_timeline(tr: Trajectory, n_psc: int) -> Figure:
-    """The PSC in force over time."""
-    fig, ax = plt.subplots(figsize=(7, 2.2), constrained_layout=True)
+def plot_timeline(tr: Trajectory, n_psc: int, schedule: dict | None = None) -> Figure:
+    """The PSC in force over time; with a searched ``schedule`` (``SearchSpace.describe``) also
+    its switching instants (dotted) and gains (kp, kv scales of PSC 1 in the title)."""
+    fig, ax = plt.subplots(figsize=(7, 2.4), constrained_layout=True)
     ax.step(tr.t, tr.active + 1, where="post", color="C0")
     ax.set_yticks(range(1, n_psc + 1))
     ax.set_ylabel("PSC (law)")
     ax.set_xlabel("time [s]")
     ax.set_ylim(0.5, n_psc + 0.5)
-    ax.set_title("active partly stable controller")
+    title = "active partly stable controller"
+    if schedule is not None and schedule.get("durations_mode") == "free":
+        for t in schedule["switching_times"]:
+            ax.axvline(t, color="0.6", lw=0.6, ls=":")
+        title += ", searched switching instants (dotted)"
+    if schedule is not None and schedule.get("gains_mode", "fixed") != "fixed":
+        kp = np.round(np.asarray(schedule["kp"][0]), 2).tolist()
+        kv = np.round(np.asarray(schedule["kv"][0]), 2).tolist()
+        title += f"\nsearched gains ({schedule['gains_mode']}), PSC 1: kp {kp}, kv {kv}"
+    ax.set_title(title, fontsize=9)
     return fig
 
 
@@ -157,7 +172,7 @@ def render_figures(result: Result) -> dict[str, bytes]:
         "ga_history.png": (lambda: plot_history(result.history)) if result.history else None,
         "joints.png": lambda: plot_joints(result.trajectory, np.asarray(sc.goal), sc.arm.passive),
         "motion.png": lambda: plot_motion(sc.arm, result.trajectory, sc.obstacles, sc.path_points),
-        "psc_timeline.png": lambda: plot_timeline(result.trajectory, sc.n_psc),
+        "psc_timeline.png": lambda: plot_timeline(result.trajectory, sc.n_psc, result.metrics.get("schedule")),
     }
     rendered = {}
     for name, make in makers.items():

@@ -59,7 +59,8 @@ from .simulate import Trajectory
 
 @dataclass(frozen=True)
 class Generation:
-    """One line of the GA history."""
+    """One line of the search history: a GA generation, or a batch of a later stage (``stage``
+    ``"cmaes"`` or ``"polish"``; ``evaluations`` counts the run's rollouts so far)."""
 
     generation: int
     evaluations: int
@@ -68,6 +69,7 @@ class Generation:
     best_violation: float
     feasible_fraction: float
     mean_objective_feasible: float | None
+    stage: str = "ga"
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +83,9 @@ class Result:
         fitness: its scalar fitness, from the engine that computed the metrics.
         metrics: the dict written to ``result.json["metrics"]``.
         trajectory: its full trajectory (from the same engine as the metrics).
-        history: the GA history, one entry per generation.
+        history: the search history, one entry per GA generation and per batch of later stages.
+        reals: the best real genes ``(D,)`` in [0, 1] (``scenario.space``), or None when the
+            scenario has none (the paper's search).
     """
 
     scenario: Scenario
@@ -91,6 +95,7 @@ class Result:
     metrics: dict[str, Any]
     trajectory: Trajectory
     history: tuple[Generation, ...]
+    reals: np.ndarray | None = None
 
     def save(self, out: str | Path, force: bool = False, figures: bool = True, html: bool = False) -> Path:
         """Write the run directory ``out`` (``save_result``; module doc); return its path. Does
@@ -164,6 +169,7 @@ def _result_json(result: Result) -> bytes:
         "config": result.scenario.to_dict(),
         "seed": result.seed,
         "genes": result.genes.tolist(),
+        "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
         "versions": versions(),
         "metrics": result.metrics,
         "history": [dataclasses.asdict(h) for h in result.history],
@@ -277,8 +283,10 @@ def _read_doc(path: Path) -> dict[str, Any]:
     if not isinstance(history, list):
         raise UnderactuatedError(f"{path}: 'history' must be a list of generations, got {history!r:.80}")
     names = [f.name for f in dataclasses.fields(Generation)]
+    required = [k for k in names if k != "stage"]  # runs written before the staged search have no stage
     for i, h in enumerate(history):
-        ok = isinstance(h, dict) and sorted(h) == sorted(names)
+        ok = isinstance(h, dict) and set(required) <= set(h) <= set(names)
+        ok = ok and h.get("stage", "ga") in ("ga", "cmaes", "polish")
         ok = ok and _is_int(h["generation"]) and _is_int(h["evaluations"])
         ok = ok and all(
             isinstance(h[k], (int, float)) and not isinstance(h[k], bool)
@@ -393,8 +401,18 @@ def load_result(out: str | Path) -> Result:
             f"{path}: 'genes' must be {scenario.segments} PSC indices below {scenario.n_psc} (its config's "
             f"segments and PSCs), got {doc['genes']!r:.80}"
         )
+    D = scenario.space.n_real
+    reals = doc.get("real_genes")
+    if D == 0 and reals is not None:
+        raise UnderactuatedError(f"{path}: 'real_genes' must be null (its config's search has no real genes), "
+                                 f"got {reals!r:.80}")
+    if D > 0 and not (isinstance(reals, list) and len(reals) == D
+                      and all(_is_number(x) and 0 <= x <= 1 for x in reals)):
+        raise UnderactuatedError(f"{path}: 'real_genes' must be {D} numbers in [0, 1] (its config's search "
+                                 f"space), got {reals!r:.80}")
     npz = out / "trajectory.npz"
     tr = _trajectory_of(_read_arrays(npz), npz, scenario, genes)
     m = doc["metrics"]
     history = tuple(Generation(**h) for h in doc.get("history", []))
-    return Result(scenario, int(doc["seed"]), genes, float(m["fitness"]), m, tr, history)
+    return Result(scenario, int(doc["seed"]), genes, float(m["fitness"]), m, tr, history,
+                  None if reals is None else np.asarray(reals, dtype=float))

@@ -8,9 +8,12 @@ W (2n,), ``terminal_weight`` [0], ``constraint`` ["feasibility" | "penalty"], ``
 ``final_tolerance`` [none; rad, a constraint on max |q(T) − q_goal|],
 ``[[obstacles]]`` (see ``collision.Obstacle``), ``path`` (``"tip-line"`` or a list of points),
 ``singular_policy`` ["infeasible"], ``singular_tol`` [1e-2], ``torque_limit`` [none],
-``backend`` ["auto" | "pinocchio" | "compiled"], ``seed`` [0], ``description``, and a ``[ga]``
+``backend`` ["auto" | "pinocchio" | "compiled"], ``seed`` [0], ``description``, a ``[ga]``
 table: ``population`` [100], ``generations`` [300], ``mutation`` (per-gene probability) [1/K],
-``crossover`` (probability) [0.9], ``checkpoint_every`` [10].
+``crossover`` (probability) [0.9], ``checkpoint_every`` [10], ``rest_tolerance`` [none; rad/s,
+a constraint on max |q̇(T)|], and a ``[search]`` table (``space.SearchSettings``: real genes
+for the gains and switching instants, and the stages GA, CMA-ES, polish) [the paper's: fixed
+gains, equal segments, the GA alone].
 
 - ``ScenarioConfig`` is that file as a frozen record with the same nesting (``config.ga`` is a
   ``GASettings``); it is validated when it is made (from TOML, overrides or the constructor)
@@ -42,6 +45,7 @@ from .exceptions import ScenarioError, SimulationError, UnderactuatedError, Unkn
 from .model import Arm
 from .objectives import CONSTRAINTS, Evaluation, ObjectiveSettings, evaluate
 from .simulate import BatchTrajectory, Trajectory, time_grid
+from .space import SEARCH_KEYS, SearchSettings, SearchSpace
 from .task import Task
 from .urdf import is_file
 
@@ -166,6 +170,7 @@ class ScenarioConfig:
     path_tolerance: float = 0.019
     clearance_margin: float = 0.0
     final_tolerance: float | None = None
+    rest_tolerance: float | None = None
     obstacles: tuple[Obstacle, ...] = ()
     path: str | tuple[tuple[float, ...], ...] | None = None
     singular_policy: str = "infeasible"
@@ -175,6 +180,7 @@ class ScenarioConfig:
     seed: int = 0
     description: str = ""
     ga: GASettings = field(default_factory=GASettings)
+    search: SearchSettings = field(default_factory=SearchSettings)
     base_dir: str | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -209,7 +215,15 @@ class ScenarioConfig:
             put("ga", GASettings(**self.ga))
         elif not isinstance(self.ga, GASettings):
             raise ScenarioError(f"ga must be a [ga] table, got {self.ga!r}")
-        for key in (*_FLOAT_KEYS, "final_tolerance"):
+        if isinstance(self.search, Mapping):
+            unknown = sorted(set(self.search) - set(SEARCH_KEYS))
+            if unknown:
+                raise ScenarioError(f"unknown [search] keys {unknown}; allowed: {list(SEARCH_KEYS)}")
+            put("search", SearchSettings(**{k: tuple(v) if isinstance(v, list) else v
+                                            for k, v in self.search.items()}))
+        elif not isinstance(self.search, SearchSettings):
+            raise ScenarioError(f"search must be a [search] table, got {self.search!r}")
+        for key in (*_FLOAT_KEYS, "final_tolerance", "rest_tolerance"):
             put(key, _as_float(getattr(self, key)))
         for key in _FLOAT_KEYS:
             value = getattr(self, key)
@@ -235,6 +249,13 @@ class ScenarioConfig:
         ft = self.final_tolerance
         if ft is not None and not (isinstance(ft, float) and math.isfinite(ft) and ft > 0):
             raise ScenarioError(f"final_tolerance = {ft!r}: must be > 0 rad (or absent)")
+        rt = self.rest_tolerance
+        if rt is not None and not (isinstance(rt, float) and math.isfinite(rt) and rt > 0):
+            raise ScenarioError(f"rest_tolerance = {rt!r}: must be > 0 rad/s (or absent)")
+        md = self.search.min_duration
+        if md is not None and md > self.T / self.segments * (1 + 1e-12):
+            raise ScenarioError(f"search.min_duration = {md} s: K = {self.segments} segments of at least that "
+                                f"exceed T = {self.T} s; at most T / K = {self.T / self.segments:g} s")
         if self.segments > round(self.T / self.dt):
             raise ScenarioError(f"segments = {self.segments} exceed the {round(self.T / self.dt)} time steps")
         if isinstance(self.path, str) and self.path != "tip-line":
@@ -248,7 +269,7 @@ class ScenarioConfig:
             constraint=self.constraint, terminal_weight=self.terminal_weight, has_obstacles=bool(self.obstacles),
             has_path=self.path is not None, penalty=self.penalty, path_penalty=self.path_penalty,
             path_tolerance=self.path_tolerance, clearance_margin=self.clearance_margin,
-            final_tolerance=self.final_tolerance,
+            final_tolerance=self.final_tolerance, rest_tolerance=self.rest_tolerance,
         )
 
     @property
@@ -273,6 +294,8 @@ class ScenarioConfig:
                 v = [o.to_dict() for o in v]
             elif f.name == "ga":
                 v = dataclasses.asdict(v)
+            elif f.name == "search":
+                v = v.to_dict()
             elif f.name == "robot" and isinstance(self.robot_source, Path):
                 v = str(self.robot_source)  # a file next to the TOML: keep it findable
             elif isinstance(v, tuple):
@@ -294,27 +317,34 @@ class ScenarioConfig:
                 if key in ga:
                     raise ScenarioError(f"{key} is given twice, at the top level and in [ga]: keep one")
                 ga[key] = d.pop(key)
+        search = d.pop("search", None) or {}
+        if not isinstance(search, (Mapping, SearchSettings)):
+            raise ScenarioError(f"search must be a [search] table, got {search!r}")
         unknown = sorted(set(d) - _FIELDS)
         if unknown:
-            raise ScenarioError(f"unknown scenario keys {unknown}; allowed: {sorted(_FIELDS | {'ga'})}")
+            raise ScenarioError(f"unknown scenario keys {unknown}; allowed: {sorted(_FIELDS | {'ga', 'search'})}")
         for key in ("name", "robot", "x0", "goal", "weights"):
             if key not in d:
                 raise ScenarioError(f"{key!r} is missing (required: name, robot, x0, goal, weights)")
         try:
-            return cls(**d, ga=ga, base_dir=base_dir)
+            return cls(**d, ga=ga, search=search, base_dir=base_dir)
         except TypeError as exc:
             raise ScenarioError(f"bad scenario settings: {exc}") from exc
 
     def replace(self, **overrides: Any) -> ScenarioConfig:
         """A copy with some settings changed: field names (``segments=8``), GA settings by name
-        or as ``ga.population`` (``population=20`` works too). Unknown names raise
-        ``UnknownName`` listing the valid ones."""
+        or as ``ga.population`` (``population=20`` works too), search settings as
+        ``search.gains``. Unknown names raise ``UnknownName`` listing the valid ones."""
         top: dict[str, Any] = {}
         ga: dict[str, Any] = {}
-        valid = sorted((_FIELDS - {"name"}) | {f"ga.{k}" for k in GA_KEYS} | set(GA_KEYS))
+        search: dict[str, Any] = {}
+        valid = sorted((_FIELDS - {"name"}) | {f"ga.{k}" for k in GA_KEYS} | set(GA_KEYS)
+                       | {f"search.{k}" for k in SEARCH_KEYS})
         for key, value in overrides.items():
             k = key[3:] if key.startswith("ga.") else key
-            if k in GA_KEYS:
+            if key.startswith("search.") and key[7:] in SEARCH_KEYS:
+                search[key[7:]] = tuple(value) if isinstance(value, list) else value
+            elif k in GA_KEYS:
                 ga[k] = value
             elif k in _FIELDS and k != "name" and not key.startswith("ga."):
                 top[k] = value
@@ -322,10 +352,12 @@ class ScenarioConfig:
                 raise UnknownName("scenario setting", key, valid)
         if ga:
             top["ga"] = dataclasses.replace(self.ga, **ga)
+        if search:
+            top["search"] = dataclasses.replace(self.search, **search)
         return dataclasses.replace(self, **top)
 
 
-_FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {"base_dir", "ga"}
+_FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {"base_dir", "ga", "search"}
 
 
 # ---------------------------------------------------------------------------------- runtime
@@ -471,6 +503,8 @@ class Scenario:
             return getattr(self.config, name)
         if name in GA_KEYS:
             return getattr(self.config.ga, name)
+        if name == "search":
+            return self.config.search
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def __repr__(self) -> str:
@@ -484,6 +518,11 @@ class Scenario:
     task = property(lambda self: self.runtime.task, doc="what the engines simulate and measure")
     engine = property(lambda self: self.runtime.engine, doc="the scoring engine the backend selects")
     objective = property(lambda self: self.config.objective, doc="the objective settings")
+
+    @cached_property
+    def space(self) -> SearchSpace:
+        """The genes: K PSC indices and the real genes of ``config.search`` (``space``)."""
+        return SearchSpace(self.task, self.config.search, self.config.segments)
 
     @property
     def backend_used(self) -> str:
@@ -525,10 +564,36 @@ class Scenario:
             )
         return g
 
-    def score(self, genes: Any, engine: Engine | None = None) -> Evaluation:
+    def score(self, genes: Any, engine: Engine | None = None, reals: Any = None) -> Evaluation:
         """Every score of a population ``genes (B, K)`` (``objectives.Evaluation``), by the
-        scenario's engine or ``engine`` (one built from ``self.task``)."""
-        return evaluate(self.engine_for(engine).score(self._shape(genes)), self.objective)
+        scenario's engine or ``engine`` (one built from ``self.task``), with the real genes
+        ``reals (B, D)`` of ``space`` (required when the space has any, else None)."""
+        g = self._shape(genes)
+        chosen = self.engine_for(engine)
+        schedule = self.schedule(reals, g.shape[0] if g.ndim == 2 else 1)
+        # an engine without real genes may implement score(genes) alone (the contract before schedules)
+        raw = chosen.score(g) if schedule is None else chosen.score(g, schedule)
+        return evaluate(raw, self.objective)
+
+    def schedule(self, reals: Any, rows: int | None = None) -> Any:
+        """The ``task.Schedule`` of real genes ``(B, D)`` (or ``(D,)``), None without real genes;
+        a ``ScenarioError`` if they are missing, superfluous or misshapen."""
+        space = self.space
+        if space.n_real == 0:
+            if reals is not None and np.size(reals):
+                raise ScenarioError("this scenario has no real genes (search.gains = 'fixed', search.durations = "
+                                    "'equal'): pass reals=None")
+            return None
+        if reals is None:
+            raise ScenarioError(f"this scenario has {space.n_real} real genes ({space.settings.gains} gains, "
+                                f"{space.settings.durations} durations): pass reals (B, {space.n_real}) in [0, 1]")
+        try:
+            U = np.atleast_2d(np.asarray(reals, dtype=float))
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(f"reals must be numbers (B, {space.n_real}), got {reals!r:.80}") from exc
+        if U.ndim != 2 or U.shape[1] != space.n_real or (rows and U.shape[0] not in (1, rows)):
+            raise ScenarioError(f"reals must be (B, {space.n_real}) or ({space.n_real},), got shape {np.shape(reals)}")
+        return space.decode(U)
 
     def evaluate(self, genes: Any) -> np.ndarray:
         """Scalar fitness ``(B,)`` of ``genes (B, K)``: lower is better; every feasible
@@ -539,13 +604,15 @@ class Scenario:
         """Simulate ``genes (B, K)`` from x0 toward the goal with the reference engine."""
         return self.runtime.reference.rollouts(self._shape(genes), kinematics=kinematics)
 
-    def trajectory(self, genes: Any, engine: Engine | None = None) -> Trajectory:
-        """The full trajectory (with tip positions) of one sequence ``(K,)``, by the reference
-        engine or ``engine``."""
+    def trajectory(self, genes: Any, engine: Engine | None = None, reals: Any = None) -> Trajectory:
+        """The full trajectory (with tip positions) of one sequence ``(K,)`` (and its real genes
+        ``(D,)``), by the reference engine or ``engine``."""
         g = self._shape(genes)
         if g.ndim == 2 and g.shape[0] == 1:
             g = g[0]
-        return (self.runtime.reference if engine is None else self.engine_for(engine)).trajectory(g)
+        chosen = self.runtime.reference if engine is None else self.engine_for(engine)
+        schedule = self.schedule(reals, 1)
+        return chosen.trajectory(g) if schedule is None else chosen.trajectory(g, schedule)
 
     # ------------------------------------------------------------------ config
     def to_dict(self) -> dict[str, Any]:

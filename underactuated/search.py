@@ -1,4 +1,4 @@
-"""GA search of the switching sequence with pymoo.
+"""The search of the switching sequence: pymoo's GA, then the stages of ``stages``.
 
 Genes are categorical PSC indices: the initial population is uniform over the C(n, m)
 categories, crossover is uniform (each gene copied from one parent, never averaged) and
@@ -7,11 +7,20 @@ pymoo's GA ranks by constraint violation first, then by objective (feasibility f
 tournament selection on the same rule, elitist survival and duplicate elimination. The whole
 population of a generation is scored by one batched call. One integer seed gives one result.
 
+With real genes beside the sequence (``space``: gains, switching instants) the GA is
+mixed-variable (``stages.MixedSampling`` / ``MixedCrossover`` / ``MixedMutation``), and the
+stages after it (``search.stages``: ``"cmaes"`` on the real genes, ``"polish"`` of the sequence)
+each start from the best row so far; each stage's random numbers come from its own seed drawn
+from the run's (``numpy.random.SeedSequence([seed, stage index])``). Without real genes and with
+the GA alone (the default) this is the paper's search, bit for bit.
+
 Checkpoints: every ``checkpoint_every`` generations the GA's state (population, random state,
 history) is written as data to ``checkpoint.json`` in the run directory (``checkpoint``);
 ``optimize(..., resume=True)`` validates it against the run and continues from it to the same
 final result as an uninterrupted run. SIGINT (Ctrl-C) and SIGTERM finish the generation in
-progress, write a checkpoint and raise ``RunInterrupted``; a second signal stops at once.
+progress, write a checkpoint and raise ``RunInterrupted``; a second signal stops at once. After
+the GA a checkpoint is written at the end of every stage; a stage interrupted part way is run
+again from its start on ``--resume`` (each is deterministic, so the result is the same).
 """
 
 from __future__ import annotations
@@ -32,7 +41,7 @@ from pymoo.operators.crossover.ux import UniformCrossover
 from pymoo.operators.sampling.rnd import IntegerRandomSampling
 from pymoo.operators.selection.tournament import TournamentSelection
 
-from . import checkpoint
+from . import checkpoint, stages
 from .collision import COAL_BOX_TOLERANCE
 from .engines import Engine
 from .exceptions import EngineMismatch, RunInterrupted, UnderactuatedError
@@ -64,21 +73,36 @@ class CategoricalMutation(Mutation):
 
 
 class SwitchingProblem(Problem):
-    """pymoo problem: K integer genes in 0..C−1, objective F, inequality constraints G ≤ 0."""
+    """pymoo problem: K integer genes in 0..C−1 (then the D real genes in [0, 1] of
+    ``scenario.space``, if any), objective F, inequality constraints G ≤ 0."""
 
     def __init__(self, scenario: Scenario, engine: Engine):
         self.scenario, self.engine = scenario, engine
         self.rollouts = 0
         self.diverged = 0
-        super().__init__(
-            n_var=scenario.segments, n_obj=1, n_ieq_constr=scenario.objective.n_constraints, xl=0,
-            xu=scenario.n_psc - 1, vtype=int
-        )
+        K, D = scenario.segments, scenario.space.n_real
+        if D == 0:
+            bounds = {"xl": 0, "xu": scenario.n_psc - 1, "vtype": int}
+        else:
+            bounds = {"xl": np.zeros(K + D), "xu": np.r_[np.full(K, scenario.n_psc - 1.0), np.ones(D)],
+                      "vtype": float}
+        super().__init__(n_var=K + D, n_obj=1, n_ieq_constr=scenario.objective.n_constraints, **bounds)
+
+    def score(self, genes: np.ndarray, reals: np.ndarray | None) -> Evaluation:
+        """Score rows (``stages.Scorer``), counting rollouts and divergences."""
+        ev = self.scenario.score(genes, self.engine, reals)
+        self.rollouts += len(genes)
+        self.diverged += int(ev.diverged.sum())
+        return ev
+
+    def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """A GA row (or rows) as (genes (·, K) int, reals (·, D) or None)."""
+        X = np.atleast_2d(np.asarray(X))
+        K = self.scenario.segments
+        return X[:, :K].round().astype(np.intp), (X[:, K:].astype(float) if X.shape[1] > K else None)
 
     def _evaluate(self, X, out, *args, **kwargs):
-        ev = self.scenario.score(np.asarray(X).round().astype(np.intp), self.engine)
-        self.rollouts += len(X)
-        self.diverged += int(ev.diverged.sum())
+        ev = self.score(*self.split(X))
         out["F"] = ev.objective[:, None]
         out["G"] = ev.G
 
@@ -89,13 +113,22 @@ def _compare(pop, P, random_state=None, **kwargs):
 
 
 def _algorithm(scenario: Scenario) -> GA:
-    ga = scenario.config.ga
+    ga, K, D = scenario.config.ga, scenario.segments, scenario.space.n_real
+    if D == 0:  # the paper's search
+        return GA(
+            pop_size=ga.population,
+            sampling=IntegerRandomSampling(),
+            selection=TournamentSelection(func_comp=_compare),
+            crossover=UniformCrossover(prob=ga.crossover),
+            mutation=CategoricalMutation(scenario.n_psc, ga.mutation_rate(K)),
+            eliminate_duplicates=True,
+        )
     return GA(
         pop_size=ga.population,
-        sampling=IntegerRandomSampling(),
+        sampling=stages.MixedSampling(K, scenario.n_psc, scenario.space.neutral),
         selection=TournamentSelection(func_comp=_compare),
-        crossover=UniformCrossover(prob=ga.crossover),
-        mutation=CategoricalMutation(scenario.n_psc, ga.mutation_rate(scenario.segments)),
+        crossover=stages.MixedCrossover(K, ga.crossover),
+        mutation=stages.MixedMutation(K, scenario.n_psc, ga.mutation_rate(K), 1.0 / D),
         eliminate_duplicates=True,
     )
 
@@ -146,11 +179,18 @@ MAX_MEMORY = 8 * 2**30
 
 
 def work_estimate(scenario: Scenario) -> dict[str, float]:
-    """What a run will cost at most: ``rollouts`` (population × generations), ``rk4_steps``
-    (× T/dt) and ``memory`` (bytes: a generation's trajectories and segment records)."""
+    """What a run will cost at most: ``rollouts`` (population × generations and the budgets of
+    the later stages), ``rk4_steps`` (× T/dt) and ``memory`` (bytes: the largest batch's
+    trajectories and segment records)."""
     P, G, K, N, n = (scenario.population, scenario.generations, scenario.segments, scenario.n_steps,
                      scenario.arm.n)
-    return {"rollouts": float(P * G), "rk4_steps": float(P * G * N),
+    search = scenario.config.search
+    rollouts = P * G
+    for k in range(search.stages.count("cmaes")):
+        rollouts += search.cmaes_budget(k)
+    rollouts += search.stages.count("polish") * search.polish_rounds * K * (scenario.n_psc - 1)
+    P = max(P, K * (scenario.n_psc - 1) if "polish" in search.stages else 0)  # the largest batch
+    return {"rollouts": float(rollouts), "rk4_steps": float(rollouts * N),
             "memory": float(P * (K * (2 * n + 9) + 4 * (N + 1) * n) * 8)}
 
 
@@ -225,6 +265,7 @@ def optimize(
     elapsed_before = 0.0
     algorithm = _algorithm(scenario)
     algorithm.setup(problem, termination=("n_gen", scenario.generations), seed=seed, verbose=False)
+    stage_state: dict[str, Any] | None = None  # the best row and the stage log, once the GA is done
     if resume:
         if ckpt is None:
             raise UnderactuatedError("nothing to resume: no checkpoint directory was given")
@@ -232,17 +273,18 @@ def optimize(
         checkpoint.restore(algorithm, state)
         history, elapsed_before = list(state["history"]), state["elapsed"]
         problem.rollouts, problem.diverged = state["rollouts"], state["diverged"]
+        stage_state = state.get("stages")
     show = sys.stderr.isatty() if progress is None else progress
     bar = _Progress(scenario.generations, show)
 
     def save_checkpoint() -> None:
         ckpt.parent.mkdir(parents=True, exist_ok=True)
         checkpoint.save(ckpt, algorithm, scenario, seed, history, elapsed_before + time.perf_counter() - start,
-                        problem.rollouts, problem.diverged)
+                        problem.rollouts, problem.diverged, stage_state)
 
     with _Signals() as signals:
         try:
-            while algorithm.has_next():
+            while stage_state is None and algorithm.has_next():
                 algorithm.next()
                 line = _history_line(algorithm, len(history) + 1)
                 history.append(line)
@@ -260,11 +302,20 @@ def optimize(
                     raise RunInterrupted(signals.received, line.generation, scenario.generations, ckpt)
         finally:
             bar.close()
-    best = algorithm.opt[0]
-    genes = np.asarray(best.X).round().astype(np.intp)
-    searched = scenario.score(genes[None, :], engine)
+        if stage_state is None:  # the GA's answer starts the later stages
+            genes, reals = problem.split(algorithm.opt[0].X)
+            stage_state = {"next": 1, "genes": genes[0], "reals": None if reals is None else reals[0],
+                           "log": [{"stage": "ga", "rollouts": problem.rollouts, "skipped": False,
+                                    "fitness": float(scenario.score(genes, engine, reals).fitness[0])}]}
+            if len(scenario.search.stages) > 1 and ckpt is not None:
+                save_checkpoint()
+        _run_stages(scenario, problem, stage_state, history, seed, signals, callback,
+                    save_checkpoint if ckpt is not None else None, ckpt, show)
+    genes = np.asarray(stage_state["genes"], dtype=np.intp)
+    reals = None if stage_state["reals"] is None else np.asarray(stage_state["reals"], dtype=float)
+    searched = scenario.score(genes[None, :], engine, None if reals is None else reals[None, :])
     reference = scenario.runtime.reference
-    raw, trajectory = reference.score_with_trajectory(genes)
+    raw, trajectory = reference.score_with_trajectory(genes, scenario.schedule(reals, 1))
     ev = evaluate(raw, scenario.objective)
     wall = elapsed_before + time.perf_counter() - start  # the re-scoring included, as the GA's own
     passed = engine is not scenario.runtime.built_engine
@@ -272,11 +323,13 @@ def optimize(
     metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged, backend)
     metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
     metrics["metrics_engine"] = reference.name
+    metrics["stages"] = [dict(entry) for entry in stage_state["log"]]
+    metrics["schedule"] = scenario.space.describe(reals)
     boxes = any(o.shape == "box" for o in scenario.obstacles)
     check = cross_check(searched, ev, engine.name, reference.name, scenario.objective, box_obstacles=boxes,
                         same_engine=engine is reference)
     metrics["cross_check"] = check
-    result = Result(scenario, seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(history))
+    result = Result(scenario, seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(history), reals)
     if not check["agree"]:
         worst = check["worst"]
         raise EngineMismatch(
@@ -285,6 +338,65 @@ def optimize(
             result,
         )
     return result
+
+
+def stage_seed(seed: int, index: int) -> int:
+    """The seed of stage ``index`` (1 = the first after the GA) of a run seeded ``seed``."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+
+
+def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, Any], history: list[Generation],
+                seed: int, signals: _Signals, callback: Callable[[Generation], Any] | None,
+                save: Callable[[], None] | None, ckpt: Path | None, show: bool) -> None:
+    """Run the stages after the GA from ``state["next"]`` on, updating ``state`` (the best row,
+    the stage log) and ``history``; checkpoint after each; a signal stops the stage in progress
+    (it reruns from its start on resume)."""
+    search = scenario.search
+    names = search.stages
+    for index in range(int(state["next"]), len(names)):
+        name = names[index]
+        genes = np.asarray(state["genes"], dtype=np.intp)
+        reals = None if state["reals"] is None else np.asarray(state["reals"], dtype=float)
+        done_before = problem.rollouts
+        cma_index = names[:index].count("cmaes")
+        entry: dict[str, Any] = {"stage": name, "skipped": False}
+        previous = state["log"][-1]
+        if name == "cmaes" and search.repeat_if_improved and previous["stage"] == "polish" and not previous.get(
+                "changed"):
+            entry.update(rollouts=0, skipped=True, fitness=previous["fitness"],
+                         why="the polish before it did not change the sequence")
+        else:
+            start = problem.score(genes[None, :], None if reals is None else reals[None, :])
+            stop = lambda: signals.received is not None  # noqa: E731
+            try:
+                if name == "cmaes":
+                    res = stages.cmaes(problem.score, genes, reals, start, search.cmaes_budget(cma_index),
+                                       search.cmaes_sigma, stage_seed(seed, index), stop)
+                else:
+                    res = stages.polish(problem.score, genes, reals, start, scenario.n_psc, search.polish_rounds,
+                                        stop)
+            except stages.Stopped:
+                raise RunInterrupted(signals.received, scenario.generations, scenario.generations, ckpt,
+                                     f"stage {index + 1}/{len(names)} ({name}; it reruns from its start)") from None
+            state["genes"], state["reals"] = res.genes, res.reals
+            entry.update(rollouts=problem.rollouts - done_before, fitness=res.fitness, changed=res.changed)
+            base = history[-1].evaluations if history else 0
+            for step in res.steps:
+                line = Generation(len(history) + 1, base + 1 + step.rollouts, step.best_fitness, step.best_objective,
+                                  step.best_violation, step.feasible_fraction, step.mean_objective_feasible, name)
+                history.append(line)
+                if callback is not None:
+                    callback(line)
+        state["log"].append(entry)
+        state["next"] = index + 1
+        if save is not None:
+            save()
+        if show:
+            sys.stderr.write(f"stage {index + 1}/{len(names)} {name}: best fitness {entry['fitness']:.6g}"
+                             f"{' (skipped)' if entry['skipped'] else ''}, {entry['rollouts']} rollouts\n")
+        if signals.received is not None:
+            raise RunInterrupted(signals.received, scenario.generations, scenario.generations, ckpt,
+                                 f"after stage {index + 1}/{len(names)} ({name})")
 
 
 class _Signals:
@@ -384,13 +496,14 @@ def cross_check(searched: Evaluation, reference: Evaluation, engine: str, refere
 
 def _truly_feasible(scenario: Scenario, ev: Evaluation) -> bool:
     """Collision-free (clearance >= margin), on the path (deviation <= tolerance), within the
-    final tolerance and not failed, whatever the constraint handling; in penalty mode the GA's
+    final and rest tolerances and not failed, whatever the constraint handling; in penalty mode the GA's
     own notion (``search_feasible``) ignores the first two."""
     s = scenario.objective
     ok = not bool(ev.failed[0])
     ok &= not s.has_obstacles or bool(ev.clearance[0] >= s.clearance_margin)
     ok &= not s.has_path or bool(ev.deviation[0] <= s.path_tolerance)
     ok &= s.final_tolerance is None or bool(ev.final_error[0] <= s.final_tolerance)
+    ok &= s.rest_tolerance is None or bool(np.abs(ev.raw.final_v[0]).max() <= s.rest_tolerance)
     return ok
 
 
@@ -422,6 +535,7 @@ def result_metrics(
         "objective": float(ev.objective[0]),
         "terminal_cost": float(ev.terminal[0]),
         "final_velocity_norm": float(np.linalg.norm(tr.v[-1])),
+        "final_velocity_max": float(np.abs(tr.v[-1]).max()),
         "singular_events": int(tr.singular_events),
         "diverged": bool(tr.diverged),
         "constraint": scenario.constraint,

@@ -1,0 +1,206 @@
+"""The precise search: real genes (gains, switching instants) beside the PSC sequence, the at-rest
+end state, and the staged search GA → CMA-ES → polish → CMA-ES (issue 10)."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from underactuated import load_scenario
+from underactuated.exceptions import ScenarioError, UnderactuatedError
+from underactuated.kernel import CompiledEngine
+from underactuated.objectives import evaluate
+from underactuated.results import load_result
+from underactuated.scenario import parse_overrides
+from underactuated.search import optimize
+from underactuated.stages import neighbours, polish
+
+SMALL = dict(T=2.0, segments=8, population=12, generations=4, clearance_margin=0.01, final_tolerance=0.05,
+             rest_tolerance=0.5)
+STAGED = {"search.gains": "global", "search.durations": "free", "search.stages": ["ga", "cmaes", "polish", "cmaes"],
+          "search.cmaes_rollouts": [120, 60], "search.polish_rounds": 3, "search.repeat_if_improved": False}
+
+
+def small(**extra):
+    return load_scenario("paper-4.1-obstacle", **SMALL, **STAGED, **extra)
+
+
+# ------------------------------------------------------------------------------ settings
+@pytest.mark.parametrize("key, value, match", [
+    ("search.gain_range", [0.0, 2.0], r"gain_range .* 0 < lo < hi"),
+    ("search.gain_range", [3.0, 2.0], r"gain_range .* 0 < lo < hi"),
+    ("search.gain_range", [1.0], r"gain_range .* \[lo, hi\]"),
+    ("search.min_duration", 5.0, r"min_duration = 5.0 s: K = 50 .* at most T / K = 0.2 s"),
+    ("search.min_duration", -0.1, r"min_duration = -0.1: must be > 0"),
+    ("rest_tolerance", 0.0, r"rest_tolerance = 0.0: must be > 0"),
+    ("final_tolerance", -1.0, r"final_tolerance = -1.0: must be > 0"),
+    ("search.cmaes_rollouts", [0], r"cmaes_rollouts = 0: must be an integer >= 1"),
+    ("search.polish_rounds", 0, r"polish_rounds = 0: must be an integer >= 1"),
+    ("search.stages", ["cmaes", "ga"], r"the first stage, and only it, must be 'ga'"),
+    ("search.stages", ["ga", "anneal"], r"unknown stage 'anneal'"),
+    ("search.gains", "local", r"search.gains = 'local'; allowed: fixed, global, per-psc"),
+    ("search.durations", "random", r"search.durations = 'random'; allowed: equal, free"),
+    ("search.cmaes_sigma", 2.0, r"cmaes_sigma = 2.0: must be in \(0, 1\]"),
+])
+def test_bad_search_settings_are_clear_errors_before_any_rollout(key, value, match):
+    with pytest.raises(ScenarioError, match=match):
+        load_scenario("paper-4.1-obstacle", **{key: value, "search.gains": "global"}
+                      if key != "search.gains" else {key: value})
+
+
+def test_a_cmaes_stage_without_real_genes_is_refused():
+    with pytest.raises(ScenarioError, match="'cmaes', which tunes real genes, but there are none"):
+        load_scenario("paper-4.1-obstacle", **{"search.stages": ["ga", "cmaes"]})
+
+
+def test_search_settings_come_from_set_and_toml(tmp_path):
+    over = parse_overrides(['search.gains="per-psc"', "search.gain_range=[0.5, 2.0]", 'search.durations="free"'])
+    sc = load_scenario("paper-4.1-obstacle", **over)
+    C, m, K = sc.n_psc, len(sc.arm.active), sc.segments
+    assert sc.space.n_real == 2 * C * m + K
+    toml = tmp_path / "s.toml"
+    toml.write_text('robot = "paper-3r"\nx0 = [0,0,0,0,0,0]\ngoal = [1,1,1,0,0,0]\nweights = [1,1,1,1,1,1]\n'
+                    '[search]\ngains = "global"\nstages = ["ga", "polish"]\n')
+    sc2 = load_scenario(toml)
+    assert sc2.search.gains == "global" and sc2.search.stages == ("ga", "polish") and sc2.space.n_real == 6
+    assert load_scenario("paper-4.1-obstacle").search.stages == ("ga",)  # the paper's search is the default
+
+
+# ------------------------------------------------------------------------------ decoding
+def test_real_genes_decode_to_the_stated_gains_and_instants():
+    sc = load_scenario("paper-4.1-obstacle", **{"search.gains": "global", "search.durations": "free",
+                                               "search.min_duration": 0.05})
+    space, fam = sc.space, sc.controllers
+    n, K, N = sc.arm.n, sc.segments, sc.n_steps
+    u = np.zeros(space.n_real)
+    u[:n] = 1.0  # kp scales at the top of the range: 4x
+    u[n:2 * n] = 0.0  # kv at the bottom: 0.5x
+    u[2 * n:] = np.linspace(0, 1, K)
+    sched = space.decode(u[None, :])
+    np.testing.assert_allclose(sched.kp[0], np.broadcast_to(4.0 * np.asarray(fam.kp), (sc.n_psc, n)))
+    np.testing.assert_allclose(sched.kv[0], np.broadcast_to(0.5 * np.asarray(fam.kv), (sc.n_psc, n)))
+    d = np.diff(np.append(sched.starts[0], N))
+    assert sched.starts[0, 0] == 0 and d.sum() == N and d.min() >= 5  # the floor: 0.05 s = 5 steps
+    w = 0.25 + np.linspace(0, 1, K)
+    np.testing.assert_allclose(d - 5, w / w.sum() * (N - 5 * K), atol=1.0)  # the shares, rounded to steps
+    neutral = space.decode(space.neutral[None, :])
+    np.testing.assert_allclose(neutral.kp[0], np.broadcast_to(fam.kp, (sc.n_psc, n)), rtol=1e-12)
+
+
+def test_mixed_genes_score_the_same_on_both_engines():
+    sc = load_scenario("paper-4.1-obstacle", T=3.0, segments=12, **{"search.gains": "per-psc",
+                                                                     "search.durations": "free"})
+    rng = np.random.default_rng(4)
+    genes = rng.integers(0, sc.n_psc, (6, sc.segments))
+    genes[0] = 0
+    reals = rng.random((6, sc.space.n_real))
+    a = sc.score(genes, CompiledEngine(sc.task), reals)
+    b = sc.score(genes, sc.runtime.reference, reals)
+    np.testing.assert_array_equal(a.raw.stop, b.raw.stop)
+    ok = ~b.failed
+    assert ok[0]
+    np.testing.assert_allclose(a.E[ok], b.E[ok], rtol=1e-9)
+    np.testing.assert_allclose(a.raw.final_v[ok], b.raw.final_v[ok], atol=1e-9)
+    np.testing.assert_allclose(a.clearance[ok], b.clearance[ok], atol=1e-9)
+    with pytest.raises(ScenarioError, match=r"pass reals \(B, "):
+        sc.score(genes)
+
+
+def test_the_rest_constraint_is_a_column_and_decides_feasibility():
+    sc = load_scenario("paper-4.1-free", T=2.0, segments=5, rest_tolerance=1e-3)
+    assert sc.objective.columns[-1] == "final_velocity"
+    ev = sc.score(np.zeros((1, 5), dtype=int))
+    vmax = np.abs(ev.raw.final_v[0]).max()
+    assert vmax > 1e-3 and ev.G[0, -1] == pytest.approx(vmax - 1e-3) and not ev.feasible[0]
+    loose = sc.replace(rest_tolerance=2 * vmax).score(np.zeros((1, 5), dtype=int))
+    assert loose.G[0, -1] < 0
+
+
+# ------------------------------------------------------------------------------ stages
+def test_polish_reaches_the_exhaustive_optimum_of_its_neighbourhood():
+    """K = 3, C = 3: all 27 sequences scored once, independently; the polish walks the same
+    steepest-descent path through that table and stops where no single flip is better."""
+    sc = load_scenario("paper-4.1-obstacle", T=2.0, segments=3)
+    table = {}
+    every = np.array(list(itertools.product(range(3), repeat=3)))
+    for g, f in zip(every, sc.score(every).fitness, strict=True):
+        table[tuple(g)] = f
+    for start in ([2, 2, 2], [1, 0, 2], [0, 0, 0]):
+        s = np.array(start)
+        res = polish(lambda G, R: sc.score(G), s, None, sc.score(s[None, :]), 3, rounds=20)
+        walk = tuple(start)
+        while True:  # steepest descent through the table, first neighbour in order on a tie
+            options = [tuple(n) for n in neighbours(np.array(walk), 3)]
+            best = min(options, key=lambda o: table[o])
+            if not table[best] < table[walk]:
+                break
+            walk = best
+        assert tuple(res.genes) == walk and res.fitness == table[walk]
+        assert all(table[walk] <= table[tuple(n)] for n in neighbours(res.genes, 3))
+
+
+def test_the_staged_search_is_deterministic_per_seed_and_records_every_stage():
+    a, b = optimize(small(), seed=3, progress=False), optimize(small(), seed=3, progress=False)
+    assert np.array_equal(a.genes, b.genes) and np.array_equal(a.reals, b.reals) and a.fitness == b.fitness
+    assert [h.stage for h in a.history] == [h.stage for h in b.history]
+    stages = a.metrics["stages"]
+    assert [s["stage"] for s in stages] == ["ga", "cmaes", "polish", "cmaes"]
+    assert sum(s["rollouts"] for s in stages) == a.metrics["rollouts"]
+    assert {h.stage for h in a.history} == {"ga", "cmaes", "polish"}
+    fits = [s["fitness"] for s in stages]
+    assert all(later <= earlier for earlier, later in zip(fits, fits[1:], strict=False))  # no stage loses ground
+    c = optimize(small(), seed=4, progress=False)
+    assert c.fitness != a.fitness or not np.array_equal(c.reals, a.reals)
+
+
+@pytest.mark.parametrize("stop_at", ["ga", "polish"])
+def test_the_staged_search_resumes_to_the_same_result(tmp_path, stop_at):
+    sc = small(checkpoint_every=1)
+    whole = optimize(sc, seed=5, progress=False)
+
+    class Stop(Exception):
+        pass
+
+    seen = []
+
+    def callback(line):
+        seen.append(line.stage)
+        if (stop_at == "ga" and line.generation == 2) or (stop_at == "polish" and line.stage == "polish"):
+            raise Stop
+
+    with pytest.raises(Stop):
+        optimize(sc, seed=5, progress=False, checkpoint_dir=tmp_path, callback=callback)
+    saved = json.loads((tmp_path / "checkpoint.json").read_text())
+    assert ("stages" in saved) == (stop_at == "polish")
+    again = optimize(sc, seed=5, progress=False, checkpoint_dir=tmp_path, resume=True)
+    assert np.array_equal(again.genes, whole.genes) and np.array_equal(again.reals, whole.reals)
+    assert again.fitness == whole.fitness and again.metrics["stages"] == whole.metrics["stages"]
+    assert len(again.history) == len(whole.history)
+
+
+def test_a_checkpoint_of_another_search_space_is_refused(tmp_path):
+    sc = small(checkpoint_every=1)
+    optimize(sc, seed=1, progress=False, checkpoint_dir=tmp_path)
+    other = sc.replace(**{"search.gains": "per-psc"})
+    with pytest.raises(UnderactuatedError, match=r"search.gains 'global' -> 'per-psc'"):
+        optimize(other, seed=1, progress=False, checkpoint_dir=tmp_path, resume=True)
+
+
+def test_a_staged_result_saves_and_reloads_its_real_genes(tmp_path):
+    res = optimize(small(), seed=2, progress=False)
+    res.save(tmp_path / "run", figures=True)
+    doc = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert len(doc["real_genes"]) == res.scenario.space.n_real
+    sched = doc["metrics"]["schedule"]
+    assert sched["gains_mode"] == "global" and len(sched["switching_times"]) == res.scenario.segments - 1
+    assert sum(sched["segment_durations"]) == pytest.approx(res.scenario.T)
+    assert doc["metrics"]["final_velocity_max"] == pytest.approx(np.abs(res.trajectory.v[-1]).max())
+    back = load_result(tmp_path / "run")
+    np.testing.assert_array_equal(back.reals, res.reals)
+    again = back.scenario.trajectory(back.genes, reals=back.reals)  # the saved motion is reproducible
+    np.testing.assert_array_equal(again.q, res.trajectory.q)
+    raw = back.scenario.runtime.reference.score(back.genes[None, :], back.scenario.schedule(back.reals, 1))
+    assert evaluate(raw, back.scenario.objective).fitness[0] == res.fitness

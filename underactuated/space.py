@@ -1,0 +1,265 @@
+"""The search space: a PSC sequence of K integer genes and, beside it, real genes for the PD
+gains and the switching instants, decoded into a ``task.Schedule`` for the engines.
+
+The ``[search]`` table of a scenario (``SearchSettings``) chooses them:
+
+- ``gains``: ``"fixed"`` (the scenario's kp, kv: the paper's), ``"global"`` (one kp and one kv
+  scale per joint, 2n genes) or ``"per-psc"`` (a kp and a kv scale per PSC and regulated joint,
+  2·C·m genes). Scales are log-coded between ``gain_range`` = (lo, hi) times the scenario's gains:
+  gene u ∈ [0, 1] gives lo·(hi/lo)^u.
+- ``durations``: ``"equal"`` (K equal segments: the paper's) or ``"free"`` (K genes u ∈ [0, 1]
+  give weights w = 1/4 + u, so segments are at most 5 times longer than the shortest before the
+  floor; the durations are ``min_duration`` plus a share w_k / Σw of the rest of T, rounded to
+  whole steps, so switching happens on step boundaries and no segment is shorter than the floor).
+
+Real genes are normalised to [0, 1] (the GA's and CMA-ES's coordinates); ``u = 0.5`` is the
+scenario's own gains (when the range is symmetric in log, e.g. 0.5×–2×) and equal weights.
+A space with no real genes decodes to ``None``: the engines' paper path, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ScenarioError
+from .task import Schedule, Task
+
+GAIN_MODES = ("fixed", "global", "per-psc")
+DURATION_MODES = ("equal", "free")
+STAGES = ("ga", "cmaes", "polish")
+#: Lightest weight of a segment (u = 0): w = DURATION_FLOOR_WEIGHT + u.
+DURATION_FLOOR_WEIGHT = 0.25
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"search.{key} = {value!r}: must be a finite number")
+    return float(value)
+
+
+def _count(key: str, value: Any, low: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ScenarioError(f"search.{key} = {value!r}: must be an integer >= {low}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """The ``[search]`` table: the genes beside the sequence and the stages of the search.
+
+    Attributes:
+        gains: ``"fixed"`` | ``"global"`` | ``"per-psc"`` (module doc).
+        gain_range: (lo, hi) bounds of the gain scales, 0 < lo < hi.
+        durations: ``"equal"`` | ``"free"`` (module doc).
+        min_duration: shortest segment, s (None: one time step dt); at most T / K.
+        stages: the stages in order, from ``"ga"`` (first, once), ``"cmaes"`` (CMA-ES on the real
+            genes with the sequence fixed; needs real genes) and ``"polish"`` (best-improvement
+            single-gene flips of the sequence with the real genes fixed).
+        cmaes_rollouts: rollout budget of each ``"cmaes"`` stage in order (one value: all).
+        cmaes_sigma: CMA-ES initial step in the normalised coordinates (0, 1].
+        polish_rounds: most rounds of a ``"polish"`` stage (each scores all K·(C−1) flips).
+        repeat_if_improved: a ``"cmaes"`` stage after a ``"polish"`` runs only if the polish
+            changed the sequence ("if it pays"); else it is recorded as skipped.
+    """
+
+    gains: str = "fixed"
+    gain_range: tuple[float, float] = (0.5, 4.0)
+    durations: str = "equal"
+    min_duration: float | None = None
+    stages: tuple[str, ...] = ("ga",)
+    cmaes_rollouts: tuple[int, ...] = (20_000,)
+    cmaes_sigma: float = 0.2
+    polish_rounds: int = 10
+    repeat_if_improved: bool = True
+
+    def __post_init__(self) -> None:
+        put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
+        if self.gains not in GAIN_MODES:
+            raise ScenarioError(f"search.gains = {self.gains!r}; allowed: {', '.join(GAIN_MODES)}")
+        if self.durations not in DURATION_MODES:
+            raise ScenarioError(f"search.durations = {self.durations!r}; allowed: {', '.join(DURATION_MODES)}")
+        rng = self.gain_range
+        if isinstance(rng, (str, bytes)) or not isinstance(rng, (list, tuple)) or len(rng) != 2:
+            raise ScenarioError(f"search.gain_range = {rng!r}: must be [lo, hi]")
+        lo, hi = (_number("gain_range", x) for x in rng)
+        if not 0 < lo < hi:
+            raise ScenarioError(f"search.gain_range = {list(rng)}: need 0 < lo < hi (scales of the scenario's gains)")
+        put("gain_range", (lo, hi))
+        if self.min_duration is not None:
+            md = _number("min_duration", self.min_duration)
+            if md <= 0:
+                raise ScenarioError(f"search.min_duration = {md}: must be > 0 s")
+            put("min_duration", md)
+        stages = self.stages
+        if isinstance(stages, str) or not isinstance(stages, (list, tuple)) or not stages:
+            raise ScenarioError(f"search.stages = {stages!r}: a list such as ['ga', 'cmaes', 'polish']")
+        bad = [s for s in stages if s not in STAGES]
+        if bad:
+            raise ScenarioError(f"search.stages: unknown stage {bad[0]!r}; allowed: {', '.join(STAGES)}")
+        if stages[0] != "ga" or list(stages).count("ga") != 1:
+            raise ScenarioError(f"search.stages = {list(stages)}: the first stage, and only it, must be 'ga'")
+        put("stages", tuple(stages))
+        budgets = self.cmaes_rollouts
+        if not isinstance(budgets, (list, tuple)):
+            budgets = (budgets,)
+        budgets = tuple(_count("cmaes_rollouts", b) for b in budgets)
+        n_cma = self.stages.count("cmaes")
+        if len(budgets) not in (1, max(n_cma, 1)):
+            raise ScenarioError(f"search.cmaes_rollouts = {list(budgets)}: one value or one per 'cmaes' stage "
+                                f"({n_cma})")
+        put("cmaes_rollouts", budgets)
+        sigma = _number("cmaes_sigma", self.cmaes_sigma)
+        if not 0 < sigma <= 1:
+            raise ScenarioError(f"search.cmaes_sigma = {sigma}: must be in (0, 1] (normalised coordinates)")
+        put("cmaes_sigma", sigma)
+        put("polish_rounds", _count("polish_rounds", self.polish_rounds))
+        if not isinstance(self.repeat_if_improved, bool):
+            raise ScenarioError(f"search.repeat_if_improved = {self.repeat_if_improved!r}: must be true or false")
+        if "cmaes" in self.stages and self.gains == "fixed" and self.durations == "equal":
+            raise ScenarioError("search.stages has 'cmaes', which tunes real genes, but there are none: set "
+                                "search.gains ('global' or 'per-psc') or search.durations = 'free'")
+
+    def cmaes_budget(self, k: int) -> int:
+        """The rollout budget of the k-th (0-based) ``"cmaes"`` stage."""
+        return self.cmaes_rollouts[min(k, len(self.cmaes_rollouts) - 1)]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"gains": self.gains, "gain_range": list(self.gain_range), "durations": self.durations,
+                "min_duration": self.min_duration, "stages": list(self.stages),
+                "cmaes_rollouts": list(self.cmaes_rollouts), "cmaes_sigma": self.cmaes_sigma,
+                "polish_rounds": self.polish_rounds, "repeat_if_improved": self.repeat_if_improved}
+
+
+SEARCH_KEYS = tuple(SearchSettings.__dataclass_fields__)
+
+
+@dataclass(frozen=True, eq=False)
+class SearchSpace:
+    """The genes of one task: K PSC indices, then ``n_real`` real genes in [0, 1] (module doc).
+
+    Attributes:
+        task: the task (its family's gains are the reference of the scales).
+        settings: the ``[search]`` table.
+        K: number of segments.
+    """
+
+    task: Task
+    settings: SearchSettings
+    K: int
+
+    def __post_init__(self) -> None:
+        floor = self.floor_steps
+        if self.K * floor > self.task.N:
+            raise ScenarioError(
+                f"search.min_duration = {self.settings.min_duration} s: K = {self.K} segments of at least "
+                f"{floor} steps exceed the N = {self.task.N} steps of T; at most T / K = "
+                f"{self.task.T / self.K:g} s")
+
+    # ------------------------------------------------------------------ layout
+    @property
+    def floor_steps(self) -> int:
+        """Shortest segment in steps (>= 1)."""
+        md = self.settings.min_duration
+        return 1 if md is None else max(1, math.ceil(md / self.task.dt - 1e-9))
+
+    @property
+    def n_gain(self) -> int:
+        C, n, m = len(self.task.controllers), self.task.n, len(self.task.arm.active)
+        return {"fixed": 0, "global": 2 * n, "per-psc": 2 * C * m}[self.settings.gains]
+
+    @property
+    def n_duration(self) -> int:
+        return self.K if self.settings.durations == "free" else 0
+
+    @property
+    def n_real(self) -> int:
+        """Number of real genes."""
+        return self.n_gain + self.n_duration
+
+    @property
+    def neutral(self) -> np.ndarray:
+        """The real genes of the scenario's own gains (scale 1, clipped to the range) and equal
+        weights ``(n_real,)``."""
+        lo, hi = self.settings.gain_range
+        u_one = float(np.clip(math.log(1.0 / lo) / math.log(hi / lo), 0.0, 1.0))
+        return np.concatenate([np.full(self.n_gain, u_one), np.full(self.n_duration, 0.5)])
+
+    # ------------------------------------------------------------------ decoding
+    def scales(self, reals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gain scales (kp, kv), each ``(B, C, n)``, of real genes ``(B, n_real)``."""
+        U = np.atleast_2d(np.asarray(reals, dtype=float))
+        B = U.shape[0]
+        fam = self.task.controllers
+        C, n = len(fam), self.task.n
+        lo, hi = self.settings.gain_range
+        s = lo * (hi / lo) ** np.clip(U[:, :self.n_gain], 0.0, 1.0)
+        kp = np.ones((B, C, n))
+        kv = np.ones((B, C, n))
+        if self.settings.gains == "global":
+            kp[:] = s[:, None, :n]
+            kv[:] = s[:, None, n:]
+        elif self.settings.gains == "per-psc":
+            m = len(self.task.arm.active)
+            half = C * m
+            for c, psc in enumerate(fam):
+                cols = list(psc.regulated)
+                kp[:, c, cols] = s[:, c * m:(c + 1) * m]
+                kv[:, c, cols] = s[:, half + c * m:half + (c + 1) * m]
+        return kp, kv
+
+    def starts(self, reals: np.ndarray) -> np.ndarray:
+        """First step of each segment ``(B, K)`` int64 of real genes ``(B, n_real)``."""
+        U = np.atleast_2d(np.asarray(reals, dtype=float))
+        B, K, N, f = U.shape[0], self.K, self.task.N, self.floor_steps
+        w = DURATION_FLOOR_WEIGHT + np.clip(U[:, self.n_gain:self.n_gain + K], 0.0, 1.0)
+        share = np.cumsum(w, axis=1)[:, :-1] / w.sum(axis=1, keepdims=True)
+        out = np.zeros((B, K), dtype=np.int64)
+        out[:, 1:] = np.arange(1, K) * f + np.rint(share * (N - K * f)).astype(np.int64)
+        return out
+
+    def decode(self, reals: np.ndarray | None) -> Schedule | None:
+        """The ``Schedule`` of real genes ``(B, n_real)``; None without real genes (the paper's
+        path: the family's gains and ``kernel``'s equal segments)."""
+        if self.n_real == 0:
+            return None
+        U = np.atleast_2d(np.asarray(reals, dtype=float))
+        if U.shape[1] != self.n_real or not np.all(np.isfinite(U)):
+            raise ScenarioError(f"real genes must be (B, {self.n_real}) finite numbers, got shape {U.shape}")
+        fam = self.task.controllers
+        if self.n_gain:
+            kp_s, kv_s = self.scales(U)
+            kp, kv = np.asarray(fam.kp) * kp_s, np.asarray(fam.kv) * kv_s
+        else:
+            C, n = len(fam), self.task.n
+            kp = np.broadcast_to(np.asarray(fam.kp, dtype=float), (1, C, n))
+            kv = np.broadcast_to(np.asarray(fam.kv, dtype=float), (1, C, n))
+        if self.n_duration:
+            starts = self.starts(U)
+        else:
+            from .kernel.params import segment_boundaries
+
+            starts = segment_boundaries(self.task.N, self.K)[None, :]
+        return Schedule(kp, kv, starts)
+
+    def describe(self, reals: np.ndarray | None) -> dict[str, Any]:
+        """What one row of real genes ``(n_real,)`` means, for ``result.json``: gains kp, kv
+        ``(C, n)`` per PSC, switching instants (s, the K − 1 inner ones) and segment durations."""
+        sched = self.decode(None if reals is None else np.asarray(reals, dtype=float)[None, :])
+        fam, task = self.task.controllers, self.task
+        if sched is None:
+            from .kernel.params import segment_boundaries
+
+            C, n = len(fam), task.n
+            kp = np.broadcast_to(np.asarray(fam.kp, dtype=float), (C, n))
+            kv = np.broadcast_to(np.asarray(fam.kv, dtype=float), (C, n))
+            starts = segment_boundaries(task.N, self.K)
+        else:
+            kp, kv, starts = sched.kp[0], sched.kv[0], sched.starts[0]
+        edges = np.append(starts, task.N) * task.dt
+        return {"gains_mode": self.settings.gains, "durations_mode": self.settings.durations,
+                "kp": np.asarray(kp).tolist(), "kv": np.asarray(kv).tolist(),
+                "switching_times": (starts[1:] * task.dt).tolist(), "segment_durations": np.diff(edges).tolist()}

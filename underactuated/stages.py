@@ -1,0 +1,230 @@
+"""The stages of a search beyond the paper's GA: the mixed-variable GA's operators, CMA-ES on
+the real genes and the single-gene polish of the sequence (``search`` runs them in the order of
+``SearchSettings.stages``).
+
+Genes of the mixed GA are one vector per individual: K PSC indices, then the real genes in
+[0, 1] (``space.SearchSpace``). The integer part keeps the paper GA's operators (uniform
+crossover, categorical mutation); the real part gets simulated binary crossover and polynomial
+mutation (pymoo's ``cross_sbx`` and ``mut_pm``), the usual pair for bounded reals.
+
+Every stage ranks by the scalar ``Evaluation.fitness`` of the one scoring contract (feasible
+rows by their objective, ahead of every infeasible row, which rank by violation), draws its
+random numbers from its own ``numpy.random.Generator`` (no global state) and is deterministic
+for a seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from pymoo.core.crossover import Crossover
+from pymoo.core.mutation import Mutation
+from pymoo.core.sampling import Sampling
+from pymoo.operators.crossover.sbx import cross_sbx
+from pymoo.operators.mutation.pm import mut_pm
+
+from .objectives import Evaluation
+
+#: Scores rows of genes: ``(genes (B, K) int, reals (B, D) or None) -> Evaluation``.
+Scorer = Callable[[np.ndarray, np.ndarray | None], Evaluation]
+#: Asked after every batch; True stops the stage (``Stopped``).
+StopAsked = Callable[[], bool]
+
+
+class Stopped(Exception):
+    """A stage was asked to stop (a signal): its partial work is dropped; it reruns from its start."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One batch of a stage, for the history: rollouts of the stage so far, the best row so far
+    (fitness, objective, violation) and the batch's feasible fraction and mean feasible objective."""
+
+    rollouts: int
+    best_fitness: float
+    best_objective: float
+    best_violation: float
+    feasible_fraction: float
+    mean_objective_feasible: float | None
+
+
+class _Best:
+    """The best row seen by a stage (lowest fitness; the start row until one beats it)."""
+
+    def __init__(self, genes: np.ndarray, reals: np.ndarray | None, ev: Evaluation):
+        self.genes, self.reals = np.asarray(genes).copy(), None if reals is None else np.asarray(reals).copy()
+        self.fitness, self.objective = float(ev.fitness[0]), float(ev.objective[0])
+        self.violation = float(ev.violation[0])
+        self.steps: list[Step] = []
+        self.used = 0
+
+    def update(self, genes: np.ndarray, reals: np.ndarray | None, ev: Evaluation) -> int:
+        f = np.asarray(ev.fitness, dtype=float)
+        self.used += len(f)
+        k = int(np.argmin(f))
+        if f[k] < self.fitness:
+            self.genes = np.asarray(genes[k]).copy()
+            self.reals = None if reals is None else np.asarray(reals[k]).copy()
+            self.fitness, self.objective, self.violation = float(f[k]), float(ev.objective[k]), float(ev.violation[k])
+        feas = np.asarray(ev.feasible)
+        self.steps.append(Step(self.used, self.fitness, self.objective, self.violation, float(feas.mean()),
+                               float(np.asarray(ev.objective)[feas].mean()) if feas.any() else None))
+        return k
+
+
+# ---------------------------------------------------------------------------------- GA operators
+class MixedSampling(Sampling):
+    """K integer genes uniform over the C categories, then D reals uniform in [0, 1]; the first
+    individual's reals are ``neutral`` (the scenario's own gains and equal segments), so the
+    paper's search space is inside the first population."""
+
+    def __init__(self, K: int, n_psc: int, neutral: np.ndarray):
+        super().__init__()
+        self.K, self.C, self.neutral = int(K), int(n_psc), np.asarray(neutral, dtype=float)
+
+    def _do(self, problem, n_samples, random_state=None, **kwargs):
+        X = np.empty((n_samples, problem.n_var))
+        X[:, :self.K] = random_state.integers(0, self.C, (n_samples, self.K))
+        X[:, self.K:] = random_state.random((n_samples, problem.n_var - self.K))
+        if n_samples:
+            X[0, self.K:] = self.neutral
+        return X
+
+
+class MixedCrossover(Crossover):
+    """Uniform crossover of the integer genes (with probability ``prob``, as the paper GA), SBX of
+    the reals (η = ``eta``, each variable with probability 1/2)."""
+
+    def __init__(self, K: int, prob: float, eta: float = 15.0):
+        super().__init__(2, 2, prob=1.0)
+        self.K, self.rate, self.eta = int(K), float(prob), float(eta)
+
+    def _do(self, problem, X, random_state=None, **kwargs):
+        _, n_matings, n_var = X.shape
+        Q = np.array(X, dtype=float, copy=True)
+        K = self.K
+        do = random_state.random(n_matings) < self.rate
+        mask = (random_state.random((n_matings, K)) < 0.5) & do[:, None]
+        Q[0, :, :K] = np.where(mask, X[1, :, :K], X[0, :, :K])
+        Q[1, :, :K] = np.where(mask, X[0, :, :K], X[1, :, :K])
+        if n_var > K:
+            D = n_var - K
+            ones = np.ones((n_matings, 1))
+            R = cross_sbx(X[:, :, K:].astype(float), np.zeros(D), np.ones(D), self.eta * ones, 0.5 * ones,
+                          0.5 * ones, random_state=random_state)
+            Q[:, do, K:] = R[:, do]
+        return Q
+
+
+class MixedMutation(Mutation):
+    """Categorical mutation of the integer genes (rate ``int_rate``: a gene becomes another
+    category) and polynomial mutation of the reals (rate ``real_rate`` per variable, η = ``eta``)."""
+
+    def __init__(self, K: int, n_psc: int, int_rate: float, real_rate: float, eta: float = 20.0):
+        super().__init__(prob=1.0)
+        self.K, self.C = int(K), int(n_psc)
+        self.int_rate, self.real_rate, self.eta = float(int_rate), float(real_rate), float(eta)
+
+    def _do(self, problem, X, random_state=None, **kwargs):
+        X = np.array(X, dtype=float, copy=True)
+        K = self.K
+        if self.C >= 2:
+            ints = X[:, :K]
+            hit = random_state.random(ints.shape) < self.int_rate
+            shift = random_state.integers(1, self.C, size=ints.shape)
+            ints[hit] = (ints[hit] + shift[hit]) % self.C
+            X[:, :K] = ints
+        if X.shape[1] > K:
+            D = X.shape[1] - K
+            ones = np.ones(len(X))
+            X[:, K:] = mut_pm(X[:, K:], np.zeros(D), np.ones(D), self.eta * ones, self.real_rate * ones,
+                              at_least_once=False, random_state=random_state)
+        return X
+
+
+# ---------------------------------------------------------------------------------- CMA-ES
+@dataclass(frozen=True)
+class StageResult:
+    """What a stage ends with: the best genes ``(K,)`` and reals ``(D,)`` (or None), their
+    fitness, objective and violation, the rollouts the stage scored, one ``Step`` per batch, and
+    whether it moved away from its start."""
+
+    genes: np.ndarray
+    reals: np.ndarray | None
+    fitness: float
+    objective: float
+    violation: float
+    rollouts: int
+    steps: tuple[Step, ...]
+    changed: bool
+
+
+def _result(best: _Best, start_fitness: float) -> StageResult:
+    return StageResult(best.genes, best.reals, best.fitness, best.objective, best.violation, best.used,
+                       tuple(best.steps), bool(best.fitness < start_fitness))
+
+
+def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation, budget: int, sigma: float,
+          seed: int, stop: StopAsked | None = None) -> StageResult:
+    """CMA-ES (the ``cma`` package) on the real genes in [0, 1]^D with the sequence ``genes``
+    fixed, from ``reals`` (scored ``start``: one row), for at most ``budget`` rollouts (whole
+    generations of the default population size 4 + 3 ln D); keeps the best row ever scored."""
+    import cma
+    from threadpoolctl import threadpool_limits
+
+    rng = np.random.default_rng(seed)
+    opts = {"seed": np.nan, "randn": lambda *shape: rng.standard_normal(shape), "bounds": [0.0, 1.0],
+            "maxfevals": budget, "verbose": -9, "verb_log": 0, "verb_disp": 0, "tolfun": 1e-14, "tolx": 1e-12,
+            "CMA_active": True}
+    es = cma.CMAEvolutionStrategy(np.clip(reals, 0.0, 1.0).tolist(), sigma, opts)
+    best = _Best(genes, reals, start)
+    lam = int(es.popsize)
+    # CMA-ES's eigendecompositions on one BLAS thread: idle OpenBLAS threads spin and take the
+    # cores from the kernel's threads (measured: the stage ran 1.8x slower on 2 cores)
+    with threadpool_limits(limits=1, user_api="blas"):
+        while not es.stop() and best.used + lam <= budget:
+            X = np.clip(np.asarray(es.ask(), dtype=float), 0.0, 1.0)
+            G = np.broadcast_to(np.asarray(genes), (len(X), np.size(genes)))
+            ev = score(G, X)
+            best.update(G, X, ev)
+            es.tell(list(X), np.asarray(ev.fitness, dtype=float).tolist())
+            if stop is not None and stop():
+                raise Stopped
+    return _result(best, float(start.fitness[0]))
+
+
+# ---------------------------------------------------------------------------------- polish
+def neighbours(genes: np.ndarray, n_psc: int) -> np.ndarray:
+    """All K·(C − 1) sequences that differ from ``genes (K,)`` in one gene ``(K (C − 1), K)``,
+    gene by gene, categories in increasing order."""
+    g = np.asarray(genes, dtype=np.intp)
+    K = g.size
+    out = np.repeat(g[None, :], K * (n_psc - 1), axis=0)
+    row = 0
+    for k in range(K):
+        for c in range(n_psc):
+            if c != g[k]:
+                out[row, k] = c
+                row += 1
+    return out
+
+
+def polish(score: Scorer, genes: np.ndarray, reals: np.ndarray | None, start: Evaluation, n_psc: int, rounds: int,
+           stop: StopAsked | None = None) -> StageResult:
+    """Best-improvement single-gene polish: each round scores all K·(C − 1) ``neighbours`` of the
+    best sequence as one batch (the real genes fixed) and moves to the best of them if it is
+    better (the first in order on a tie); stops after ``rounds`` rounds or at a local optimum of
+    that neighbourhood."""
+    best = _Best(genes, reals, start)
+    for _ in range(rounds):
+        flips = neighbours(best.genes, n_psc)
+        R = None if reals is None else np.broadcast_to(reals, (len(flips), np.size(reals)))
+        before = best.fitness
+        best.update(flips, R, score(flips, R))
+        if stop is not None and stop():
+            raise Stopped
+        if not best.fitness < before:
+            break
+    return _result(best, float(start.fitness[0]))
