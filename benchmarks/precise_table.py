@@ -1,12 +1,15 @@
 """The precise search against the paper-faithful one, seed by seed, as a Markdown table.
 
-    python benchmarks/precise_table.py [--seeds 0-4] [--tasks obstacle,tracking] [--json FILE]
+    python benchmarks/precise_table.py [--seeds 0-4] [--tasks obstacle,tracking] [--set k=v ...]
+                                       [--no-paper] [--json FILE]
 
 For each task and seed it runs the paper-faithful built-in (``paper-4.1-obstacle`` or
 ``paper-4.2-tracking``) and its precise twin (``...-precise``) one after the other in this
 process, and prints the end state, the clearance or deviation, E, the rollouts of each stage and
 the wall time, with the ratios precise / paper-faithful measured side by side. A "targets" column
-says which of the issue's targets each precise run meets.
+says which of the issue's targets each precise run meets. ``--set`` overrides settings of the
+precise scenarios only (``--set search.cmaes_rollouts=[10000,3000]``); ``--no-paper`` skips the
+paper-faithful runs (ratios are then not measured).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import json
 import sys
 
 from underactuated import load_scenario, optimize
+from underactuated.scenario import parse_overrides
 
 TASKS = {"obstacle": ("paper-4.1-obstacle", "paper-4.1-obstacle-precise"),
          "tracking": ("paper-4.2-tracking", "paper-4.2-tracking-precise")}
@@ -42,31 +46,37 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", default="0-4")
     p.add_argument("--tasks", default="obstacle,tracking")
     p.add_argument("--json", default=None, help="also append one JSON line per pair of runs to this file")
+    p.add_argument("--set", action="append", default=[], help="override a setting of the precise scenarios")
+    p.add_argument("--no-paper", action="store_true", help="run the precise scenarios only")
     a = p.parse_args(argv)
+    overrides = parse_overrides(a.set)
     lo, _, hi = a.seeds.partition("-")
     seeds = range(int(lo), int(hi or lo) + 1)
     print("| task | seed | search | final error (rad) | max abs qd(T) (rad/s) | clearance / deviation (m) | E "
           "| E ratio | rollouts (per stage) | wall (s) | wall ratio | feasible | targets |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for task in a.tasks.split(","):
-        paper, precise = (load_scenario(name) for name in TASKS[task])
+        paper, precise = load_scenario(TASKS[task][0]), load_scenario(TASKS[task][1], **overrides)
         for seed in seeds:
             runs = {}
             for label, sc in (("paper", paper), ("precise", precise)):
+                if label == "paper" and a.no_paper:
+                    continue
                 runs[label] = optimize(sc, seed=seed, progress=False).metrics
-            base = runs["paper"]
+            base = runs.get("paper")
             for label, m in runs.items():
-                e_ratio = m["E"] / base["E"]
-                wall_ratio = m["wall_time_s"] / base["wall_time_s"]
+                e_ratio = m["E"] / base["E"] if base else float("nan")
+                wall_ratio = m["wall_time_s"] / base["wall_time_s"] if base else float("nan")
                 geo = m["min_clearance"] if task == "obstacle" else m["max_path_deviation"]
                 per = " + ".join(f"{s['rollouts']}" + (" (skipped)" if s["skipped"] else "") for s in m["stages"])
                 met = targets(task, m, e_ratio, wall_ratio) if label == "precise" else ""
                 print(f"| {task} | {seed} | {label} | {m['final_error']:.2e} | {m['final_velocity_max']:.2e} | "
-                      f"{geo:.4f} | {m['E']:.4g} | {e_ratio:.3f} | {m['rollouts']} = {per} | {m['wall_time_s']:.1f} | "
+                      f"{geo:.5f} | {m['E']:.4g} | {e_ratio:.3f} | {m['rollouts']} = {per} | {m['wall_time_s']:.1f} | "
                       f"{wall_ratio:.2f} | {m['feasible']} | {met} |", flush=True)
             if a.json:
                 with open(a.json, "a") as fh:
-                    fh.write(json.dumps({"task": task, "seed": seed, "runs": runs}, default=float) + "\n")
+                    fh.write(json.dumps({"task": task, "seed": seed, "overrides": overrides, "runs": runs},
+                                        default=float) + "\n")
     return 0
 
 

@@ -25,7 +25,7 @@ STAGED = {"search.gains": "global", "search.durations": "free", "search.stages":
 
 
 def small(**extra):
-    return load_scenario("paper-4.1-obstacle", **SMALL, **STAGED, **extra)
+    return load_scenario("paper-4.1-obstacle", **{**SMALL, **STAGED, **extra})
 
 
 # ------------------------------------------------------------------------------ settings
@@ -33,7 +33,7 @@ def small(**extra):
     ("search.gain_range", [0.0, 2.0], r"gain_range .* 0 < lo < hi"),
     ("search.gain_range", [3.0, 2.0], r"gain_range .* 0 < lo < hi"),
     ("search.gain_range", [1.0], r"gain_range .* \[lo, hi\]"),
-    ("search.min_duration", 5.0, r"min_duration = 5.0 s: K = 50 .* at most T / K = 0.2 s"),
+    ("search.min_duration", 5.0, r"min_duration = 5.0 s: K = 50 .* at most 0.2 s \(whole steps of dt\)"),
     ("search.min_duration", -0.1, r"min_duration = -0.1: must be > 0"),
     ("rest_tolerance", 0.0, r"rest_tolerance = 0.0: must be > 0"),
     ("final_tolerance", -1.0, r"final_tolerance = -1.0: must be > 0"),
@@ -46,9 +46,9 @@ def small(**extra):
     ("search.cmaes_sigma", 2.0, r"cmaes_sigma = 2.0: must be in \(0, 1\]"),
 ])
 def test_bad_search_settings_are_clear_errors_before_any_rollout(key, value, match):
+    base = {"search.gains": "global", "search.durations": "free"}
     with pytest.raises(ScenarioError, match=match):
-        load_scenario("paper-4.1-obstacle", **{key: value, "search.gains": "global"}
-                      if key != "search.gains" else {key: value})
+        load_scenario("paper-4.1-obstacle", **{**{k: v for k, v in base.items() if k != key}, key: value})
 
 
 def test_a_cmaes_stage_without_real_genes_is_refused():
@@ -148,12 +148,13 @@ def test_the_staged_search_is_deterministic_per_seed_and_records_every_stage():
     assert [h.stage for h in a.history] == [h.stage for h in b.history]
     stages = a.metrics["stages"]
     assert [s["stage"] for s in stages] == ["ga", "cmaes", "polish", "cmaes"]
-    assert sum(s["rollouts"] for s in stages) == a.metrics["rollouts"]
     assert {h.stage for h in a.history} == {"ga", "cmaes", "polish"}
-    fits = [s["fitness"] for s in stages]
-    assert all(later <= earlier for earlier, later in zip(fits, fits[1:], strict=False))  # no stage loses ground
+    cma = stages[1]
+    assert cma["changed"] and cma["fitness"] < stages[0]["fitness"]  # CMA-ES improves the GA's answer here
+    assert 0 < cma["rollouts"] <= 120 + 1  # its budget and the start row
+    assert a.fitness == pytest.approx(stages[-1]["fitness"], rel=1e-9)  # the answer is the last stage's best, re-scored by the reference
     c = optimize(small(), seed=4, progress=False)
-    assert c.fitness != a.fitness or not np.array_equal(c.reals, a.reals)
+    assert not np.array_equal(c.reals, a.reals)
 
 
 @pytest.mark.parametrize("stop_at", ["ga", "polish"])
@@ -178,7 +179,9 @@ def test_the_staged_search_resumes_to_the_same_result(tmp_path, stop_at):
     again = optimize(sc, seed=5, progress=False, checkpoint_dir=tmp_path, resume=True)
     assert np.array_equal(again.genes, whole.genes) and np.array_equal(again.reals, whole.reals)
     assert again.fitness == whole.fitness and again.metrics["stages"] == whole.metrics["stages"]
-    assert len(again.history) == len(whole.history)
+    assert again.history == whole.history  # every line, GA and stages, as uninterrupted
+    for key in ("rollouts", "diverged_fraction", "E", "final_q", "final_velocity_max"):
+        assert again.metrics[key] == whole.metrics[key], key
 
 
 def test_a_checkpoint_of_another_search_space_is_refused(tmp_path):
@@ -204,3 +207,92 @@ def test_a_staged_result_saves_and_reloads_its_real_genes(tmp_path):
     np.testing.assert_array_equal(again.q, res.trajectory.q)
     raw = back.scenario.runtime.reference.score(back.genes[None, :], back.scenario.schedule(back.reals, 1))
     assert evaluate(raw, back.scenario.objective).fitness[0] == res.fitness
+
+
+def test_neutral_real_genes_are_the_papers_equal_segments_for_any_k():
+    from underactuated.kernel.params import segment_boundaries
+
+    for K in (7, 30, 50, 64):  # N = 1000 is a multiple of 50 only
+        sc = load_scenario("paper-4.1-obstacle", segments=K, **{"search.durations": "free"})
+        np.testing.assert_array_equal(sc.space.starts(sc.space.neutral[None, :])[0],
+                                      segment_boundaries(sc.n_steps, K))
+
+
+def test_a_second_cmaes_runs_only_if_a_polish_moved_the_sequence():
+    res = optimize(small(**{"search.repeat_if_improved": True}), seed=0, progress=False)
+    ga, cma1, pol, cma2 = res.metrics["stages"]
+    assert not cma1["skipped"] and cma2["skipped"] == (not pol["changed"])
+    if cma2["skipped"]:
+        assert cma2["rollouts"] == 0 and "not changed" in cma2["why"]
+    # with no CMA-ES before it, a CMA-ES after a polish that found nothing still runs
+    first = optimize(small(**{"search.stages": ["ga", "polish", "cmaes"], "search.cmaes_rollouts": [120],
+                              "search.repeat_if_improved": True}),
+                     seed=0, progress=False)
+    assert not first.metrics["stages"][2]["skipped"] and first.metrics["stages"][2]["rollouts"] > 0
+
+
+@pytest.fixture(scope="module")
+def staged_checkpoint(tmp_path_factory):
+    """The checkpoint of a staged run stopped after its first CMA-ES stage, as JSON text."""
+    out = tmp_path_factory.mktemp("staged")
+
+    class Stop(Exception):
+        pass
+
+    def callback(line):
+        if line.stage == "polish":
+            raise Stop
+
+    with pytest.raises(Stop):
+        optimize(small(), seed=5, progress=False, checkpoint_dir=out, callback=callback)
+    return (out / "checkpoint.json").read_text()
+
+
+@pytest.mark.parametrize("damage, match", [
+    (lambda d: d["stages"]["log"][1].pop("fitness"), r"stages.log\[1\] must have"),
+    (lambda d: d["stages"]["log"][1].update(fitness="low"), r"stages.log\[1\] must have"),
+    (lambda d: d["stages"]["genes"].__setitem__(0, 1.7), "stages.genes must be 8 PSC indices"),
+    (lambda d: d["stages"]["genes"].__setitem__(0, 1e30), "stages.genes must be 8 PSC indices"),
+    (lambda d: d["stages"].update(reals=None), "stages.reals must be"),
+    (lambda d: d["stages"].update(next=9), "stages.next 9 is not in"),
+    (lambda d: d["population"]["X"][0].__setitem__(0, 10**30), "population.X"),
+    (lambda d: d["population"]["X"][0].__setitem__(0, 0.5), "not whole numbers"),
+    (lambda d: d["history"][-1].update(stage="anneal"), "history stages must be among"),
+    (lambda d: d.update(generation=2, history=[h for h in d["history"] if h["stage"] == "ga"][:2]),
+     "stage block at GA generation 2"),
+])
+def test_a_damaged_stage_checkpoint_is_a_clear_error(tmp_path, staged_checkpoint, damage, match):
+    doc = json.loads(staged_checkpoint)
+    damage(doc)
+    (tmp_path / "checkpoint.json").write_text(json.dumps(doc))
+    with pytest.raises(UnderactuatedError, match=match):
+        optimize(small(), seed=5, progress=False, checkpoint_dir=tmp_path, resume=True)
+
+
+def test_reals_outside_their_box_are_refused():
+    sc = small()
+    with pytest.raises(ScenarioError, match=r"reals must be in \[0, 1\]"):
+        sc.score(np.zeros((1, 8), dtype=int), reals=np.full((1, sc.space.n_real), 1.5))
+
+
+def test_a_signal_during_the_stages_checkpoints_and_resumes_to_the_same_result(tmp_path):
+    import os
+    import signal
+
+    from underactuated.exceptions import RunInterrupted
+
+    sc = small()
+    whole = optimize(sc, seed=6, progress=False)
+    sent = []
+
+    def callback(line):  # SIGINT to this process while the first CMA-ES stage reports
+        if line.stage == "cmaes" and not sent:
+            sent.append(line)
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(RunInterrupted, match=r"after stage 2/4 \(cmaes\), the GA done") as err:
+        optimize(sc, seed=6, progress=False, checkpoint_dir=tmp_path, callback=callback)
+    assert err.value.exit_code == 130
+    assert json.loads((tmp_path / "checkpoint.json").read_text())["stages"]["next"] == 2
+    again = optimize(sc, seed=6, progress=False, checkpoint_dir=tmp_path, resume=True)
+    assert np.array_equal(again.reals, whole.reals) and again.history == whole.history

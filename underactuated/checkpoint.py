@@ -33,6 +33,7 @@ from .exceptions import UnderactuatedError
 from .results import Generation
 from .rundir import atomic_write
 from .scenario import Scenario, ScenarioConfig
+from .space import STAGES
 
 FILE = "checkpoint.json"
 #: The pickled checkpoint of versions before data-only checkpoints (never loaded).
@@ -121,8 +122,12 @@ def _differences(saved: dict[str, Any], scenario: Scenario, seed: int) -> list[s
 
 def _array(pop: dict[str, Any], key: str, shape: tuple[int, int], dtype: type) -> np.ndarray:
     try:
-        a = np.array(pop[key], dtype=dtype)
-    except (KeyError, TypeError, ValueError) as exc:
+        a = np.array(pop[key], dtype=float)
+        if dtype is not float:
+            if not np.all(np.isfinite(a)) or np.any(a != np.round(a)):
+                raise ValueError("not whole numbers")
+            a = a.astype(dtype)
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"population.{key} is missing or not numeric ({exc})") from exc
     if a.shape != shape:
         raise ValueError(f"population.{key} has shape {a.shape}, expected {shape}")
@@ -162,7 +167,9 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             "CV": _array(pop, "CV", (P, 1), float),
         }
         ints, reals = state["X"][:, :K], state["X"][:, K:]
-        if ints.min() < 0 or ints.max() > scenario.n_psc - 1 or not np.all(np.isfinite(state["X"])):
+        if not np.all(np.isfinite(state["X"])) or np.any(ints != np.round(ints)):
+            raise ValueError("population.X holds genes that are not whole numbers")
+        if ints.min() < 0 or ints.max() > scenario.n_psc - 1:
             raise ValueError(f"population.X holds genes outside 0..{scenario.n_psc - 1}")
         if reals.size and (reals.min() < 0 or reals.max() > 1):
             raise ValueError("population.X holds real genes outside [0, 1]")
@@ -180,10 +187,15 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         if not isinstance(generation, int) or not 1 <= generation <= scenario.generations:
             raise ValueError(f"generation {generation!r} is not in 1..{scenario.generations}")
         state["history"] = [Generation(**h) for h in doc["history"]]
+        if any(h.stage not in STAGES for h in state["history"]):
+            raise ValueError(f"history stages must be among {', '.join(STAGES)}")
         ga_lines = sum(1 for h in state["history"] if h.stage == "ga")
         if ga_lines != generation:
             raise ValueError(f"the history has {ga_lines} GA lines for generation {generation}")
         state["stages"] = _stages(doc.get("stages"), scenario)
+        if state["stages"] is not None and generation != scenario.generations:
+            raise ValueError(f"a stage block at GA generation {generation} of {scenario.generations}: the later "
+                             "stages start only after the whole GA")
         rng = doc["rng"]
         if not isinstance(rng, dict) or rng.get("bit_generator") != "PCG64":
             raise ValueError("rng is not a PCG64 state")
@@ -197,7 +209,7 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         return state
     except UnderactuatedError:
         raise
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, OverflowError, AttributeError) as exc:
         raise UnderactuatedError(f"checkpoint {path} is corrupt ({exc}); delete it to start afresh") from exc
 
 
@@ -211,9 +223,11 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
     nxt = raw.get("next")
     if not isinstance(nxt, int) or isinstance(nxt, bool) or not 1 <= nxt <= len(names):
         raise ValueError(f"stages.next {nxt!r} is not in 1..{len(names)}")
-    genes = np.array(raw.get("genes"), dtype=np.int64)
-    if genes.shape != (K,) or genes.min() < 0 or genes.max() >= scenario.n_psc:
+    genes = np.array(raw.get("genes"), dtype=float)
+    if genes.shape != (K,) or not np.all(np.isfinite(genes)) or np.any(genes != np.round(genes)) or \
+            genes.min() < 0 or genes.max() >= scenario.n_psc:
         raise ValueError(f"stages.genes must be {K} PSC indices")
+    genes = genes.astype(np.int64)
     reals = raw.get("reals")
     if (reals is None) != (D == 0):
         raise ValueError(f"stages.reals must be {D} numbers" if D else "stages.reals must be null")
@@ -225,6 +239,16 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
     if not isinstance(log, list) or len(log) != nxt or not all(
             isinstance(e, dict) and e.get("stage") == names[i] for i, e in enumerate(log)):
         raise ValueError(f"stages.log must hold the {nxt} stages done, {list(names[:nxt])}")
+    for i, e in enumerate(log):
+        ok = isinstance(e.get("rollouts"), int) and not isinstance(e.get("rollouts"), bool) and e["rollouts"] >= 0
+        ok = ok and isinstance(e.get("fitness"), (int, float)) and not isinstance(e.get("fitness"), bool)
+        ok = ok and math.isfinite(e["fitness"]) and all(isinstance(e.get(k, False), bool)
+                                                        for k in ("skipped", "changed", "moved"))
+        ok = ok and set(e) <= {"stage", "rollouts", "fitness", "skipped", "changed", "moved", "why"}
+        ok = ok and isinstance(e.get("why", ""), str)
+        if not ok:
+            raise ValueError(f"stages.log[{i}] must have stage, rollouts (integer >= 0), fitness (a number) and "
+                             "skipped / changed / moved (booleans)")
     return {"next": nxt, "genes": genes, "reals": reals, "log": log}
 
 

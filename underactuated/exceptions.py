@@ -83,9 +83,10 @@ class RunInterrupted(UnderactuatedError):
 
     def __init__(self, signal: str, generation: int, generations: int, checkpoint: object = None,
                  stage: str | None = None):
+        # stage: where a later stage stopped ("in stage 2/4 (cmaes)", "after stage 3/4 (polish)")
         self.signal, self.generation, self.generations, self.checkpoint = signal, generation, generations, checkpoint
         self.stage = stage
         self.exit_code = 143 if signal == "SIGTERM" else 130
         where = f"; checkpoint {checkpoint}" if checkpoint is not None else "; no checkpoint directory, nothing kept"
-        when = f"after generation {generation}/{generations}" if stage is None else f"in {stage} (the GA is done)"
+        when = f"after generation {generation}/{generations}" if stage is None else f"{stage}, the GA done"
         super().__init__(f"interrupted by {signal} {when}{where}")

@@ -8,12 +8,12 @@ W (2n,), ``terminal_weight`` [0], ``constraint`` ["feasibility" | "penalty"], ``
 ``final_tolerance`` [none; rad, a constraint on max |q(T) − q_goal|],
 ``[[obstacles]]`` (see ``collision.Obstacle``), ``path`` (``"tip-line"`` or a list of points),
 ``singular_policy`` ["infeasible"], ``singular_tol`` [1e-2], ``torque_limit`` [none],
-``backend`` ["auto" | "pinocchio" | "compiled"], ``seed`` [0], ``description``, a ``[ga]``
-table: ``population`` [100], ``generations`` [300], ``mutation`` (per-gene probability) [1/K],
-``crossover`` (probability) [0.9], ``checkpoint_every`` [10], ``rest_tolerance`` [none; rad/s,
-a constraint on max |q̇(T)|], and a ``[search]`` table (``space.SearchSettings``: real genes
-for the gains and switching instants, and the stages GA, CMA-ES, polish) [the paper's: fixed
-gains, equal segments, the GA alone].
+``backend`` ["auto" | "pinocchio" | "compiled"], ``seed`` [0], ``description``,
+``rest_tolerance`` [none; rad/s, a constraint on max |q̇(T)|], a ``[ga]`` table:
+``population`` [100], ``generations`` [300], ``mutation`` (per-gene probability) [1/K],
+``crossover`` (probability) [0.9], ``checkpoint_every`` [10], and a ``[search]`` table
+(``space.SearchSettings``: real genes for the gains and switching instants, and the stages GA,
+CMA-ES, polish) [the paper's: fixed gains, equal segments, the GA alone].
 
 - ``ScenarioConfig`` is that file as a frozen record with the same nesting (``config.ga`` is a
   ``GASettings``); it is validated when it is made (from TOML, overrides or the constructor)
@@ -253,9 +253,11 @@ class ScenarioConfig:
         if rt is not None and not (isinstance(rt, float) and math.isfinite(rt) and rt > 0):
             raise ScenarioError(f"rest_tolerance = {rt!r}: must be > 0 rad/s (or absent)")
         md = self.search.min_duration
-        if md is not None and md > self.T / self.segments * (1 + 1e-12):
+        if md is not None and self.search.durations == "free" and self.segments * max(
+                1, math.ceil(md / self.dt - 1e-9)) > steps:
             raise ScenarioError(f"search.min_duration = {md} s: K = {self.segments} segments of at least that "
-                                f"exceed T = {self.T} s; at most T / K = {self.T / self.segments:g} s")
+                                f"exceed T = {self.T} s; at most {steps // self.segments * self.dt:g} s "
+                                "(whole steps of dt)")
         if self.segments > round(self.T / self.dt):
             raise ScenarioError(f"segments = {self.segments} exceed the {round(self.T / self.dt)} time steps")
         if isinstance(self.path, str) and self.path != "tip-line":
@@ -593,16 +595,22 @@ class Scenario:
             raise ScenarioError(f"reals must be numbers (B, {space.n_real}), got {reals!r:.80}") from exc
         if U.ndim != 2 or U.shape[1] != space.n_real or (rows and U.shape[0] not in (1, rows)):
             raise ScenarioError(f"reals must be (B, {space.n_real}) or ({space.n_real},), got shape {np.shape(reals)}")
+        if not np.all((U >= 0) & (U <= 1)):
+            raise ScenarioError("reals must be in [0, 1] (the normalised coordinates of space.SearchSpace)")
         return space.decode(U)
 
-    def evaluate(self, genes: Any) -> np.ndarray:
-        """Scalar fitness ``(B,)`` of ``genes (B, K)``: lower is better; every feasible
-        sequence scores below every infeasible one (``objectives.INFEASIBLE``)."""
-        return self.score(genes).fitness
+    def evaluate(self, genes: Any, reals: Any = None) -> np.ndarray:
+        """Scalar fitness ``(B,)`` of ``genes (B, K)`` (and their real genes, if the space has
+        any): lower is better; every feasible row scores below every infeasible one
+        (``objectives.INFEASIBLE``)."""
+        return self.score(genes, reals=reals).fitness
 
-    def rollouts(self, genes: Any, kinematics: bool = False) -> BatchTrajectory:
-        """Simulate ``genes (B, K)`` from x0 toward the goal with the reference engine."""
-        return self.runtime.reference.rollouts(self._shape(genes), kinematics=kinematics)
+    def rollouts(self, genes: Any, kinematics: bool = False, reals: Any = None) -> BatchTrajectory:
+        """Simulate ``genes (B, K)`` (with ``reals``) from x0 toward the goal with the reference
+        engine."""
+        g = self._shape(genes)
+        return self.runtime.reference.rollouts(g, kinematics=kinematics,
+                                               schedule=self.schedule(reals, g.shape[0] if g.ndim == 2 else 1))
 
     def trajectory(self, genes: Any, engine: Engine | None = None, reals: Any = None) -> Trajectory:
         """The full trajectory (with tip positions) of one sequence ``(K,)`` (and its real genes

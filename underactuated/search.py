@@ -199,7 +199,7 @@ def check_work(scenario: Scenario, max_rk4_steps: float = MAX_RK4_STEPS, max_mem
     w = work_estimate(scenario)
     if w["rk4_steps"] > max_rk4_steps:
         raise UnderactuatedError(
-            f"population x generations x T/dt = {w['rk4_steps']:.3g} RK4 steps exceeds the limit {max_rk4_steps:.3g} "
+            f"the search's rollouts x T/dt = {w['rk4_steps']:.3g} RK4 steps exceeds the limit {max_rk4_steps:.3g} "
             "(a paper run is 3e7); lower the budget, or pass limits=None (CLI: --no-limits) to run it anyway")
     if w["memory"] > max_memory:
         raise UnderactuatedError(
@@ -305,7 +305,7 @@ def optimize(
         if stage_state is None:  # the GA's answer starts the later stages
             genes, reals = problem.split(algorithm.opt[0].X)
             stage_state = {"next": 1, "genes": genes[0], "reals": None if reals is None else reals[0],
-                           "log": [{"stage": "ga", "rollouts": problem.rollouts, "skipped": False,
+                           "log": [{"stage": "ga", "rollouts": problem.rollouts, "skipped": False, "moved": True,
                                     "fitness": float(scenario.score(genes, engine, reals).fitness[0])}]}
             if len(scenario.search.stages) > 1 and ckpt is not None:
                 save_checkpoint()
@@ -360,11 +360,10 @@ def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, 
         done_before = problem.rollouts
         cma_index = names[:index].count("cmaes")
         entry: dict[str, Any] = {"stage": name, "skipped": False}
-        previous = state["log"][-1]
-        if name == "cmaes" and search.repeat_if_improved and previous["stage"] == "polish" and not previous.get(
-                "changed"):
-            entry.update(rollouts=0, skipped=True, fitness=previous["fitness"],
-                         why="the polish before it did not change the sequence")
+        tuned = [e for e in state["log"] if e["stage"] == "cmaes" and not e["skipped"]]
+        if name == "cmaes" and search.repeat_if_improved and tuned and not state["log"][-1].get("moved", True):
+            entry.update(rollouts=0, skipped=True, fitness=state["log"][-1]["fitness"], moved=False,
+                         why="the sequence has not changed since the last CMA-ES")
         else:
             start = problem.score(genes[None, :], None if reals is None else reals[None, :])
             stop = lambda: signals.received is not None  # noqa: E731
@@ -376,10 +375,14 @@ def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, 
                     res = stages.polish(problem.score, genes, reals, start, scenario.n_psc, search.polish_rounds,
                                         stop)
             except stages.Stopped:
+                rerun = "; --resume reruns it from its start" if ckpt is not None else ""
                 raise RunInterrupted(signals.received, scenario.generations, scenario.generations, ckpt,
-                                     f"stage {index + 1}/{len(names)} ({name}; it reruns from its start)") from None
+                                     f"in stage {index + 1}/{len(names)} ({name}{rerun})") from None
             state["genes"], state["reals"] = res.genes, res.reals
-            entry.update(rollouts=problem.rollouts - done_before, fitness=res.fitness, changed=res.changed)
+            # moved: the sequence changed since the last CMA-ES that ran (which clears it)
+            moved = name == "polish" and (res.changed or bool(state["log"][-1].get("moved", True)))
+            entry.update(rollouts=problem.rollouts - done_before, fitness=res.fitness, changed=res.changed,
+                         moved=moved)
             base = history[-1].evaluations if history else 0
             for step in res.steps:
                 line = Generation(len(history) + 1, base + 1 + step.rollouts, step.best_fitness, step.best_objective,

@@ -62,8 +62,8 @@ class SearchSettings:
         cmaes_rollouts: rollout budget of each ``"cmaes"`` stage in order (one value: all).
         cmaes_sigma: CMA-ES initial step in the normalised coordinates (0, 1].
         polish_rounds: most rounds of a ``"polish"`` stage (each scores all K·(C−1) flips).
-        repeat_if_improved: a ``"cmaes"`` stage after a ``"polish"`` runs only if the polish
-            changed the sequence ("if it pays"); else it is recorded as skipped.
+        repeat_if_improved: a ``"cmaes"`` stage after an earlier one runs only if a polish has
+            changed the sequence since that one ran ("if it pays"); else it is recorded as skipped.
     """
 
     gains: str = "fixed"
@@ -153,11 +153,11 @@ class SearchSpace:
 
     def __post_init__(self) -> None:
         floor = self.floor_steps
-        if self.K * floor > self.task.N:
+        if self.settings.durations == "free" and self.K * floor > self.task.N:
             raise ScenarioError(
                 f"search.min_duration = {self.settings.min_duration} s: K = {self.K} segments of at least "
-                f"{floor} steps exceed the N = {self.task.N} steps of T; at most T / K = "
-                f"{self.task.T / self.K:g} s")
+                f"{floor} steps exceed the N = {self.task.N} steps of T; at most "
+                f"{self.task.N // self.K * self.task.dt:g} s (whole steps of dt)")
 
     # ------------------------------------------------------------------ layout
     @property
@@ -212,13 +212,15 @@ class SearchSpace:
         return kp, kv
 
     def starts(self, reals: np.ndarray) -> np.ndarray:
-        """First step of each segment ``(B, K)`` int64 of real genes ``(B, n_real)``."""
+        """First step of each segment ``(B, K)`` int64 of real genes ``(B, n_real)``: segment k
+        starts at k·floor + ⌈share_k · (N − K·floor)⌉ with share_k the weights' cumulative share."""
         U = np.atleast_2d(np.asarray(reals, dtype=float))
         B, K, N, f = U.shape[0], self.K, self.task.N, self.floor_steps
         w = DURATION_FLOOR_WEIGHT + np.clip(U[:, self.n_gain:self.n_gain + K], 0.0, 1.0)
         share = np.cumsum(w, axis=1)[:, :-1] / w.sum(axis=1, keepdims=True)
         out = np.zeros((B, K), dtype=np.int64)
-        out[:, 1:] = np.arange(1, K) * f + np.rint(share * (N - K * f)).astype(np.int64)
+        # ceil, as the paper's equal segments: equal weights give kernel.params.segment_boundaries
+        out[:, 1:] = np.arange(1, K) * f + np.ceil(share * (N - K * f) - 1e-9).astype(np.int64)
         return out
 
     def decode(self, reals: np.ndarray | None) -> Schedule | None:

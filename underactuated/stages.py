@@ -77,8 +77,9 @@ class _Best:
 # ---------------------------------------------------------------------------------- GA operators
 class MixedSampling(Sampling):
     """K integer genes uniform over the C categories, then D reals uniform in [0, 1]; the first
-    individual's reals are ``neutral`` (the scenario's own gains and equal segments), so the
-    paper's search space is inside the first population."""
+    individual's reals are ``neutral`` (the scenario's own gains and the paper's equal
+    segments), so a paper sequence with the paper's gains can be reached from the first
+    population."""
 
     def __init__(self, K: int, n_psc: int, neutral: np.ndarray):
         super().__init__()
@@ -88,7 +89,7 @@ class MixedSampling(Sampling):
         X = np.empty((n_samples, problem.n_var))
         X[:, :self.K] = random_state.integers(0, self.C, (n_samples, self.K))
         X[:, self.K:] = random_state.random((n_samples, problem.n_var - self.K))
-        if n_samples:
+        if n_samples:  # the scenario's own gains and (where N/K allows it exactly) equal segments
             X[0, self.K:] = self.neutral
         return X
 
@@ -169,8 +170,9 @@ def _result(best: _Best, start_fitness: float) -> StageResult:
 def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation, budget: int, sigma: float,
           seed: int, stop: StopAsked | None = None) -> StageResult:
     """CMA-ES (the ``cma`` package) on the real genes in [0, 1]^D with the sequence ``genes``
-    fixed, from ``reals`` (scored ``start``: one row), for at most ``budget`` rollouts (whole
-    generations of the default population size 4 + 3 ln D); keeps the best row ever scored."""
+    fixed, from ``reals`` (scored ``start``: one row, not counted here), for at most ``budget``
+    rollouts in whole generations of the default population size 4 + 3 ln D (a budget below one
+    generation scores nothing); keeps the best row ever scored."""
     import cma
     from threadpoolctl import threadpool_limits
 
@@ -182,7 +184,7 @@ def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation
     best = _Best(genes, reals, start)
     lam = int(es.popsize)
     # CMA-ES's eigendecompositions on one BLAS thread: idle OpenBLAS threads spin and take the
-    # cores from the kernel's threads (measured: the stage ran 1.8x slower on 2 cores)
+    # cores from the kernel's threads (measured: the stage ran 1.9x slower on 2 cores)
     with threadpool_limits(limits=1, user_api="blas"):
         while not es.stop() and best.used + lam <= budget:
             X = np.clip(np.asarray(es.ask(), dtype=float), 0.0, 1.0)
