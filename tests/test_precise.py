@@ -152,7 +152,8 @@ def test_the_staged_search_is_deterministic_per_seed_and_records_every_stage():
     cma = stages[1]
     assert cma["changed"] and cma["fitness"] < stages[0]["fitness"]  # CMA-ES improves the GA's answer here
     assert 0 < cma["rollouts"] <= 120 + 1  # its budget and the start row
-    assert a.fitness == pytest.approx(stages[-1]["fitness"], rel=1e-9)  # the answer is the last stage's best, re-scored by the reference
+    # the answer is the last stage's best, re-scored by the reference
+    assert a.fitness == pytest.approx(stages[-1]["fitness"], rel=1e-9)
     c = optimize(small(), seed=4, progress=False)
     assert not np.array_equal(c.reals, a.reals)
 
