@@ -297,3 +297,15 @@ def test_a_signal_during_the_stages_checkpoints_and_resumes_to_the_same_result(t
     assert json.loads((tmp_path / "checkpoint.json").read_text())["stages"]["next"] == 2
     again = optimize(sc, seed=6, progress=False, checkpoint_dir=tmp_path, resume=True)
     assert np.array_equal(again.reals, whole.reals) and again.history == whole.history
+
+
+def test_a_ga_on_the_sequence_alone_is_the_papers_ga_then_the_stages_tune_the_reals():
+    plain = load_scenario("paper-4.1-obstacle", **SMALL)
+    alone = small(**{"search.ga_reals": False})
+    a = optimize(plain, seed=7, progress=False)
+    b = optimize(alone, seed=7, progress=False)
+    ga_lines = [h for h in b.history if h.stage == "ga"]
+    assert [h.best_fitness for h in ga_lines] == [h.best_fitness for h in a.history]  # the same GA, bit for bit
+    assert b.metrics["stages"][0]["rollouts"] == a.metrics["rollouts"]
+    assert b.metrics["stages"][1]["changed"]  # CMA-ES moved the reals away from the neutral start
+    assert not np.allclose(b.reals, b.scenario.space.neutral)

@@ -57,7 +57,7 @@ def save(path: Path, algorithm: GA, scenario: Scenario, seed: int, history: list
     ``path`` (atomically)."""
     pop = algorithm.pop
     X = np.asarray(pop.get("X"))
-    mixed = scenario.space.n_real > 0
+    mixed = scenario.space.n_ga_real > 0
     doc = {
         "format": FORMAT,
         "seed": seed,
@@ -157,7 +157,7 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             raise UnderactuatedError(
                 f"checkpoint {path} belongs to another run: {'; '.join(diffs)}. Resume with the same "
                 "scenario, settings and seed, or start afresh without --resume")
-        P, K, D = scenario.population, scenario.segments, scenario.space.n_real
+        P, K, D = scenario.population, scenario.segments, scenario.space.n_ga_real
         c = scenario.objective.n_constraints
         pop = doc["population"]
         state = {

@@ -80,7 +80,7 @@ class SwitchingProblem(Problem):
         self.scenario, self.engine = scenario, engine
         self.rollouts = 0
         self.diverged = 0
-        K, D = scenario.segments, scenario.space.n_real
+        K, D = scenario.segments, scenario.space.n_ga_real
         if D == 0:
             bounds = {"xl": 0, "xu": scenario.n_psc - 1, "vtype": int}
         else:
@@ -89,8 +89,12 @@ class SwitchingProblem(Problem):
         super().__init__(n_var=K + D, n_obj=1, n_ieq_constr=scenario.objective.n_constraints, **bounds)
 
     def score(self, genes: np.ndarray, reals: np.ndarray | None) -> Evaluation:
-        """Score rows (``stages.Scorer``), counting rollouts and divergences."""
-        ev = self.scenario.score(genes, self.engine, reals)
+        """Score rows (``stages.Scorer``), counting rollouts and divergences; ``reals=None`` in a
+        space with real genes is the paper's path (the GA of ``search.ga_reals = false``)."""
+        if reals is None and self.scenario.space.n_real:
+            ev = evaluate(self.engine.score(self.scenario.check_genes(genes)), self.scenario.objective)
+        else:
+            ev = self.scenario.score(genes, self.engine, reals)
         self.rollouts += len(genes)
         self.diverged += int(ev.diverged.sum())
         return ev
@@ -113,7 +117,7 @@ def _compare(pop, P, random_state=None, **kwargs):
 
 
 def _algorithm(scenario: Scenario) -> GA:
-    ga, K, D = scenario.config.ga, scenario.segments, scenario.space.n_real
+    ga, K, D = scenario.config.ga, scenario.segments, scenario.space.n_ga_real
     if D == 0:  # the paper's search
         return GA(
             pop_size=ga.population,
@@ -304,6 +308,8 @@ def optimize(
             bar.close()
         if stage_state is None:  # the GA's answer starts the later stages
             genes, reals = problem.split(algorithm.opt[0].X)
+            if reals is None and scenario.space.n_real:  # a GA on the sequence alone: the neutral reals
+                reals = scenario.space.neutral[None, :]
             stage_state = {"next": 1, "genes": genes[0], "reals": None if reals is None else reals[0],
                            "log": [{"stage": "ga", "rollouts": problem.rollouts, "skipped": False, "moved": True,
                                     "fitness": float(scenario.score(genes, engine, reals).fitness[0])}]}

@@ -64,6 +64,9 @@ class SearchSettings:
         polish_rounds: most rounds of a ``"polish"`` stage (each scores all K·(C−1) flips).
         repeat_if_improved: a ``"cmaes"`` stage after an earlier one runs only if a polish has
             changed the sequence since that one ran ("if it pays"); else it is recorded as skipped.
+        ga_reals: the GA searches the real genes too (mixed-variable); False: the GA searches the
+            sequence alone with the scenario's gains and equal segments (the paper's path, with
+            the compiled kernel's prefix reuse), and the later stages start from the neutral reals.
     """
 
     gains: str = "fixed"
@@ -75,6 +78,7 @@ class SearchSettings:
     cmaes_sigma: float = 0.2
     polish_rounds: int = 10
     repeat_if_improved: bool = True
+    ga_reals: bool = True
 
     def __post_init__(self) -> None:
         put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
@@ -117,8 +121,9 @@ class SearchSettings:
             raise ScenarioError(f"search.cmaes_sigma = {sigma}: must be in (0, 1] (normalised coordinates)")
         put("cmaes_sigma", sigma)
         put("polish_rounds", _count("polish_rounds", self.polish_rounds))
-        if not isinstance(self.repeat_if_improved, bool):
-            raise ScenarioError(f"search.repeat_if_improved = {self.repeat_if_improved!r}: must be true or false")
+        for key in ("repeat_if_improved", "ga_reals"):
+            if not isinstance(getattr(self, key), bool):
+                raise ScenarioError(f"search.{key} = {getattr(self, key)!r}: must be true or false")
         if "cmaes" in self.stages and self.gains == "fixed" and self.durations == "equal":
             raise ScenarioError("search.stages has 'cmaes', which tunes real genes, but there are none: set "
                                 "search.gains ('global' or 'per-psc') or search.durations = 'free'")
@@ -131,7 +136,8 @@ class SearchSettings:
         return {"gains": self.gains, "gain_range": list(self.gain_range), "durations": self.durations,
                 "min_duration": self.min_duration, "stages": list(self.stages),
                 "cmaes_rollouts": list(self.cmaes_rollouts), "cmaes_sigma": self.cmaes_sigma,
-                "polish_rounds": self.polish_rounds, "repeat_if_improved": self.repeat_if_improved}
+                "polish_rounds": self.polish_rounds, "repeat_if_improved": self.repeat_if_improved,
+                "ga_reals": self.ga_reals}
 
 
 SEARCH_KEYS = tuple(SearchSettings.__dataclass_fields__)
@@ -179,6 +185,11 @@ class SearchSpace:
     def n_real(self) -> int:
         """Number of real genes."""
         return self.n_gain + self.n_duration
+
+    @property
+    def n_ga_real(self) -> int:
+        """Number of real genes the GA searches (0 when ``settings.ga_reals`` is False)."""
+        return self.n_real if self.settings.ga_reals else 0
 
     @property
     def neutral(self) -> np.ndarray:
