@@ -43,7 +43,7 @@ def plot_history(history: Sequence[Generation]) -> Figure:
     ax2.plot(gen, [h.feasible_fraction for h in history], color="C2", alpha=0.6, label="feasible fraction")
     ax2.set_ylim(0, 1.05)
     ax2.set_ylabel("feasible fraction")
-    stage_of = [getattr(h, "stage", "ga") for h in history]
+    stage_of = [h.stage for h in history]
     for i in range(1, len(stage_of)):  # where a later stage (CMA-ES, polish) begins
         if stage_of[i] != stage_of[i - 1]:
             ax.axvline(gen[i], color="0.5", lw=0.8, ls=":")

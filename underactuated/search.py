@@ -312,7 +312,7 @@ def optimize(
                 reals = scenario.space.neutral[None, :]
             stage_state = {"next": 1, "genes": genes[0], "reals": None if reals is None else reals[0],
                            "log": [{"stage": "ga", "rollouts": problem.rollouts, "skipped": False, "moved": True,
-                                    "fitness": float(scenario.score(genes, engine, reals).fitness[0])}]}
+                                    "fitness": history[-1].best_fitness}]}  # the GA's best, as scored
             if len(scenario.search.stages) > 1 and ckpt is not None:
                 save_checkpoint()
         _run_stages(scenario, problem, stage_state, history, seed, signals, callback,

@@ -234,45 +234,36 @@ class SearchSpace:
         out[:, 1:] = np.arange(1, K) * f + np.ceil(share * (N - K * f) - 1e-9).astype(np.int64)
         return out
 
-    def decode(self, reals: np.ndarray | None) -> Schedule | None:
-        """The ``Schedule`` of real genes ``(B, n_real)``; None without real genes (the paper's
-        path: the family's gains and ``kernel``'s equal segments)."""
-        if self.n_real == 0:
-            return None
+    def tables(self, reals: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Gains kp, kv ``(B or 1, C, n)`` and segment starts ``(B or 1, K)`` of real genes
+        ``(B, n_real)`` (None: the family's gains and the paper's equal segments)."""
+        from .kernel.params import gain_tables, segment_boundaries
+
+        kp, kv = gain_tables(self.task.controllers)
+        starts = segment_boundaries(self.task.N, self.K)[None, :]
+        if reals is None or self.n_real == 0:
+            return kp, kv, starts
         U = np.atleast_2d(np.asarray(reals, dtype=float))
         if U.shape[1] != self.n_real or not np.all(np.isfinite(U)):
             raise ScenarioError(f"real genes must be (B, {self.n_real}) finite numbers, got shape {U.shape}")
-        fam = self.task.controllers
         if self.n_gain:
             kp_s, kv_s = self.scales(U)
-            kp, kv = np.asarray(fam.kp) * kp_s, np.asarray(fam.kv) * kv_s
-        else:
-            C, n = len(fam), self.task.n
-            kp = np.broadcast_to(np.asarray(fam.kp, dtype=float), (1, C, n))
-            kv = np.broadcast_to(np.asarray(fam.kv, dtype=float), (1, C, n))
+            kp, kv = kp * kp_s, kv * kv_s
         if self.n_duration:
             starts = self.starts(U)
-        else:
-            from .kernel.params import segment_boundaries
+        return kp, kv, starts
 
-            starts = segment_boundaries(self.task.N, self.K)[None, :]
-        return Schedule(kp, kv, starts)
+    def decode(self, reals: np.ndarray | None) -> Schedule | None:
+        """The ``Schedule`` of real genes ``(B, n_real)``; None without real genes (the paper's
+        path: the family's gains and ``kernel``'s equal segments)."""
+        return None if self.n_real == 0 else Schedule(*self.tables(reals))
 
     def describe(self, reals: np.ndarray | None) -> dict[str, Any]:
         """What one row of real genes ``(n_real,)`` means, for ``result.json``: gains kp, kv
         ``(C, n)`` per PSC, switching instants (s, the K − 1 inner ones) and segment durations."""
-        sched = self.decode(None if reals is None else np.asarray(reals, dtype=float)[None, :])
-        fam, task = self.task.controllers, self.task
-        if sched is None:
-            from .kernel.params import segment_boundaries
-
-            C, n = len(fam), task.n
-            kp = np.broadcast_to(np.asarray(fam.kp, dtype=float), (C, n))
-            kv = np.broadcast_to(np.asarray(fam.kv, dtype=float), (C, n))
-            starts = segment_boundaries(task.N, self.K)
-        else:
-            kp, kv, starts = sched.kp[0], sched.kv[0], sched.starts[0]
+        kp, kv, starts = (a[0] for a in self.tables(None if reals is None else np.asarray(reals, float)[None, :]))
+        task = self.task
         edges = np.append(starts, task.N) * task.dt
         return {"gains_mode": self.settings.gains, "durations_mode": self.settings.durations,
-                "kp": np.asarray(kp).tolist(), "kv": np.asarray(kv).tolist(),
+                "kp": kp.tolist(), "kv": kv.tolist(),
                 "switching_times": (starts[1:] * task.dt).tolist(), "segment_durations": np.diff(edges).tolist()}

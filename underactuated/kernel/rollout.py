@@ -356,11 +356,16 @@ def score_batch(genes, segs, KPs, KVs, starts, i0s, grid, chain, scene, res, rec
         recs_b = np.empty((recs.shape[1], recs.shape[2]))
         dummy = np.empty((1, n))
         out_t = Recording(dummy, dummy, dummy, np.empty(1, dtype=np.int64), np.empty((1, 2)))
+        seg_t, kp_t, kv_t = segs[0].copy(), KPs[0].copy(), KVs[0].copy()  # shared by every row (leading axis 1)
         for b in range(t, B, threads):
-            r = b if segs.shape[0] > 1 else 0
-            w = b if KPs.shape[0] > 1 else 0
-            rollout_row(genes[b].copy(), segs[r].copy(), KPs[w].copy(), KVs[w].copy(), starts[b].copy(), i0s[b],
-                        grid_t, chain_t, scene_t, res_b, recs_b, store, record, out_t)
+            if segs.shape[0] > 1:
+                seg_t = segs[b].copy()
+            if KPs.shape[0] > 1:
+                kp_t = KPs[b].copy()
+            if KVs.shape[0] > 1:
+                kv_t = KVs[b].copy()
+            rollout_row(genes[b].copy(), seg_t, kp_t, kv_t, starts[b].copy(), i0s[b], grid_t, chain_t, scene_t, res_b,
+                        recs_b, store, record, out_t)
             res[b] = res_b
             if store:
                 recs[b] = recs_b
