@@ -137,19 +137,18 @@ class PSCFamily:
         B, n = q.shape
         err_q = q_goal - q
         err_v = (0.0 if v_goal is None else v_goal) - v
-        err_q = np.broadcast_to(err_q, (B, n))
-        err_v = np.broadcast_to(err_v, (B, n))
-        if gains is None:
+        if gains is None:  # one PD law for every PSC: computed once (this runs at every RK4 stage)
             pd_all = self.kp * err_q + self.kv * err_v
             if a_goal is not None:
                 pd_all = pd_all + a_goal
+            pd = lambda rows, c: pd_all[rows]  # noqa: E731
+        else:  # the PD law of PSC c at ``rows`` (B', n), with the per-state gains
+            err_q, err_v = np.broadcast_to(err_q, (B, n)), np.broadcast_to(err_v, (B, n))
+            extra = None if a_goal is None else np.broadcast_to(a_goal, (B, n))
 
-        def pd(rows: np.ndarray, c: int) -> np.ndarray:
-            """The PD law of PSC c at ``rows`` (B', n)."""
-            if gains is None:
-                return pd_all[rows]
-            out = gains[0][rows, c] * err_q[rows] + gains[1][rows, c] * err_v[rows]
-            return out if a_goal is None else out + np.broadcast_to(a_goal, (B, n))[rows]
+            def pd(rows: np.ndarray, c: int) -> np.ndarray:
+                out = gains[0][rows, c] * err_q[rows] + gains[1][rows, c] * err_v[rows]
+                return out if extra is None else out + extra[rows]
 
         qdd = np.empty((B, n))
         singular = np.zeros(B, dtype=bool)
