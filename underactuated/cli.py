@@ -136,6 +136,35 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import cells, default_out, load_sweep, sweep
+
+    spec = load_sweep(args.sweep)
+    todo = cells(spec)  # every axis value checked before anything starts
+    out = Path(args.out) if args.out else default_out(spec)
+    where = f"the scheduler at {args.scheduler}" if args.scheduler else (
+        f"a local cluster of {args.workers or 'one worker per core'}" + (" workers" if args.workers else ""))
+    print(f"sweep {spec.name}: {len(todo)} cells ({' x '.join(f'{k} {len(v)}' for k, v in spec.axes)}"
+          f"{', zipped' if spec.mode == 'zip' else ''}) on {where} -> {out}", flush=True)
+    if args.dry_run:
+        for c in todo:
+            print(f"  {c.index:>4}  {c.dirname}  {c.label()}")
+        return 0
+    try:
+        table = sweep(spec, out=out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet)
+    except KeyboardInterrupt:
+        again = ["underactuated", "sweep", args.sweep, "--out", str(out)]
+        again += ["--scheduler", args.scheduler] if args.scheduler else []
+        print(f"underactuated sweep: interrupted; finished cells are kept in {out}/cells; continue with: "
+              f"{shlex.join(again)}", file=sys.stderr)
+        return 130
+    failed = table.failed()
+    print(f"{len(table.ok())} cells ok, {len(failed)} failed; wrote {out / 'table.csv'}, table.jsonl, table.md")
+    for r in failed:
+        print(f"underactuated sweep: cell {r['cell']} failed: {r['error']}", file=sys.stderr)
+    return 1 if failed else 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     import json
 
@@ -245,6 +274,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-limits", action="store_true",
                    help="run even beyond the work and memory limits (search.MAX_RK4_STEPS, MAX_MEMORY)")
     r.set_defaults(func=_cmd_run)
+
+    sw = sub.add_parser("sweep", help="run a scenario over seeds, settings and arms on Dask (a sweep TOML)")
+    sw.add_argument("sweep", help="sweep file (TOML: scenario, [set], [axes]; see the sweep module doc)")
+    sw.add_argument("--out", default=None, help="sweep folder (default: sweeps/NAME); complete cells are kept")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="a running Dask scheduler, e.g. tcp://10.0.0.1:8786 (default: an embedded local cluster)")
+    sw.add_argument("--workers", type=int, default=None, help="worker processes of the local cluster (default: cores)")
+    sw.add_argument("--dry-run", action="store_true", help="list the cells and stop")
+    sw.add_argument("--quiet", action="store_true", help="no progress lines (the log still has them)")
+    sw.set_defaults(func=_cmd_sweep)
 
     b = sub.add_parser("bench", help="rollouts/s of the naive, batched and compiled paths, side by side")
     b.add_argument("--json", action="store_true", help="print one JSON object")

@@ -1,0 +1,894 @@
+"""Sweeps: one scenario over crossed (or zipped) axes of seeds, settings and arms; each cell is an
+ordinary run directory, and the cells run as tasks on Dask (``dask.distributed``).
+
+A sweep file (TOML; relative paths resolve against its folder)::
+
+    scenario = "paper-4.1-obstacle"   # the base: a built-in name or a scenario TOML
+    mode = "product"                  # "product": every combination; "zip": the axes side by side
+    figures = false                   # the PNG figures of each cell's run directory
+    retries = 3                       # times a cell is rerun when its worker dies (Dask's allowed failures)
+
+    [set]                             # settings of every cell, as --set takes them
+    generations = 100
+
+    [axes]                            # one value of each axis per cell
+    seed = [0, 1, 2, 3, 4]            # the run's seed (as `run --seed`)
+    segments = [20, 50, 100]          # any scenario setting: segments, weights, kp, "search.gains", ...
+    scenario = ["paper-4.1-free", "paper-4.1-obstacle"]   # the base itself
+    arm = ["paper-3r", "my_arm.urdf", { links = [2, 4, 6], passive = [-1] }]
+
+An ``arm`` value is a shipped robot name, a URDF file, or a table of ``ArmSpec.uniform`` settings
+(``links``, an integer or a list of them, one arm each; ``passive``, 0-based indices where
+negative ones count from the tip; ``length``, ``mass``, ``com``, and any other ``ArmSpec`` field),
+with an optional ``set`` table of scenario settings for that arm. For an arm with another number of
+joints than the base scenario's, the per-joint settings it does not set are adapted: ``x0`` and
+``goal`` repeat the base's first joint's position and velocity, ``weights`` its first position and
+velocity weight, and ``kp``, ``kv``, ``torque_limit`` and ``passive`` fall back to their defaults.
+
+- ``load_sweep`` reads and checks a sweep; ``cells`` expands it into ``Cell`` s, each checked
+  (every axis value on its own first, so that an error names its axis) before any cell starts.
+- ``sweep`` runs the cells on a Dask client (default: an embedded ``LocalCluster`` of one
+  single-threaded worker process per core) and returns the ``SweepTable``. A cell's directory is
+  ``OUT/cells/<hash>``, named by a hash of its full config; a cell whose ``result.json`` is there
+  is not run again, a cell whose worker died resumes from its checkpoint on another worker, and a
+  cell that fails on its own is recorded with its error while the others go on.
+- ``run_cell`` is the task: the same ``optimize`` and ``Result.save`` as ``underactuated run``, so
+  a cell's genes and metrics equal that run's bit for bit.
+
+Workers must see ``OUT`` (one machine, or a shared file system on a cluster) and run the same
+version of ``underactuated``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import io
+import itertools
+import json
+import logging
+import math
+import os
+import socket
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+from .exceptions import ScenarioError, UnderactuatedError, UnknownName
+
+log = logging.getLogger("underactuated.sweep")
+
+#: Keys of a sweep file.
+SWEEP_KEYS = ("scenario", "mode", "set", "axes", "figures", "retries", "description")
+#: How axes combine.
+MODES = ("product", "zip")
+#: Axes that are not scenario settings.
+SPECIAL_AXES = ("seed", "scenario", "arm")
+#: Settings of an arm table besides ``ArmSpec``'s own fields.
+ARM_TABLE_KEYS = ("links", "passive", "length", "mass", "com", "set")
+#: Per-joint settings that an arm of another size adapts or drops (module doc).
+_PER_JOINT = ("x0", "goal", "weights", "kp", "kv", "torque_limit", "passive")
+#: Most cells a sweep may have (each is a full run).
+MAX_CELLS = 100_000
+#: The files of a sweep folder.
+SWEEP_FILE, TABLE_CSV, TABLE_JSONL, TABLE_MD = "sweep.json", "table.csv", "table.jsonl", "table.md"
+LOG_FILE = "sweep.log"
+#: Seconds to wait for a scheduler given by address.
+CONNECT_TIMEOUT = 10.0
+
+
+def _install_hint() -> str:
+    return ("sweeps run on Dask: install the sweep extra (pip install \".[sweep]\" in the source tree) or "
+            "pip install 'dask[distributed]'")
+
+
+def _require_dask() -> Any:
+    try:
+        import distributed
+    except ImportError as exc:  # the optional extra
+        raise UnderactuatedError(f"dask.distributed is not installed ({exc}); {_install_hint()}") from None
+    return distributed
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(_canonical(obj).encode()).hexdigest()
+
+
+# ------------------------------------------------------------------------------------- spec
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep file as a frozen record (module doc). ``axes`` keeps the file's order: the first
+    axis varies slowest. ``base_dir`` is the file's folder (None: the working directory)."""
+
+    scenario: str
+    axes: tuple[tuple[str, tuple[Any, ...]], ...]
+    mode: str = "product"
+    set: tuple[tuple[str, Any], ...] = ()
+    figures: bool = False
+    retries: int = 3
+    description: str = ""
+    name: str = "sweep"
+    base_dir: str | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.scenario, str) or not (self.scenario or "scenario" in dict(self.axes)):
+            raise ScenarioError(f"scenario = {self.scenario!r}: a built-in scenario name or a scenario TOML file")
+        if self.mode not in MODES:
+            raise ScenarioError(f"mode = {self.mode!r}: one of {', '.join(MODES)}")
+        if not isinstance(self.figures, bool):
+            raise ScenarioError(f"figures = {self.figures!r}: true or false")
+        if not isinstance(self.retries, int) or isinstance(self.retries, bool) or not 0 <= self.retries <= 100:
+            raise ScenarioError(f"retries = {self.retries!r}: an integer from 0 to 100")
+        if not self.axes:
+            raise ScenarioError("a sweep needs at least one axis in [axes] (e.g. seed = [0, 1, 2])")
+        for key, values in self.axes:
+            if not isinstance(values, tuple) or not values:
+                raise ScenarioError(f"axis {key!r} is empty: give it a list of one or more values")
+        if self.mode == "zip":
+            lengths = {key: len(v) for key, v in self.axes}
+            if len(set(lengths.values())) > 1:
+                raise ScenarioError(f"mode = \"zip\" needs axes of equal length, got {lengths}")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], base_dir: str | None = None, name: str = "sweep") -> SweepSpec:
+        """A spec from a parsed sweep file."""
+        unknown = sorted(set(data) - set(SWEEP_KEYS))
+        if unknown:
+            raise ScenarioError(f"unknown sweep keys {unknown}; allowed: {', '.join(SWEEP_KEYS)}")
+        axes = data.get("axes", {})
+        if not isinstance(axes, Mapping):
+            raise ScenarioError(f"axes must be a table of lists ([axes] seed = [0, 1]), got {axes!r}")
+        if "scenario" not in data and "scenario" not in axes:
+            raise ScenarioError("scenario is missing: the base scenario (a built-in name or a scenario TOML), "
+                                "or a scenario axis")
+        settings = data.get("set", {})
+        if not isinstance(settings, Mapping):
+            raise ScenarioError(f"set must be a table of scenario settings ([set] generations = 50), got {settings!r}")
+        items = []
+        for key, values in axes.items():
+            if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, (list, tuple)):
+                raise ScenarioError(f"axis {key!r} must be a list of values, got {values!r}")
+            items.append((str(key), tuple(values)))
+        return cls(scenario=data.get("scenario", ""), axes=tuple(items), mode=data.get("mode", "product"),
+                   set=tuple((str(k), v) for k, v in settings.items()), figures=data.get("figures", False),
+                   retries=data.get("retries", 3), description=str(data.get("description", "")), name=name,
+                   base_dir=base_dir)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (``from_dict`` reads it back)."""
+        return {"scenario": self.scenario, "mode": self.mode, "set": dict(self.set),
+                "axes": {k: list(v) for k, v in self.axes}, "figures": self.figures, "retries": self.retries,
+                "description": self.description}
+
+    def resolve(self, value: str) -> str:
+        """A path of the sweep file (relative to its folder) if it names a file, else ``value``."""
+        if self.base_dir and not Path(value).is_absolute() and (Path(self.base_dir) / value).is_file():
+            return str((Path(self.base_dir) / value).resolve())
+        return value
+
+
+def load_sweep(source: str | Path | Mapping[str, Any], base_dir: str | Path | None = None) -> SweepSpec:
+    """A sweep from a TOML file, or from a mapping with its keys (``base_dir`` for relative paths)."""
+    if isinstance(source, SweepSpec):
+        return source
+    if isinstance(source, Mapping):
+        return SweepSpec.from_dict(source, None if base_dir is None else str(Path(base_dir).resolve()))
+    path = Path(source)
+    if not path.is_file():
+        raise ScenarioError(f"sweep file {str(path)!r} does not exist (a TOML file with scenario = ... and [axes])")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ScenarioError(f"sweep file {str(path)!r} is not readable TOML: {exc}") from exc
+    try:
+        return SweepSpec.from_dict(data, str(path.resolve().parent), name=path.stem)
+    except ScenarioError as exc:
+        raise ScenarioError(f"sweep file {str(path)!r}: {exc}") from exc
+
+
+# ------------------------------------------------------------------------------------ cells
+@dataclass(frozen=True)
+class Cell:
+    """One run of a sweep: its axis values (``values``, as written, arms as labels), the
+    scenario config as plain data, the seed, and the URDF text of a generated arm (written into
+    the cell's directory by the worker). ``key`` is the hash of all of it."""
+
+    index: int
+    values: tuple[tuple[str, Any], ...]
+    config: Mapping[str, Any]
+    seed: int
+    urdf: str | None
+    key: str
+    figures: bool = False
+
+    @property
+    def dirname(self) -> str:
+        return self.key[:16]
+
+    def label(self) -> str:
+        return ", ".join(f"{k}={_short(v)}" for k, v in self.values)
+
+
+def _short(value: Any) -> str:
+    text = value if isinstance(value, str) else json.dumps(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+@dataclass(frozen=True)
+class _Arm:
+    label: str
+    robot: str                 # a shipped name or a file path ("" for a generated one)
+    urdf: str | None           # the generated URDF
+    n: int
+    settings: tuple[tuple[str, Any], ...] = ()
+
+
+def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
+    """The arms one ``arm`` axis value stands for (a table with a list of ``links``: several)."""
+    from .model import Arm
+    from .spec import ArmSpec
+    from .urdf import generate_urdf
+
+    if isinstance(value, str):
+        source = spec.resolve(value)
+        arm = Arm.from_urdf(source)
+        return [_Arm(value, source, None, arm.n)]
+    if not isinstance(value, Mapping):
+        raise ScenarioError(f"{value!r}: an arm is a robot name, a URDF file or a table such as "
+                            "{ links = 4, passive = [-1] }")
+    table = dict(value)
+    settings = table.pop("set", {})
+    if not isinstance(settings, Mapping):
+        raise ScenarioError(f"set = {settings!r}: a table of scenario settings for this arm")
+    if "robot" in table:  # a named robot or file with its own settings
+        source = spec.resolve(str(table.pop("robot")))
+        passive = table.pop("passive", None)
+        if table:
+            raise ScenarioError(f"unknown keys {sorted(table)} beside robot; allowed: robot, passive, set")
+        arm = Arm.from_urdf(source, passive=passive)
+        extra = (("passive", list(passive)),) if passive is not None else ()
+        return [_Arm(str(value["robot"]), source, None, arm.n, extra + tuple(settings.items()))]
+    fields = {f.name for f in dataclasses.fields(ArmSpec)} | set(ARM_TABLE_KEYS)
+    unknown = sorted(set(table) - fields)
+    if unknown:
+        raise ScenarioError(f"unknown arm keys {unknown}; allowed: robot, {', '.join(sorted(fields))}")
+    if "links" not in table or "passive" not in table:
+        raise ScenarioError("an arm table needs links (an integer or a list) and passive (0-based indices, "
+                            "negative from the tip)")
+    links = table.pop("links")
+    counts = links if isinstance(links, list) else [links]
+    passive = table.pop("passive")
+    passive = passive if isinstance(passive, list) else [passive]
+    out = []
+    for n in counts:
+        if not isinstance(n, int) or isinstance(n, bool):
+            raise ScenarioError(f"links = {n!r}: an integer >= 2")
+        joints = [(p + n if isinstance(p, int) and p < 0 else p) for p in passive]
+        arm_spec = ArmSpec.uniform(n, passive=joints, **table)
+        text = generate_urdf(arm_spec)
+        label = f"{n} links, passive {', '.join(f'joint{i + 1}' for i in arm_spec.passive)}"
+        out.append(_Arm(label, "", text, n, tuple(settings.items())))
+    return out
+
+
+def _adapt(base: Any, n: int, given: Iterable[str]) -> dict[str, Any]:
+    """Per-joint settings of ``base`` (a ScenarioConfig) for an arm of n joints (module doc)."""
+    out: dict[str, Any] = {}
+    given = set(given)
+    nb = len(base.x0) // 2
+    if n == nb:
+        return out
+    for key in ("x0", "goal"):
+        if key not in given:
+            v = getattr(base, key)
+            out[key] = [v[0]] * n + [v[nb]] * n
+    if "weights" not in given:
+        out["weights"] = [base.weights[0]] * n + [base.weights[nb]] * n
+    for key in ("kp", "kv", "torque_limit", "passive"):
+        if key not in given and getattr(base, key) is not None:
+            out[key] = None
+    return out
+
+
+def cells(spec: SweepSpec, out: str | Path | None = None) -> list[Cell]:
+    """The cells of ``spec``, each checked as a scenario (arms built, settings validated, the
+    run's work limits checked) before any runs. An axis value that fails on its own is reported
+    with its axis; a combination that fails, with its cell's values."""
+    from .scenario import Scenario, load_scenario
+    from .search import check_seed, check_work
+
+    def named(what: str, fn: Callable[[], Any]) -> Any:
+        try:
+            return fn()
+        except UnknownName:
+            raise
+        except UnderactuatedError as exc:
+            raise ScenarioError(f"{what}: {exc}") from exc
+
+    axes = dict(spec.axes)
+    settings = dict(spec.set)
+    bases = {}
+    for name in axes.get("scenario", (spec.scenario,)):
+        if not isinstance(name, str):
+            raise ScenarioError(f"axis 'scenario', value {name!r}: a built-in name or a scenario TOML")
+        where = "scenario" if "scenario" not in axes else f"axis 'scenario', value {name!r}"
+        bases[name] = named(where, lambda name=name: load_scenario(spec.resolve(name), **settings))
+    first = next(iter(bases.values()))
+    for key in axes:  # every key is known before any value is built
+        if key in SPECIAL_AXES:
+            continue
+        try:
+            first.config.replace(**{key: axes[key][0]})
+        except UnknownName as exc:
+            raise UnknownName("sweep axis", key, [*SPECIAL_AXES, *exc.valid]) from None
+        except UnderactuatedError:
+            pass  # a bad value: reported below with its axis
+    arm_values: dict[int, list[_Arm]] = {}
+    for i, value in enumerate(axes.get("arm", ())):
+        arm_values[i] = named(f"axis 'arm', value {_short(value)}", lambda v=value: _arms(spec, v))
+    for key, values in axes.items():  # each value alone, against the first base
+        for v in values:
+            where = f"axis {key!r}, value {_short(v)}"
+            if key == "seed":
+                named(where, lambda v=v: check_seed(v))
+            elif key not in SPECIAL_AXES:
+                named(where, lambda v=v, key=key: first.replace(**{key: v}))
+    if spec.mode == "zip":
+        combos = list(zip(*(range(len(v)) for v in axes.values())))
+    else:
+        combos = list(itertools.product(*(range(len(v)) for v in axes.values())))
+    keys = list(axes)
+    expanded: list[tuple[tuple[str, Any], ...]] = []  # (axis, index into values or (arm index, sub))
+    for combo in combos:
+        options = [[(k, (i, None))] if k != "arm" else [(k, (i, j)) for j in range(len(arm_values[i]))]
+                   for k, i in zip(keys, combo)]
+        expanded.extend(tuple(c) for c in itertools.product(*options))
+    if len(expanded) > MAX_CELLS:
+        raise ScenarioError(f"the sweep has {len(expanded)} cells; at most {MAX_CELLS} (sweep.MAX_CELLS)")
+    from . import __version__
+
+    out_cells: list[Cell] = []
+    previous: dict[Any, Scenario] = {}
+    for index, combo in enumerate(expanded):
+        values: list[tuple[str, Any]] = []
+        seed = None
+        base_name = spec.scenario
+        over: dict[str, Any] = dict(settings)
+        arm: _Arm | None = None
+        for key, (i, j) in combo:
+            v = axes[key][i]
+            if key == "seed":
+                seed = v
+                values.append((key, v))
+            elif key == "scenario":
+                base_name = v
+                values.append((key, v))
+            elif key == "arm":
+                arm = arm_values[i][j]
+                values.append((key, arm.label))
+            else:
+                over[key] = v
+                values.append((key, v))
+        base = bases[base_name]
+        label = ", ".join(f"{k}={_short(v)}" for k, v in values)
+        if arm is not None:
+            arm_over = dict(arm.settings)
+            over.update(_adapt(base.config, arm.n, set(over) | set(arm_over)))
+            over.update(arm_over)
+            over["robot"] = arm.robot if arm.urdf is None else "arm.urdf"
+        cache_key = (base_name, None if arm is None else arm.label)
+
+        def build(base=base, over=over, arm=arm, cache_key=cache_key) -> Scenario:
+            config = base.config.replace(**over)
+            if arm is not None and arm.urdf is not None:  # built from the text: the file comes later
+                import tempfile
+
+                with tempfile.TemporaryDirectory() as tmp:
+                    (Path(tmp) / "arm.urdf").write_text(arm.urdf)
+                    sc = Scenario.from_config(dataclasses.replace(config, base_dir=tmp))
+                    return sc
+            return Scenario.from_config(config, previous=previous.get(cache_key))
+
+        scenario = named(f"cell {index} ({label})", build)
+        previous[cache_key] = scenario
+        named(f"cell {index} ({label})", lambda sc=scenario: check_work(sc))
+        config = scenario.config.to_dict()
+        if arm is not None and arm.urdf is not None:
+            config["robot"] = "arm.urdf"
+        seed = base.seed if seed is None else int(seed)
+        urdf = arm.urdf if arm is not None else None
+        identity = {"config": config, "seed": seed, "urdf": None if urdf is None else hashlib.sha256(
+            urdf.encode()).hexdigest(), "robot": _robot_digest(scenario), "version": __version__}
+        out_cells.append(Cell(index, tuple(values), config, seed, urdf, _digest(identity), spec.figures))
+    dup = len({c.key for c in out_cells})
+    if dup != len(out_cells):
+        raise ScenarioError(f"the sweep has {len(out_cells) - dup} duplicate cells (same config and seed): "
+                            "remove repeated axis values")
+    return out_cells
+
+
+def _robot_digest(scenario: Any) -> str:
+    return hashlib.sha256(scenario.arm.urdf.encode()).hexdigest()
+
+
+# ------------------------------------------------------------------------------------- rows
+#: Columns of every row before the axes and the metrics.
+ROW_HEAD = ("cell", "index", "status", "error", "worker", "cell_time_s", "reused", "run_dir", "seed", "n_joints")
+
+
+def _row(cell: Cell, run_dir: Path, doc: Mapping[str, Any] | None, **info: Any) -> dict[str, Any]:
+    row: dict[str, Any] = {"cell": cell.dirname, "index": cell.index, "status": "failed", "error": None,
+                           "worker": None, "cell_time_s": None, "reused": False, "run_dir": str(run_dir),
+                           "seed": cell.seed, "n_joints": None}
+    row.update({f"axis.{k}": v for k, v in cell.values})
+    row.update(info)
+    if doc is not None:
+        metrics = doc.get("metrics", {})
+        row["n_joints"] = len(metrics.get("final_q") or []) or None
+        row["genes"] = doc.get("genes")
+        row["real_genes"] = doc.get("real_genes")
+        row.update(metrics)
+    return row
+
+
+def _complete(run_dir: Path, cell: Cell) -> dict[str, Any] | None:
+    """The ``result.json`` of this cell if the directory holds its complete result, else None."""
+    try:
+        mark = json.loads((run_dir / "cell.json").read_text(encoding="utf-8"))
+        doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not (isinstance(mark, dict) and mark.get("key") == cell.key and isinstance(doc, dict)):
+        return None
+    if doc.get("seed") != cell.seed or not isinstance(doc.get("metrics"), dict):
+        return None
+    if not (run_dir / "trajectory.npz").is_file():
+        return None
+    return doc
+
+
+_CELL_LOCK = threading.Lock()  # one cell at a time per process: the compiled kernel's threads are its own
+
+
+def _worker_name() -> tuple[str, int]:
+    """The Dask worker's address and thread count (the process when not on a worker)."""
+    try:
+        from distributed import get_worker
+
+        w = get_worker()
+        return str(w.address), int(w.state.nthreads)
+    except (ImportError, ValueError):
+        return f"{socket.gethostname()}:{os.getpid()}", 0
+
+
+def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]:
+    """Run one cell into ``out/cells/<cell.dirname>`` (the Dask task; ``sweep`` module doc) and
+    return its row. A complete result already there is returned as it is (``reused``); a
+    checkpoint is resumed; an error of the cell itself is returned in the row (``status``
+    ``"failed"``), not raised."""
+    from . import __version__
+    from .checkpoint import FILE as CHECKPOINT
+    from .exceptions import EngineMismatch
+    from .rundir import RunLock, atomic_write
+    from .scenario import Scenario, ScenarioConfig
+    from .search import optimize
+
+    start = time.perf_counter()
+    worker, nthreads = _worker_name()
+    root = Path(out)
+    run_dir = root / "cells" / cell.dirname
+    if version is not None and version != __version__:
+        return _row(cell, run_dir, None, worker=worker, error=(
+            f"this worker has underactuated {__version__}, the sweep {version}: install the same version on every "
+            "worker"))
+    if not (root / SWEEP_FILE).is_file():
+        return _row(cell, run_dir, None, worker=worker, error=(
+            f"the sweep folder {str(root)!r} is not visible on worker {worker}: workers need the folder on a "
+            "shared file system"))
+    done = _complete(run_dir, cell)
+    if done is not None:
+        return _row(cell, run_dir, done, status="ok", reused=True, worker=worker,
+                    cell_time_s=time.perf_counter() - start)
+    with _CELL_LOCK:
+        try:
+            import numba
+
+            most = numba.config.NUMBA_NUM_THREADS  # the pool's size; a worker's threads, one cell at a time
+            numba.set_num_threads(max(1, min(nthreads or most, most)))
+        except ImportError:  # pragma: no cover - numba is a dependency
+            pass
+        try:
+            run_dir.mkdir(parents=True, exist_ok=True)
+            atomic_write(run_dir / "cell.json", (json.dumps(
+                {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed},
+                indent=2) + "\n").encode())
+            config = dict(cell.config)
+            base_dir = None
+            if cell.urdf is not None:
+                atomic_write(run_dir / "arm.urdf", cell.urdf.encode())
+                base_dir = str(run_dir.resolve())
+            scenario = Scenario.from_config(ScenarioConfig.from_dict(config, base_dir=base_dir))
+            with RunLock(run_dir):
+                resume = (run_dir / CHECKPOINT).is_file()
+                try:
+                    result = optimize(scenario, seed=cell.seed, checkpoint_dir=run_dir, resume=resume,
+                                      progress=False)
+                except EngineMismatch as exc:  # kept for inspection, as `run` keeps it
+                    if exc.result is not None:
+                        exc.result.save(run_dir, force=True, figures=False)
+                    raise
+                result.save(run_dir, force=True, figures=cell.figures)
+            doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
+            took = time.perf_counter() - start
+            atomic_write(run_dir / "cell.json", (json.dumps(
+                {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed,
+                 "worker": worker, "cell_time_s": took}, indent=2) + "\n").encode())
+            return _row(cell, run_dir, doc, status="ok", worker=worker, cell_time_s=took)
+        except Exception as exc:  # noqa: BLE001 - a cell's own failure is its row, the sweep goes on
+            return _row(cell, run_dir, None, worker=worker, error=f"{type(exc).__name__}: {exc}",
+                        cell_time_s=time.perf_counter() - start)
+
+
+# ------------------------------------------------------------------------------------ table
+@dataclass(frozen=True)
+class SweepTable:
+    """The rows of a sweep, one per cell in cell order (``ROW_HEAD``, ``axis.<name>`` for each
+    axis, then every metric of the cell's ``result.json``, ``genes`` and ``real_genes``)."""
+
+    rows: tuple[dict[str, Any], ...]
+    axes: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    @property
+    def columns(self) -> list[str]:
+        cols = list(ROW_HEAD) + [f"axis.{a}" for a in self.axes]
+        for r in self.rows:
+            cols += [k for k in r if k not in cols]
+        return cols
+
+    def column(self, name: str) -> list[Any]:
+        """One column (None where a row has no value)."""
+        return [r.get(name) for r in self.rows]
+
+    def ok(self) -> list[dict[str, Any]]:
+        return [r for r in self.rows if r["status"] == "ok"]
+
+    def failed(self) -> list[dict[str, Any]]:
+        return [r for r in self.rows if r["status"] != "ok"]
+
+    def to_csv(self) -> str:
+        """CSV text; lists and tables are JSON in their cell."""
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
+        w.writeheader()
+        for r in self.rows:
+            w.writerow({k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in r.items()})
+        return buf.getvalue()
+
+    def to_jsonl(self) -> str:
+        return "".join(json.dumps(r, allow_nan=False) + "\n" for r in self.rows)
+
+    def to_markdown(self) -> str:
+        """The table of ``docs/results.md``: the axes, then final error, min clearance, max path
+        deviation, feasible, E, switches and the cell's wall time."""
+        f = lambda x: "–" if x is None else f"{x:.4f}"  # noqa: E731
+        head = [*self.axes, "final error (rad)", "min clearance (m)", "max deviation (m)", "feasible", "E",
+                "switches", "wall (s)"]
+        lines = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
+        for r in self.rows:
+            cells = [str(r.get(f"axis.{a}")) for a in self.axes]
+            if r["status"] != "ok":
+                cells += [f"failed: {r['error']}"] + [""] * 6
+            else:
+                cells += [f"{r['final_error']:.4f}", f(r.get("min_clearance")), f(r.get("max_path_deviation")),
+                          str(r["feasible"]), f"{r['E']:.4g}", str(r["switches"]), f"{r['wall_time_s']:.1f}"]
+            lines.append("| " + " | ".join(cells) + " |")
+        return "\n".join(lines) + "\n"
+
+    def to_pandas(self) -> Any:
+        """A pandas DataFrame (pandas must be installed)."""
+        import pandas as pd
+
+        return pd.DataFrame(list(self.rows), columns=self.columns)
+
+
+def read_table(out: str | Path) -> SweepTable:
+    """The table a finished sweep wrote into ``out``."""
+    out = Path(out)
+    try:
+        doc = json.loads((out / SWEEP_FILE).read_text(encoding="utf-8"))
+        rows = [json.loads(line) for line in (out / TABLE_JSONL).read_text(encoding="utf-8").splitlines() if line]
+    except (OSError, ValueError) as exc:
+        raise UnderactuatedError(f"{str(out)!r} holds no finished sweep ({exc})") from exc
+    return SweepTable(tuple(rows), tuple(doc["spec"]["axes"]))
+
+
+# ------------------------------------------------------------------------------------ figures
+#: Metrics of the summary figure, with their axis labels.
+SUMMARY_METRICS = (("final_error", "final error (rad)"), ("E", "E"), ("min_clearance", "min clearance (m)"),
+                   ("max_path_deviation", "max path deviation (m)"), ("wall_time_s", "wall time (s)"))
+
+
+def summary_figure(table: SweepTable) -> bytes | None:
+    """A PNG: each metric against the first numeric axis (or the number of joints for an arm axis),
+    one line per combination of the other axes but the seed, median with the min–max spread
+    over seeds. None when no axis but the seed varies."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = table.ok()
+    others = [a for a in table.axes if a != "seed"]
+    if not rows or not others:
+        return None
+    x_axis = next((a for a in others if all(isinstance(r.get(f"axis.{a}"), (int, float))
+                                            and not isinstance(r.get(f"axis.{a}"), bool) for r in rows)), None)
+    if x_axis is None and "arm" in others:
+        x_key, x_label, x_axis = "n_joints", "joints", "arm"
+    elif x_axis is None:
+        x_axis = others[0]
+        x_key, x_label = f"axis.{x_axis}", x_axis
+    else:
+        x_key, x_label = f"axis.{x_axis}", x_axis
+    group_axes = [a for a in others if a != x_axis]
+    metrics = [(k, lab) for k, lab in SUMMARY_METRICS if any(isinstance(r.get(k), (int, float)) for r in rows)]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.4), squeeze=False)
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(str(r.get(f"axis.{a}")) for a in group_axes), []).append(r)
+    xs_all = sorted({str(r.get(x_key)) for r in rows}, key=lambda s: (not _isnum(s), float(s) if _isnum(s) else 0, s))
+    for ax, (key, label) in zip(axes[0], metrics):
+        for g, members in groups.items():
+            by_x: dict[str, list[float]] = {}
+            for r in members:
+                if isinstance(r.get(key), (int, float)):
+                    by_x.setdefault(str(r.get(x_key)), []).append(float(r[key]))
+            xs = [x for x in xs_all if x in by_x]
+            pos = [float(x) if _isnum(x) else xs_all.index(x) for x in xs]
+            med = [sorted(by_x[x])[len(by_x[x]) // 2] for x in xs]
+            lo = [m - min(by_x[x]) for m, x in zip(med, xs)]
+            hi = [max(by_x[x]) - m for m, x in zip(med, xs)]
+            name = ", ".join(f"{a}={v}" for a, v in zip(group_axes, g)) or None
+            ax.errorbar(pos, med, yerr=[lo, hi], marker="o", capsize=3, label=name)
+        if not all(_isnum(x) for x in xs_all):
+            ax.set_xticks(range(len(xs_all)), xs_all, rotation=20, fontsize=7)
+        ax.set_xlabel(x_label)
+        ax.set_ylabel(label)
+        if key in ("final_error", "E") and all(isinstance(r.get(key), (int, float)) and r[key] > 0 for r in rows):
+            ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    if any(g for g in groups):
+        axes[0][0].legend(fontsize=7)
+    seeds = sorted({r["seed"] for r in rows})
+    fig.suptitle(f"median and min–max over seeds {seeds}" if len(seeds) > 1 else f"seed {seeds[0]}", fontsize=9)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _isnum(s: str) -> bool:
+    try:
+        return math.isfinite(float(s))
+    except ValueError:
+        return False
+
+
+# ------------------------------------------------------------------------------------- sweep
+def claim(out: Path, spec: SweepSpec, cells_: Sequence[Cell]) -> None:
+    """Make ``out`` the folder of this sweep (its ``sweep.json``: the spec and every cell's key),
+    or check that it is; refuse a folder of another sweep, or one holding anything else."""
+    from .rundir import atomic_write, refuse_symlink
+
+    refuse_symlink(out)
+    if out.exists() and not out.is_dir():
+        raise UnderactuatedError(f"sweep folder {str(out)!r} exists and is not a directory")
+    mark = out / SWEEP_FILE
+    identity = _digest({"spec": spec.to_dict(), "cells": [c.key for c in cells_]})
+    if mark.is_file():
+        try:
+            held = json.loads(mark.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise UnderactuatedError(f"{mark} is not readable ({exc}); give another --out") from exc
+        if held.get("identity") != identity:
+            raise UnderactuatedError(
+                f"{str(out)!r} holds another sweep ({held.get('name')!r}, {len(held.get('cells', []))} cells, "
+                "other settings); give another --out, or remove that folder to start it afresh")
+        return
+    if out.is_dir() and any(out.iterdir()):
+        raise UnderactuatedError(f"sweep folder {str(out)!r} exists, is not empty and holds no sweep; give "
+                                 "another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    doc = {"name": spec.name, "identity": identity, "spec": {**spec.to_dict(), "axes": [k for k, _ in spec.axes],
+                                                             "values": {k: list(v) for k, v in spec.axes}},
+           "cells": [{"cell": c.dirname, "key": c.key, "values": dict(c.values), "seed": c.seed} for c in cells_]}
+    atomic_write(mark, (json.dumps(doc, indent=2) + "\n").encode())
+
+
+def _local_client(workers: int | None, retries: int) -> tuple[Any, Any]:
+    """An embedded LocalCluster: ``workers`` processes (default: one per core) of one thread each,
+    with one BLAS/OpenMP thread, whose scheduler reruns a cell ``retries`` times when its worker
+    dies; and its client."""
+    distributed = _require_dask()
+    import dask
+
+    n = workers or max(1, os.cpu_count() or 1)
+    env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env,
+                          "distributed.scheduler.allowed-failures": retries}):
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                           dashboard_address=None, silence_logs=logging.ERROR)
+    return cluster, distributed.Client(cluster)
+
+
+def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
+    """A client of the scheduler at ``address``, or a clear error within ``timeout`` seconds."""
+    distributed = _require_dask()
+    try:
+        return distributed.Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UnderactuatedError(f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s "
+                                 f"({type(exc).__name__}: {exc}); is `dask scheduler` running there?") from None
+
+
+class _Reporter:
+    """Progress lines (done/failed/remaining, ETA) on stderr and in the sweep log."""
+
+    def __init__(self, out: Path, total: int, skipped: int, echo: bool):
+        self.total, self.done, self.failed, self.skipped = total, 0, 0, skipped
+        self.start, self.echo = time.perf_counter(), echo
+        self.handler = logging.FileHandler(out / LOG_FILE, encoding="utf-8")
+        self.handler.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
+        log.addHandler(self.handler)
+        log.setLevel(logging.INFO)
+
+    def say(self, text: str) -> None:
+        log.info(text)
+        if self.echo:
+            import sys
+
+            print(text, file=sys.stderr, flush=True)
+
+    def cell(self, row: dict[str, Any], label: str) -> None:
+        self.done += row["status"] == "ok"
+        self.failed += row["status"] != "ok"
+        finished = self.done + self.failed
+        remaining = self.total - self.skipped - finished
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / finished * remaining if finished else math.nan
+        what = "ok" if row["status"] == "ok" else f"FAILED: {row['error']}"
+        t = row.get("cell_time_s")
+        self.say(f"[{finished + self.skipped}/{self.total}] done {self.done + self.skipped}, failed {self.failed}, "
+                 f"remaining {remaining}, ETA {_clock(eta)}  cell {row['cell']} ({label}) {what}"
+                 + (f" in {t:.1f} s" if t is not None else "") + (f" on {row['worker']}" if row.get("worker") else ""))
+
+    def close(self) -> None:
+        log.removeHandler(self.handler)
+        self.handler.close()
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    m, s = divmod(int(round(seconds)), 60)
+    h, m = divmod(m, 60)
+    return f"{h}h{m:02d}m{s:02d}s" if h else f"{m}m{s:02d}s"
+
+
+def _write_outputs(out: Path, table: SweepTable) -> None:
+    from .rundir import atomic_write
+
+    atomic_write(out / TABLE_CSV, table.to_csv().encode())
+    atomic_write(out / TABLE_JSONL, table.to_jsonl().encode())
+    atomic_write(out / TABLE_MD, table.to_markdown().encode())
+    png = summary_figure(table)
+    if png is not None:
+        (out / "figures").mkdir(exist_ok=True)
+        atomic_write(out / "figures" / "summary.png", png)
+
+
+def default_out(spec: SweepSpec) -> Path:
+    from .rundir import safe_run_name
+
+    return Path("sweeps") / safe_run_name(spec.name)
+
+
+def sweep(
+    spec: SweepSpec | str | Path | Mapping[str, Any],
+    client: Any = None,
+    *,
+    out: str | Path | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+    on_row: Callable[[dict[str, Any]], Any] | None = None,
+) -> SweepTable:
+    """Run every cell of ``spec`` (``load_sweep``) and return the table (also written to ``out``:
+    ``table.csv``, ``table.jsonl``, ``table.md``, ``figures/summary.png``, ``sweep.log``).
+
+    Args:
+        spec: a ``SweepSpec``, a sweep file or a mapping of its keys.
+        client: a ``distributed.Client`` to run on; default: ``scheduler`` if given, else an
+            embedded ``LocalCluster`` of ``workers`` single-threaded processes (default: one per
+            core), closed at the end.
+        out: the sweep folder (default ``sweeps/<name>``); cells already complete in it are not
+            run again.
+        progress: print a line per finished cell on stderr (default: yes); the log gets them anyway.
+        on_row: called with each row as its cell finishes.
+    """
+    spec = load_sweep(spec)
+    todo = cells(spec)  # every check before the folder is touched or a worker started
+    out = Path(out) if out is not None else default_out(spec)
+    claim(out, spec, todo)
+    out = out.resolve()
+    from . import __version__
+
+    rows: dict[int, dict[str, Any]] = {}
+    for cell in todo:
+        doc = _complete(out / "cells" / cell.dirname, cell)
+        if doc is not None:
+            rows[cell.index] = _row(cell, out / "cells" / cell.dirname, doc, status="ok", reused=True,
+                                    **_cell_info(out / "cells" / cell.dirname))
+    reporter = _Reporter(out, len(todo), len(rows), progress is not False)
+    reporter.say(f"sweep {spec.name}: {len(todo)} cells, {len(rows)} complete already, {len(todo) - len(rows)} to run "
+                 f"-> {out}")
+    cluster = own = None
+    try:
+        pending = [c for c in todo if c.index not in rows]
+        if pending:
+            distributed = _require_dask()
+            if client is None:
+                if scheduler is not None:
+                    client = own = connect(scheduler)
+                else:
+                    cluster, client = _local_client(workers, spec.retries)
+                    own = client
+            reporter.say(f"dask: {client.scheduler.address}, {len(client.scheduler_info(n_workers=-1)['workers'])} "
+                         "workers")
+            futures = {client.submit(run_cell, c, str(out), __version__, pure=False,
+                                     key=f"underactuated-cell-{c.dirname}-{os.urandom(3).hex()}"): c
+                       for c in pending}
+            by_index = {c.index: c for c in pending}
+            for fut in distributed.as_completed(list(futures)):
+                c = futures[fut]
+                try:
+                    row = fut.result()
+                except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the cell is recorded as failed
+                    row = _row(c, out / "cells" / c.dirname, None, error=f"{type(exc).__name__}: {exc}")
+                rows[c.index] = row
+                reporter.cell(row, by_index[c.index].label())
+                if on_row is not None:
+                    on_row(row)
+        table = SweepTable(tuple(rows[c.index] for c in todo), tuple(k for k, _ in spec.axes))
+        _write_outputs(out, table)
+        reporter.say(f"sweep {spec.name}: {len(table.ok())} ok, {len(table.failed())} failed; wrote {out / TABLE_CSV}")
+        return table
+    finally:
+        if own is not None:
+            own.close()
+        if cluster is not None:
+            cluster.close()
+        reporter.close()
+
+
+def _cell_info(run_dir: Path) -> dict[str, Any]:
+    """Worker and time of a finished cell, from its ``cell.json``."""
+    try:
+        mark = json.loads((run_dir / "cell.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return {k: mark[k] for k in ("worker", "cell_time_s") if k in mark}
