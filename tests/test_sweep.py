@@ -83,6 +83,22 @@ def test_a_local_cluster_sweep_equals_the_runs_made_one_by_one(swept):
     assert "6 cells, 0 complete already, 6 to run" in log and "[6/6]" in log
 
 
+def test_a_cell_equals_underactuated_run_bit_for_bit(swept, tmp_path):
+    from underactuated.cli import main
+
+    out, table, _ = swept
+    row = table.rows[3]  # seed 1, K = 20
+    argv = ["run", "paper-4.1-obstacle", "--seed", "1", "--out", str(tmp_path / "run"), "--quiet", "--no-figures"]
+    argv += [f"--set={k}={v}" for k, v in (SMALL | {"segments": 20}).items()]
+    main(argv)
+    ran = json.loads((tmp_path / "run" / "result.json").read_text())
+    cell = json.loads((Path(row["run_dir"]) / "result.json").read_text())
+    assert (row["axis.seed"], row["axis.segments"]) == (1, 20)
+    assert cell["genes"] == ran["genes"] and cell["config"] == ran["config"] and cell["history"] == ran["history"]
+    assert {k: v for k, v in cell["metrics"].items() if k not in TIMING} == \
+        {k: v for k, v in ran["metrics"].items() if k not in TIMING}
+
+
 def test_a_rerun_skips_every_complete_cell(swept):
     out, table, _ = swept
     stamps = {p: p.stat().st_mtime_ns for p in out.glob("cells/*/result.json")}
@@ -270,6 +286,40 @@ def test_a_worker_killed_mid_cell_loses_and_duplicates_nothing(tmp_path):
         for p in procs:
             p.kill()
             p.wait()
+
+
+def test_a_task_that_dies_with_its_worker_is_resubmitted(tmp_path):
+    """With no failures allowed by the scheduler, a killed worker makes Dask give up on the task
+    (KilledWorker); the sweep resubmits it and the cell completes from its checkpoint."""
+    import threading
+
+    import dask
+    import distributed
+
+    seeds = [0, 1]
+    out = tmp_path / "out"
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0")
+    client = distributed.Client(cluster)
+    killed = []
+
+    def kill_one():
+        pid, cell = _wait(lambda: _locks(out), 120, "a cell to start")[0]
+        os.kill(pid, signal.SIGKILL)
+        killed.append(cell)
+
+    try:
+        killer = threading.Thread(target=kill_one)
+        killer.start()
+        table = sweep({"scenario": "paper-4.1-obstacle", "set": SLOW, "axes": {"seed": seeds}}, client, out=out,
+                      progress=False)
+        killer.join()
+    finally:
+        client.close()
+        cluster.close()
+    assert "resubmitted (1 of 2)" in (out / "sweep.log").read_text()
+    assert [r["status"] for r in table.rows] == ["ok", "ok"]
+    _valid_and_equal(out, seeds, SLOW, set(killed))
 
 
 def test_a_killed_sweep_client_reruns_only_the_missing_cells(tmp_path):

@@ -6,7 +6,7 @@ A sweep file (TOML; relative paths resolve against its folder)::
     scenario = "paper-4.1-obstacle"   # the base: a built-in name or a scenario TOML
     mode = "product"                  # "product": every combination; "zip": the axes side by side
     figures = false                   # the PNG figures of each cell's run directory
-    retries = 3                       # times a cell is rerun when its worker dies (Dask's allowed failures)
+    retries = 2                       # resubmissions of a cell whose task died with its worker
 
     [set]                             # settings of every cell, as --set takes them
     generations = 100
@@ -115,7 +115,7 @@ class SweepSpec:
     mode: str = "product"
     set: tuple[tuple[str, Any], ...] = ()
     figures: bool = False
-    retries: int = 3
+    retries: int = 2
     description: str = ""
     name: str = "sweep"
     base_dir: str | None = field(default=None, compare=False)
@@ -161,7 +161,7 @@ class SweepSpec:
             items.append((str(key), tuple(values)))
         return cls(scenario=data.get("scenario", ""), axes=tuple(items), mode=data.get("mode", "product"),
                    set=tuple((str(k), v) for k, v in settings.items()), figures=data.get("figures", False),
-                   retries=data.get("retries", 3), description=str(data.get("description", "")), name=name,
+                   retries=data.get("retries", 2), description=str(data.get("description", "")), name=name,
                    base_dir=base_dir)
 
     def to_dict(self) -> dict[str, Any]:
@@ -423,12 +423,14 @@ def _robot_digest(scenario: Any) -> str:
 
 # ------------------------------------------------------------------------------------- rows
 #: Columns of every row before the axes and the metrics.
-ROW_HEAD = ("cell", "index", "status", "error", "worker", "cell_time_s", "reused", "run_dir", "seed", "n_joints")
+ROW_HEAD = ("cell", "index", "status", "error", "worker", "cell_time_s", "started", "finished", "reused", "run_dir",
+            "seed", "n_joints")
 
 
 def _row(cell: Cell, run_dir: Path, doc: Mapping[str, Any] | None, **info: Any) -> dict[str, Any]:
     row: dict[str, Any] = {"cell": cell.dirname, "index": cell.index, "status": "failed", "error": None,
-                           "worker": None, "cell_time_s": None, "reused": False, "run_dir": str(run_dir),
+                           "worker": None, "cell_time_s": None, "started": None, "finished": None,
+                           "reused": False, "run_dir": str(run_dir),
                            "seed": cell.seed, "n_joints": None}
     row.update({f"axis.{k}": v for k, v in cell.values})
     row.update(info)
@@ -500,13 +502,11 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
         return _row(cell, run_dir, done, status="ok", reused=True, worker=worker,
                     cell_time_s=time.perf_counter() - start)
     with _CELL_LOCK:
-        try:
+        if nthreads:  # on a worker: its threads for the kernel, one cell at a time (else the caller's)
             import numba
 
-            most = numba.config.NUMBA_NUM_THREADS  # the pool's size; a worker's threads, one cell at a time
-            numba.set_num_threads(max(1, min(nthreads or most, most)))
-        except ImportError:  # pragma: no cover - numba is a dependency
-            pass
+            numba.set_num_threads(max(1, min(nthreads, numba.config.NUMBA_NUM_THREADS)))
+        began = time.time()
         try:
             run_dir.mkdir(parents=True, exist_ok=True)
             atomic_write(run_dir / "cell.json", (json.dumps(
@@ -530,13 +530,14 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
                 result.save(run_dir, force=True, figures=cell.figures)
             doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
             took = time.perf_counter() - start
+            info = {"worker": worker, "cell_time_s": took, "started": began, "finished": time.time()}
             atomic_write(run_dir / "cell.json", (json.dumps(
-                {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed,
-                 "worker": worker, "cell_time_s": took}, indent=2) + "\n").encode())
-            return _row(cell, run_dir, doc, status="ok", worker=worker, cell_time_s=took)
+                {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed, **info},
+                indent=2) + "\n").encode())
+            return _row(cell, run_dir, doc, status="ok", **info)
         except Exception as exc:  # noqa: BLE001 - a cell's own failure is its row, the sweep goes on
             return _row(cell, run_dir, None, worker=worker, error=f"{type(exc).__name__}: {exc}",
-                        cell_time_s=time.perf_counter() - start)
+                        cell_time_s=time.perf_counter() - start, started=began, finished=time.time())
 
 
 # ------------------------------------------------------------------------------------ table
@@ -698,7 +699,8 @@ def claim(out: Path, spec: SweepSpec, cells_: Sequence[Cell]) -> None:
     if out.exists() and not out.is_dir():
         raise UnderactuatedError(f"sweep folder {str(out)!r} exists and is not a directory")
     mark = out / SWEEP_FILE
-    identity = _digest({"spec": spec.to_dict(), "cells": [c.key for c in cells_]})
+    same = {k: v for k, v in spec.to_dict().items() if k not in ("retries", "description")}
+    identity = _digest({"spec": same, "cells": [c.key for c in cells_]})
     if mark.is_file():
         try:
             held = json.loads(mark.read_text(encoding="utf-8"))
@@ -719,20 +721,25 @@ def claim(out: Path, spec: SweepSpec, cells_: Sequence[Cell]) -> None:
     atomic_write(mark, (json.dumps(doc, indent=2) + "\n").encode())
 
 
-def _local_client(workers: int | None, retries: int) -> tuple[Any, Any]:
+def _local_client(workers: int | None) -> tuple[Any, Any]:
     """An embedded LocalCluster: ``workers`` processes (default: one per core) of one thread each,
-    with one BLAS/OpenMP thread, whose scheduler reruns a cell ``retries`` times when its worker
-    dies; and its client."""
+    with one BLAS/OpenMP thread; and its client."""
     distributed = _require_dask()
     import dask
 
     n = workers or max(1, os.cpu_count() or 1)
     env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": env,
-                          "distributed.scheduler.allowed-failures": retries}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
         cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                           dashboard_address=None, silence_logs=logging.ERROR)
-    return cluster, distributed.Client(cluster)
+                                           dashboard_address=":0", silence_logs=logging.ERROR)
+    client = distributed.Client(cluster)
+    client.run(prepare_worker)  # the imports, on every worker at once, before the first cell
+    return cluster, client
+
+
+def prepare_worker() -> None:
+    """Import what a cell needs (Pinocchio, pymoo, the kernel) on a worker ahead of its first cell."""
+    from . import kernel, search  # noqa: F401
 
 
 def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
@@ -851,26 +858,39 @@ def sweep(
         pending = [c for c in todo if c.index not in rows]
         if pending:
             distributed = _require_dask()
+            started = time.perf_counter()
             if client is None:
                 if scheduler is not None:
                     client = own = connect(scheduler)
                 else:
-                    cluster, client = _local_client(workers, spec.retries)
+                    cluster, client = _local_client(workers)
                     own = client
+            ready = time.perf_counter()
             reporter.say(f"dask: {client.scheduler.address}, {len(client.scheduler_info(n_workers=-1)['workers'])} "
-                         "workers")
-            futures = {client.submit(run_cell, c, str(out), __version__, pure=False,
-                                     key=f"underactuated-cell-{c.dirname}-{os.urandom(3).hex()}"): c
-                       for c in pending}
-            by_index = {c.index: c for c in pending}
-            for fut in distributed.as_completed(list(futures)):
-                c = futures[fut]
+                         f"workers" + (f", started in {ready - started:.1f} s" if cluster is not None else ""))
+            def submit(c: Cell) -> Any:
+                return client.submit(run_cell, c, str(out), __version__, pure=False,
+                                     key=f"underactuated-cell-{c.dirname}-{os.urandom(3).hex()}")
+
+            futures = {submit(c): c for c in pending}
+            tries = {c.index: 0 for c in pending}
+            queue = distributed.as_completed(list(futures))
+            for fut in queue:
+                c = futures.pop(fut)
                 try:
                     row = fut.result()
-                except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the cell is recorded as failed
+                except Exception as exc:  # noqa: BLE001 - the task died outside the cell (KilledWorker, ...)
+                    if tries[c.index] < spec.retries:
+                        tries[c.index] += 1
+                        reporter.say(f"cell {c.dirname} ({c.label()}): {type(exc).__name__}: {exc}; resubmitted "
+                                     f"({tries[c.index]} of {spec.retries})")
+                        again = submit(c)
+                        futures[again] = c
+                        queue.add(again)
+                        continue
                     row = _row(c, out / "cells" / c.dirname, None, error=f"{type(exc).__name__}: {exc}")
                 rows[c.index] = row
-                reporter.cell(row, by_index[c.index].label())
+                reporter.cell(row, c.label())
                 if on_row is not None:
                     on_row(row)
         table = SweepTable(tuple(rows[c.index] for c in todo), tuple(k for k, _ in spec.axes))
@@ -891,4 +911,4 @@ def _cell_info(run_dir: Path) -> dict[str, Any]:
         mark = json.loads((run_dir / "cell.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return {}
-    return {k: mark[k] for k in ("worker", "cell_time_s") if k in mark}
+    return {k: mark[k] for k in ("worker", "cell_time_s", "started", "finished") if k in mark}
