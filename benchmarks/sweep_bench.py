@@ -8,9 +8,12 @@ Three timings of the same cells (seeds 0..cells-1), in this order, each from an 
   serial 1-th   the same with one kernel thread (what each sweep worker gets);
   sweep         sweep() on an embedded LocalCluster of --workers single-threaded processes,
                 cluster start-up and worker imports included.
-Prints the ratios (with and without the cluster's start-up, timed apart) and the sweep machinery's
-overhead per cell: (workers x the cells' wall - the sum of the cells' own times) / cells. Every cell's genes are
-checked equal across the three.
+Prints the ratios (with and without the cluster's start-up, timed apart); the sweep machinery's
+overhead per cell: the waits before a worker starts a cell (after the sweep call, or after its
+previous cell) and from a cell's end until the client has its row, summed over cells / cells; the
+workers' idle time per cell ((workers x the cells' wall - their own times) / cells, the uneven end
+included); and this machine's ceiling: workers x a cell's time alone / its time beside the
+others. Every cell's genes are checked equal across the three.
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ def main(argv=None) -> int:
     p.add_argument("--set", action="append", default=[])
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
+    if a.cells < 1 or a.workers < 1:
+        p.error("--cells and --workers must be >= 1")
     spec = load_sweep({"scenario": a.scenario, "set": parse_overrides(a.set), "axes": {"seed": list(range(a.cells))}})
     with tempfile.TemporaryDirectory() as tmp:
         t_serial, rows_serial = serial(spec, Path(tmp) / "serial", None)

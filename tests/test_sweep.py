@@ -152,7 +152,11 @@ def test_generated_arms_and_a_scenario_axis(tmp_path):
         ({"segments": [10, 0]}, "axis 'segments', value 0"),
         ({"seed": [0, -1]}, "axis 'seed', value -1"),
         ({"arm": ["paper-3r", {"links": 1, "passive": [0]}]}, "axis 'arm', value"),
-        ({"scenario": ["paper-4.1-free", "no-such-scenario"]}, "no-such-scenario"),
+        ({"scenario": ["paper-4.1-free", "no-such-scenario"]}, "axis 'scenario', value 'no-such-scenario'"),
+        ({"arm": [{"links": [], "passive": [-1]}]}, r"links = \[\]"),
+        ({"arm": [{"links": 3, "passive": [-4]}]}, "passive index -4 is out of range for 3 joints"),
+        ({"arm": [{"links": 3, "passive": [0], "lengths": [1, 1, 1]}]}, r"unknown arm keys \['lengths'\]"),
+        ({"arm": [{"robot": "paper-3r", "passive": 7}]}, "passive index 7 is out of range"),
         ({"weights": [[1.0, 2.0]]}, "axis 'weights', value"),
     ],
 )
@@ -166,7 +170,7 @@ def test_bad_sweep_files_are_refused(tmp_path):
     with pytest.raises(ScenarioError, match="unknown sweep keys"):
         load_sweep({"scenario": "paper-4.1-obstacle", "axis": {"seed": [0]}})
     with pytest.raises(ScenarioError, match="equal length"):
-        load_sweep({"scenario": "paper-4.1-obstacle", "mode": "zip", "axes": {"seed": [0, 1], "segments": [5]}})
+        cells(load_sweep({"scenario": "paper-4.1-obstacle", "mode": "zip", "axes": {"seed": [0, 1], "segments": [5]}}))
     with pytest.raises(ScenarioError, match="mode"):
         load_sweep({"scenario": "paper-4.1-obstacle", "mode": "cross", "axes": {"seed": [0]}})
     with pytest.raises(ScenarioError, match="duplicate cells"):
@@ -175,6 +179,84 @@ def test_bad_sweep_files_are_refused(tmp_path):
     bad.write_text("scenario = 'paper-4.1-obstacle'\n[axes\n")
     with pytest.raises(ScenarioError, match="not readable TOML"):
         load_sweep(bad)
+
+
+def test_set_errors_name_the_set_table():
+    with pytest.raises(ScenarioError, match=r"\[set\]: unknown scenario setting 'generatons'"):
+        cells(load_sweep({"scenario": "paper-4.1-obstacle", "set": {"generatons": 3}, "axes": {"seed": [0]}}))
+
+
+def test_arm_tables_expand_in_axis_order_and_zip_counts_each_arm():
+    arms = {"links": [2, 3], "passive": [-1]}
+    crossed = cells(load_sweep({"scenario": "paper-4.1-obstacle", "axes": {"arm": [arms], "seed": [0, 1]}}))
+    assert [c.label() for c in crossed] == [  # the first axis varies slowest, the arms included
+        "arm=2 links, passive joint2, seed=0", "arm=2 links, passive joint2, seed=1",
+        "arm=3 links, passive joint3, seed=0", "arm=3 links, passive joint3, seed=1"]
+    zipped = cells(load_sweep({"scenario": "paper-4.1-obstacle", "mode": "zip", "axes": {"arm": [arms],
+                                                                                         "seed": [0, 1]}}))
+    assert [c.label() for c in zipped] == ["arm=2 links, passive joint2, seed=0", "arm=3 links, passive joint3, seed=1"]
+    # the per-joint settings of the 3-joint base adapted to the 2-joint arm, kept for the 3-joint one
+    assert [c.config["x0"] for c in zipped] == [[0.0] * 4, [0.0] * 6]
+    assert [c.config["goal"] for c in zipped] == [[1.0, 1.0, 0.0, 0.0], [1.0, 1.0, 1.0, 0.0, 0.0, 0.0]]
+    assert [c.config["kp"] for c in zipped] == [None, [4.0, 8.0, 14.0]]
+
+
+def test_a_per_joint_axis_fits_the_arm_it_goes_with():
+    spec = {"scenario": "paper-4.1-obstacle", "axes": {"arm": [{"links": 2, "passive": [-1]}],
+                                                      "x0": [[0, 0, 0, 0], [0.1, 0, 0, 0]]}}
+    assert [c.config["x0"] for c in cells(load_sweep(spec))] == [[0, 0, 0, 0], [0.1, 0, 0, 0]]
+
+
+def test_an_arm_replaces_the_base_passive_joints(tmp_path):
+    base = tmp_path / "base.toml"
+    text = (Path(__file__).parents[1] / "underactuated" / "scenarios" / "paper-4.1-obstacle.toml").read_text()
+    base.write_text('passive = ["joint2"]\n' + text)
+    spec = load_sweep({"scenario": str(base), "axes": {"arm": [{"links": 3, "passive": [0]},
+                                                              {"robot": "paper-3r", "passive": [-1]}, "paper-3r"]}})
+    todo = cells(spec)
+    assert [c.label() for c in todo] == ["arm=3 links, passive joint1", "arm=paper-3r, passive joint3",
+                                         "arm=paper-3r"]
+    assert [c.config["passive"] for c in todo] == [None, [2], None]  # None: the arm's URDF says
+
+
+def test_a_urdf_file_is_found_from_the_sweep_folder_and_the_key_ignores_where(tmp_path):
+    from underactuated import ArmSpec, generate_urdf
+
+    keys = []
+    for folder in ("a", "b"):  # the same sweep in two places
+        d = tmp_path / folder
+        d.mkdir()
+        (d / "my_arm.urdf").write_text(generate_urdf(ArmSpec.uniform(3, passive=[2])))
+        (d / "s.toml").write_text("scenario = 'paper-4.1-obstacle'\n[set]\nsearch.gains = 'global'\n"
+                                  "[axes]\narm = ['my_arm.urdf']\n")
+        (cell,) = cells(load_sweep(d / "s.toml"))
+        assert cell.config["robot"] == str((d / "my_arm.urdf").resolve())  # absolute: workers find it
+        assert cell.config["search"]["gains"] == "global"  # a dotted key of [set]
+        keys.append(cell.key)
+    assert keys[0] == keys[1]
+
+
+def test_a_cell_kept_after_a_failed_cross_check_runs_again(tmp_path):
+    spec = {"scenario": "paper-4.1-obstacle", "set": SMALL, "axes": {"seed": [0]}}
+    first = sweep(spec, out=tmp_path, workers=1, progress=False)
+    doc_path = Path(first.rows[0]["run_dir"]) / "result.json"
+    doc = json.loads(doc_path.read_text())
+    doc["metrics"]["cross_check"]["agree"] = False  # what an EngineMismatch leaves behind
+    doc_path.write_text(json.dumps(doc))
+    again = sweep(spec, out=tmp_path, workers=1, progress=False)
+    assert not again.rows[0]["reused"] and again.rows[0]["genes"] == first.rows[0]["genes"]
+
+
+def test_a_lock_left_by_a_worker_gone_from_the_cluster_is_broken(tmp_path):
+    spec = load_sweep({"scenario": "paper-4.1-obstacle", "set": SMALL, "axes": {"seed": [0]}})
+    (cell,) = cells(spec)
+    claim(tmp_path, spec, [cell])
+    d = tmp_path / "cells" / cell.dirname
+    d.mkdir(parents=True)
+    (d / ".lock").write_text(json.dumps({"pid": 1, "host": "another-host", "token": "abc"}) + "\n")
+    (d / "cell.json").write_text(json.dumps({"key": cell.key, "running_on": "tcp://10.9.9.9:1234"}))
+    table = sweep(spec, out=tmp_path, workers=1, progress=False)
+    assert table.rows[0]["status"] == "ok", table.rows[0]["error"]
 
 
 def _free_port() -> int:
@@ -275,13 +357,17 @@ def test_a_worker_killed_mid_cell_loses_and_duplicates_nothing(tmp_path):
                                    "--scheduler", address], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                   text=True)
         # a cell in progress holds its run lock: kill the worker process that holds it
-        victim, cell = _wait(lambda: _locks(out), 120, "a cell to start")[0]
+        # kill it once it has a checkpoint (the run lock says who runs it)
+        victim, cell = _wait(lambda: [(p, c) for p, c in _locks(out) if (out / "cells" / c / "checkpoint.json")
+                                      .is_file()], 120, "a cell to checkpoint")[0]
         assert victim not in (p.pid for p in procs)  # a worker process, not the scheduler or a nanny
         os.kill(victim, signal.SIGKILL)
         stdout, stderr = client.communicate(timeout=300)
         assert client.returncode == 0, stderr
         assert "4 cells ok, 0 failed" in stdout
         _valid_and_equal(out, seeds, SLOW, {cell})
+        (row,) = [r for r in read_table(out).rows if r["cell"] == cell]
+        assert row["resumed"]  # it went on from the killed worker's checkpoint
     finally:
         for p in procs:
             p.kill()
@@ -329,7 +415,7 @@ def test_a_killed_sweep_client_reruns_only_the_missing_cells(tmp_path):
     cmd = [sys.executable, "-m", "underactuated", "sweep", str(f), "--out", str(out), "--workers", "2"]
     first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        _wait(lambda: list(out.glob("cells/*/result.json")), 180, "a first cell to finish")
+        _wait(lambda: list(out.glob("cells/*/result.json")) and _locks(out), 180, "a cell done and one running")
         first.send_signal(signal.SIGKILL)
         first.wait()
     finally:
@@ -337,7 +423,7 @@ def test_a_killed_sweep_client_reruns_only_the_missing_cells(tmp_path):
     _wait(lambda: not _locks_alive(out), 30, "the killed client's workers to end")
     done = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("cells/*/result.json")}
     cut = {c for _, c in _locks(out)}  # cells the kill interrupted
-    assert 0 < len(done) < len(seeds)
+    assert 0 < len(done) < len(seeds) and cut
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert f"{len(done)} complete already, {len(seeds) - len(done)} to run" in p.stderr

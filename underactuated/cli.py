@@ -137,24 +137,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import cells, default_out, load_sweep, sweep
+    from .sweep import axis_sizes, cells, default_out, load_sweep, sweep
 
+    if args.workers is not None and args.scheduler:
+        raise UnderactuatedError("--workers sizes the local cluster: leave it out with --scheduler")
+    if args.workers is not None and args.workers < 1:
+        raise UnderactuatedError(f"--workers {args.workers}: at least 1 worker process")
     spec = load_sweep(args.sweep)
     todo = cells(spec)  # every axis value checked before anything starts
     out = Path(args.out) if args.out else default_out(spec)
     where = f"the scheduler at {args.scheduler}" if args.scheduler else (
-        f"a local cluster of {args.workers or 'one worker per core'}" + (" workers" if args.workers else ""))
-    print(f"sweep {spec.name}: {len(todo)} cells ({' x '.join(f'{k} {len(v)}' for k, v in spec.axes)}"
+        "a local cluster of one worker per core" if args.workers is None else
+        f"a local cluster of {args.workers} worker{'s' if args.workers > 1 else ''}")
+    print(f"sweep {spec.name}: {len(todo)} cells ({', '.join(f'{k} {n}' for k, n in axis_sizes(spec))}"
           f"{', zipped' if spec.mode == 'zip' else ''}) on {where} -> {out}", flush=True)
     if args.dry_run:
         for c in todo:
             print(f"  {c.index:>4}  {c.dirname}  {c.label()}")
         return 0
     try:
-        table = sweep(spec, out=out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet)
+        table = sweep(spec, out=out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet,
+                      todo=todo)
     except KeyboardInterrupt:
         again = ["underactuated", "sweep", args.sweep, "--out", str(out)]
         again += ["--scheduler", args.scheduler] if args.scheduler else []
+        again += ["--workers", str(args.workers)] if args.workers is not None else []
         print(f"underactuated sweep: interrupted; finished cells are kept in {out}/cells; continue with: "
               f"{shlex.join(again)}", file=sys.stderr)
         return 130

@@ -17,13 +17,17 @@ A sweep file (TOML; relative paths resolve against its folder)::
     scenario = ["paper-4.1-free", "paper-4.1-obstacle"]   # the base itself
     arm = ["paper-3r", "my_arm.urdf", { links = [2, 4, 6], passive = [-1] }]
 
-An ``arm`` value is a shipped robot name, a URDF file, or a table of ``ArmSpec.uniform`` settings
-(``links``, an integer or a list of them, one arm each; ``passive``, 0-based indices where
-negative ones count from the tip; ``length``, ``mass``, ``com``, and any other ``ArmSpec`` field),
-with an optional ``set`` table of scenario settings for that arm. For an arm with another number of
-joints than the base scenario's, the per-joint settings it does not set are adapted: ``x0`` and
-``goal`` repeat the base's first joint's position and velocity, ``weights`` its first position and
-velocity weight, and ``kp``, ``kv``, ``torque_limit`` and ``passive`` fall back to their defaults.
+An ``arm`` value is a shipped robot name or a URDF file (its passive joints from the URDF), a
+table ``{ robot = NAME_OR_FILE, passive = [...] }``, or a table of ``ArmSpec.uniform`` settings
+(``links``, an integer or a list of them, one arm each, in order; ``passive``; ``length``,
+``mass``, ``com``, and the other ``ArmSpec`` fields but ``lengths``, ``masses``, ``coms``). Passive
+joints are names or 0-based indices, negative ones counting from the tip (``-1``: the last). Any
+arm table may hold a ``set`` table of scenario settings for that arm. An arm's passive joints
+replace the base scenario's ``passive``; for an arm with another number of joints than the base
+scenario's, the per-joint settings the cell does not set are adapted: ``x0`` and ``goal`` repeat
+the base's first joint's position and velocity, ``weights`` its first position and velocity
+weight, and ``kp``, ``kv`` and ``torque_limit`` fall back to their defaults. Dotted keys
+(``search.gains``, ``ga.population``) work in ``[set]`` and ``[axes]``.
 
 - ``load_sweep`` reads and checks a sweep; ``cells`` expands it into ``Cell`` s, each checked
   (every axis value on its own first, so that an error names its axis) before any cell starts.
@@ -41,6 +45,7 @@ version of ``underactuated``.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -53,7 +58,7 @@ import os
 import socket
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -134,10 +139,6 @@ class SweepSpec:
         for key, values in self.axes:
             if not isinstance(values, tuple) or not values:
                 raise ScenarioError(f"axis {key!r} is empty: give it a list of one or more values")
-        if self.mode == "zip":
-            lengths = {key: len(v) for key, v in self.axes}
-            if len(set(lengths.values())) > 1:
-                raise ScenarioError(f"mode = \"zip\" needs axes of equal length, got {lengths}")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base_dir: str | None = None, name: str = "sweep") -> SweepSpec:
@@ -154,6 +155,7 @@ class SweepSpec:
         settings = data.get("set", {})
         if not isinstance(settings, Mapping):
             raise ScenarioError(f"set must be a table of scenario settings ([set] generations = 50), got {settings!r}")
+        settings, axes = _flat(settings), _flat(axes)
         items = []
         for key, values in axes.items():
             if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, (list, tuple)):
@@ -171,10 +173,24 @@ class SweepSpec:
                 "description": self.description}
 
     def resolve(self, value: str) -> str:
-        """A path of the sweep file (relative to its folder) if it names a file, else ``value``."""
-        if self.base_dir and not Path(value).is_absolute() and (Path(self.base_dir) / value).is_file():
-            return str((Path(self.base_dir) / value).resolve())
+        """The absolute path of a file ``value`` names (relative to the sweep file's folder, else to
+        the working directory), so that workers anywhere find it; else ``value`` (a built-in name)."""
+        for folder in ([Path(self.base_dir)] if self.base_dir else []) + [Path.cwd()]:
+            p = Path(value) if Path(value).is_absolute() else folder / value
+            if p.is_file():
+                return str(p.resolve())
         return value
+
+
+def _flat(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"search": {"gains": x}}`` (TOML's reading of ``search.gains = x``) as ``{"search.gains": x}``."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        if isinstance(v, Mapping) and not prefix and k in ("search", "ga"):
+            out.update(_flat(v, f"{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 def load_sweep(source: str | Path | Mapping[str, Any], base_dir: str | Path | None = None) -> SweepSpec:
@@ -227,10 +243,31 @@ def _short(value: Any) -> str:
 @dataclass(frozen=True)
 class _Arm:
     label: str
-    robot: str                 # a shipped name or a file path ("" for a generated one)
+    robot: str                 # a shipped name or an absolute file path ("" for a generated arm)
     urdf: str | None           # the generated URDF
     n: int
     settings: tuple[tuple[str, Any], ...] = ()
+
+
+#: ``ArmSpec`` fields an arm table may not set (``links``, ``length``, ``mass``, ``com`` and
+#: ``passive`` stand for them).
+_SPEC_TAKEN = ("lengths", "masses", "coms", "passive")
+
+
+def _joints(passive: Any, n: int, where: str) -> list[Any]:
+    """Passive joints of an arm table as names or 0-based indices; negative indices count from
+    the tip (``-1``: the last joint)."""
+    joints = passive if isinstance(passive, list) else [passive]
+    out = []
+    for p in joints:
+        if isinstance(p, int) and not isinstance(p, bool):
+            if not -n <= p < n:
+                raise ScenarioError(f"{where}passive index {p} is out of range for {n} joints ({-n} to {n - 1})")
+            p = p + n if p < 0 else p
+        elif not isinstance(p, str):
+            raise ScenarioError(f"{where}passive = {passive!r}: joint names or indices (negative from the tip)")
+        out.append(p)
+    return out
 
 
 def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
@@ -240,25 +277,30 @@ def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
     from .urdf import generate_urdf
 
     if isinstance(value, str):
-        source = spec.resolve(value)
-        arm = Arm.from_urdf(source)
-        return [_Arm(value, source, None, arm.n)]
+        value = {"robot": value}
     if not isinstance(value, Mapping):
         raise ScenarioError(f"{value!r}: an arm is a robot name, a URDF file or a table such as "
-                            "{ links = 4, passive = [-1] }")
+                            "{ links = 4, passive = [-1] } or { robot = \"paper-3r\", passive = [\"joint2\"] }")
     table = dict(value)
     settings = table.pop("set", {})
     if not isinstance(settings, Mapping):
         raise ScenarioError(f"set = {settings!r}: a table of scenario settings for this arm")
-    if "robot" in table:  # a named robot or file with its own settings
-        source = spec.resolve(str(table.pop("robot")))
+    settings = tuple(_flat(settings).items())
+    if "robot" in table:  # a named robot or a URDF file, with its passive joints or the URDF's
+        name = table.pop("robot")
         passive = table.pop("passive", None)
         if table:
             raise ScenarioError(f"unknown keys {sorted(table)} beside robot; allowed: robot, passive, set")
-        arm = Arm.from_urdf(source, passive=passive)
-        extra = (("passive", list(passive)),) if passive is not None else ()
-        return [_Arm(str(value["robot"]), source, None, arm.n, extra + tuple(settings.items()))]
-    fields = {f.name for f in dataclasses.fields(ArmSpec)} | set(ARM_TABLE_KEYS)
+        if not isinstance(name, str):
+            raise ScenarioError(f"robot = {name!r}: a shipped robot name or a URDF file")
+        source = spec.resolve(name)
+        arm = Arm.from_urdf(source)
+        if passive is not None:
+            passive = _joints(passive, arm.n, "")
+            arm = Arm.from_urdf(source, passive=passive)
+        label = name if passive is None else f"{name}, passive {', '.join(arm.joint_names[i] for i in arm.passive)}"
+        return [_Arm(label, source, None, arm.n, (("passive", passive),) + settings)]
+    fields = ({f.name for f in dataclasses.fields(ArmSpec)} - set(_SPEC_TAKEN)) | set(ARM_TABLE_KEYS)
     unknown = sorted(set(table) - fields)
     if unknown:
         raise ScenarioError(f"unknown arm keys {unknown}; allowed: robot, {', '.join(sorted(fields))}")
@@ -267,22 +309,23 @@ def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
                             "negative from the tip)")
     links = table.pop("links")
     counts = links if isinstance(links, list) else [links]
+    if not counts:
+        raise ScenarioError("links = []: an integer >= 2 or a non-empty list of them")
     passive = table.pop("passive")
-    passive = passive if isinstance(passive, list) else [passive]
+    extra = "".join(f", {k}={_short(v)}" for k, v in table.items())
     out = []
     for n in counts:
-        if not isinstance(n, int) or isinstance(n, bool):
+        if not isinstance(n, int) or isinstance(n, bool) or n < 2:
             raise ScenarioError(f"links = {n!r}: an integer >= 2")
-        joints = [(p + n if isinstance(p, int) and p < 0 else p) for p in passive]
-        arm_spec = ArmSpec.uniform(n, passive=joints, **table)
-        text = generate_urdf(arm_spec)
-        label = f"{n} links, passive {', '.join(f'joint{i + 1}' for i in arm_spec.passive)}"
-        out.append(_Arm(label, "", text, n, tuple(settings.items())))
+        arm_spec = ArmSpec.uniform(n, passive=_joints(passive, n, f"links = {n}: "), **table)
+        label = f"{n} links, passive {', '.join(f'joint{i + 1}' for i in arm_spec.passive)}{extra}"
+        out.append(_Arm(label, "", generate_urdf(arm_spec), n, (("passive", None),) + settings))
     return out
 
 
 def _adapt(base: Any, n: int, given: Iterable[str]) -> dict[str, Any]:
-    """Per-joint settings of ``base`` (a ScenarioConfig) for an arm of n joints (module doc)."""
+    """Per-joint settings of ``base`` (a ScenarioConfig) for an arm of n joints that the cell does
+    not set (module doc)."""
     out: dict[str, Any] = {}
     given = set(given)
     nb = len(base.x0) // 2
@@ -294,143 +337,167 @@ def _adapt(base: Any, n: int, given: Iterable[str]) -> dict[str, Any]:
             out[key] = [v[0]] * n + [v[nb]] * n
     if "weights" not in given:
         out["weights"] = [base.weights[0]] * n + [base.weights[nb]] * n
-    for key in ("kp", "kv", "torque_limit", "passive"):
+    for key in ("kp", "kv", "torque_limit"):
         if key not in given and getattr(base, key) is not None:
             out[key] = None
     return out
 
 
-def cells(spec: SweepSpec, out: str | Path | None = None) -> list[Cell]:
-    """The cells of ``spec``, each checked as a scenario (arms built, settings validated, the
-    run's work limits checked) before any runs. An axis value that fails on its own is reported
-    with its axis; a combination that fails, with its cell's values."""
+def _named(what: str, fn: Callable[[], Any]) -> Any:
+    """``fn()``, its error prefixed with ``what`` (the axis, value or cell it is about)."""
+    try:
+        return fn()
+    except UnderactuatedError as exc:
+        raise ScenarioError(f"{what}: {exc}") from exc
+
+
+def _expand(spec: SweepSpec) -> list[tuple[str, list[Any]]]:
+    """The axes with each arm value replaced by the arms it stands for (``_Arm``)."""
+    axes = []
+    for key, values in spec.axes:
+        if key == "arm":
+            arms: list[Any] = []
+            for v in values:
+                arms += _named(f"axis 'arm', value {_short(v)}", lambda v=v: _arms(spec, v))
+            labels = [a.label for a in arms]
+            if len(set(labels)) != len(labels):
+                dup = sorted({x for x in labels if labels.count(x) > 1})
+                raise ScenarioError(f"axis 'arm' has the same arm twice: {dup}")
+            axes.append((key, arms))
+        else:
+            axes.append((key, list(values)))
+    return axes
+
+
+def axis_sizes(spec: SweepSpec) -> list[tuple[str, int]]:
+    """Each axis with its number of values (an arm table with a list of links counts each arm)."""
+    return [(k, len(v)) for k, v in _expand(spec)]
+
+
+def _combinations(spec: SweepSpec, axes: list[tuple[str, list[Any]]]) -> list[tuple[int, ...]]:
+    """Index tuples into ``axes``: every combination (the first axis slowest) or, zipped, the i-th of each."""
+    sizes = [len(v) for _, v in axes]
+    if spec.mode == "zip":
+        if len(set(sizes)) > 1:
+            raise ScenarioError(f"mode = \"zip\" needs axes of equal length, got "
+                                f"{ {k: len(v) for k, v in axes} } (an arm table with a list of links counts each)")
+        return [(i,) * len(axes) for i in range(sizes[0])]
+    total = math.prod(sizes)
+    if total > MAX_CELLS:
+        raise ScenarioError(f"the sweep has {total} cells; at most {MAX_CELLS} (sweep.MAX_CELLS)")
+    return list(itertools.product(*(range(n) for n in sizes)))
+
+
+def cells(spec: SweepSpec) -> list[Cell]:
+    """The cells of ``spec``, each built and checked as a scenario (arms built, settings validated,
+    the run's work limits checked) before any runs. ``[set]`` is checked first, then each axis value
+    on its own (an error names its axis and value), then each cell (an error names the cell)."""
     from .scenario import Scenario, load_scenario
     from .search import check_seed, check_work
 
-    def named(what: str, fn: Callable[[], Any]) -> Any:
-        try:
-            return fn()
-        except UnknownName:
-            raise
-        except UnderactuatedError as exc:
-            raise ScenarioError(f"{what}: {exc}") from exc
-
-    axes = dict(spec.axes)
     settings = dict(spec.set)
+    names = dict(spec.axes).get("scenario", (spec.scenario,))
     bases = {}
-    for name in axes.get("scenario", (spec.scenario,)):
+    for name in names:
         if not isinstance(name, str):
             raise ScenarioError(f"axis 'scenario', value {name!r}: a built-in name or a scenario TOML")
-        where = "scenario" if "scenario" not in axes else f"axis 'scenario', value {name!r}"
-        bases[name] = named(where, lambda name=name: load_scenario(spec.resolve(name), **settings))
+        where = "scenario" if "scenario" not in dict(spec.axes) else f"axis 'scenario', value {name!r}"
+        plain = _named(where, lambda name=name: load_scenario(spec.resolve(name)))
+        bases[name] = _named("[set]", lambda plain=plain: plain.replace(**settings))
     first = next(iter(bases.values()))
-    for key in axes:  # every key is known before any value is built
+    shapes_vary = "arm" in dict(spec.axes) or len({len(b.config.x0) for b in bases.values()}) > 1
+    for key, values in spec.axes:  # every key is known before any value is built
         if key in SPECIAL_AXES:
             continue
         try:
-            first.config.replace(**{key: axes[key][0]})
+            first.config.replace(**{key: values[0]})
         except UnknownName as exc:
             raise UnknownName("sweep axis", key, [*SPECIAL_AXES, *exc.valid]) from None
         except UnderactuatedError:
             pass  # a bad value: reported below with its axis
-    arm_values: dict[int, list[_Arm]] = {}
-    for i, value in enumerate(axes.get("arm", ())):
-        arm_values[i] = named(f"axis 'arm', value {_short(value)}", lambda v=value: _arms(spec, v))
-    for key, values in axes.items():  # each value alone, against the first base
-        for v in values:
+        for v in values:  # each value alone; a per-joint one only as a setting when arms differ in size
             where = f"axis {key!r}, value {_short(v)}"
-            if key == "seed":
-                named(where, lambda v=v: check_seed(v))
-            elif key not in SPECIAL_AXES:
-                named(where, lambda v=v, key=key: first.replace(**{key: v}))
-    if spec.mode == "zip":
-        combos = list(zip(*(range(len(v)) for v in axes.values())))
-    else:
-        combos = list(itertools.product(*(range(len(v)) for v in axes.values())))
-    keys = list(axes)
-    expanded: list[tuple[tuple[str, Any], ...]] = []  # (axis, index into values or (arm index, sub))
-    for combo in combos:
-        options = [[(k, (i, None))] if k != "arm" else [(k, (i, j)) for j in range(len(arm_values[i]))]
-                   for k, i in zip(keys, combo)]
-        expanded.extend(tuple(c) for c in itertools.product(*options))
-    if len(expanded) > MAX_CELLS:
-        raise ScenarioError(f"the sweep has {len(expanded)} cells; at most {MAX_CELLS} (sweep.MAX_CELLS)")
+            if shapes_vary and key in _PER_JOINT:
+                _named(where, lambda v=v, key=key: first.config.replace(**{key: v}))
+            else:
+                _named(where, lambda v=v, key=key: first.replace(**{key: v}))
+    for v in dict(spec.axes).get("seed", ()):
+        _named(f"axis 'seed', value {_short(v)}", lambda v=v: check_seed(v))
+    axes = _expand(spec)
     from . import __version__
 
-    out_cells: list[Cell] = []
+    out: list[Cell] = []
     previous: dict[Any, Scenario] = {}
-    for index, combo in enumerate(expanded):
+    for index, combo in enumerate(_combinations(spec, axes)):
         values: list[tuple[str, Any]] = []
-        seed = None
-        base_name = spec.scenario
-        over: dict[str, Any] = dict(settings)
-        arm: _Arm | None = None
-        for key, (i, j) in combo:
-            v = axes[key][i]
+        seed, base_name, arm = None, spec.scenario, None
+        over: dict[str, Any] = {}
+        for (key, options), i in zip(axes, combo):
+            v = options[i]
+            if key == "arm":
+                arm = v
+                values.append((key, v.label))
+                continue
+            values.append((key, v))
             if key == "seed":
                 seed = v
-                values.append((key, v))
             elif key == "scenario":
                 base_name = v
-                values.append((key, v))
-            elif key == "arm":
-                arm = arm_values[i][j]
-                values.append((key, arm.label))
             else:
                 over[key] = v
-                values.append((key, v))
         base = bases[base_name]
         label = ", ".join(f"{k}={_short(v)}" for k, v in values)
         if arm is not None:
             arm_over = dict(arm.settings)
-            over.update(_adapt(base.config, arm.n, set(over) | set(arm_over)))
-            over.update(arm_over)
+            over = {**_adapt(base.config, arm.n, set(over) | set(arm_over)), **arm_over, **over}
             over["robot"] = arm.robot if arm.urdf is None else "arm.urdf"
-        cache_key = (base_name, None if arm is None else arm.label)
-
-        def build(base=base, over=over, arm=arm, cache_key=cache_key) -> Scenario:
-            config = base.config.replace(**over)
-            if arm is not None and arm.urdf is not None:  # built from the text: the file comes later
-                import tempfile
-
-                with tempfile.TemporaryDirectory() as tmp:
-                    (Path(tmp) / "arm.urdf").write_text(arm.urdf)
-                    sc = Scenario.from_config(dataclasses.replace(config, base_dir=tmp))
-                    return sc
-            return Scenario.from_config(config, previous=previous.get(cache_key))
-
-        scenario = named(f"cell {index} ({label})", build)
-        previous[cache_key] = scenario
-        named(f"cell {index} ({label})", lambda sc=scenario: check_work(sc))
+        reuse = (base_name, None if arm is None else arm.label)
+        scenario = _named(f"cell {index} ({label})", lambda base=base, over=over, arm=arm, reuse=reuse: _build(
+            base, over, arm, previous.get(reuse)))
+        previous[reuse] = scenario
+        _named(f"cell {index} ({label})", lambda sc=scenario: check_work(sc))
         config = scenario.config.to_dict()
         if arm is not None and arm.urdf is not None:
             config["robot"] = "arm.urdf"
         seed = base.seed if seed is None else int(seed)
-        urdf = arm.urdf if arm is not None else None
-        identity = {"config": config, "seed": seed, "urdf": None if urdf is None else hashlib.sha256(
-            urdf.encode()).hexdigest(), "robot": _robot_digest(scenario), "version": __version__}
-        out_cells.append(Cell(index, tuple(values), config, seed, urdf, _digest(identity), spec.figures))
-    dup = len({c.key for c in out_cells})
-    if dup != len(out_cells):
-        raise ScenarioError(f"the sweep has {len(out_cells) - dup} duplicate cells (same config and seed): "
+        # the identity: what the run depends on; a file robot by its content, not its path
+        same = dict(config, robot=config["robot"] if not Path(str(config["robot"])).is_absolute() else "<file>")
+        identity = {"config": same, "seed": seed, "robot": hashlib.sha256(scenario.arm.urdf.encode()).hexdigest(),
+                    "version": __version__}
+        out.append(Cell(index, tuple(values), config, seed, None if arm is None else arm.urdf, _digest(identity),
+                        spec.figures))
+    unique = len({c.key for c in out})
+    if unique != len(out):
+        raise ScenarioError(f"the sweep has {len(out) - unique} duplicate cells (same config and seed): "
                             "remove repeated axis values")
-    return out_cells
+    return out
 
 
-def _robot_digest(scenario: Any) -> str:
-    return hashlib.sha256(scenario.arm.urdf.encode()).hexdigest()
+def _build(base: Any, over: dict[str, Any], arm: _Arm | None, previous: Any) -> Any:
+    """The scenario of one cell (a generated arm from its text in a temporary folder), reusing
+    the runtime of ``previous`` (a scenario of the same base and arm) where it can."""
+    import tempfile
+
+    from .scenario import Scenario
+
+    config = base.config.replace(**over)
+    if arm is not None and arm.urdf is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            (Path(tmp) / "arm.urdf").write_text(arm.urdf)
+            return Scenario.from_config(dataclasses.replace(config, base_dir=tmp))
+    return Scenario.from_config(config, previous=previous)
 
 
 # ------------------------------------------------------------------------------------- rows
 #: Columns of every row before the axes and the metrics.
-ROW_HEAD = ("cell", "index", "status", "error", "worker", "cell_time_s", "started", "finished", "reused", "run_dir",
-            "seed", "n_joints")
+ROW_HEAD = ("cell", "index", "status", "error", "worker", "cell_time_s", "started", "finished", "reused", "resumed",
+            "run_dir", "seed", "n_joints")
 
 
 def _row(cell: Cell, run_dir: Path, doc: Mapping[str, Any] | None, **info: Any) -> dict[str, Any]:
     row: dict[str, Any] = {"cell": cell.dirname, "index": cell.index, "status": "failed", "error": None,
                            "worker": None, "cell_time_s": None, "started": None, "finished": None,
-                           "reused": False, "run_dir": str(run_dir),
+                           "reused": False, "resumed": False, "run_dir": str(run_dir),
                            "seed": cell.seed, "n_joints": None}
     row.update({f"axis.{k}": v for k, v in cell.values})
     row.update(info)
@@ -455,6 +522,8 @@ def _complete(run_dir: Path, cell: Cell) -> dict[str, Any] | None:
     if doc.get("seed") != cell.seed or not isinstance(doc.get("metrics"), dict):
         return None
     if not (run_dir / "trajectory.npz").is_file():
+        return None
+    if (doc["metrics"].get("cross_check") or {}).get("agree") is False:  # kept by a failed run: rerun it
         return None
     return doc
 
@@ -481,7 +550,7 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
     from . import __version__
     from .checkpoint import FILE as CHECKPOINT
     from .exceptions import EngineMismatch
-    from .rundir import RunLock, atomic_write
+    from .rundir import atomic_write
     from .scenario import Scenario, ScenarioConfig
     from .search import optimize
 
@@ -508,36 +577,93 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
             numba.set_num_threads(max(1, min(nthreads, numba.config.NUMBA_NUM_THREADS)))
         began = time.time()
         try:
-            run_dir.mkdir(parents=True, exist_ok=True)
-            atomic_write(run_dir / "cell.json", (json.dumps(
-                {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed},
-                indent=2) + "\n").encode())
-            config = dict(cell.config)
-            base_dir = None
-            if cell.urdf is not None:
-                atomic_write(run_dir / "arm.urdf", cell.urdf.encode())
-                base_dir = str(run_dir.resolve())
-            scenario = Scenario.from_config(ScenarioConfig.from_dict(config, base_dir=base_dir))
-            with RunLock(run_dir):
+            with _take(run_dir, worker):
+                mark = {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed}
+                atomic_write(run_dir / "cell.json", (json.dumps({**mark, "running_on": worker}, indent=2)
+                                                     + "\n").encode())
+                base_dir = None
+                if cell.urdf is not None:
+                    atomic_write(run_dir / "arm.urdf", cell.urdf.encode())
+                    base_dir = str(run_dir.resolve())
+                scenario = Scenario.from_config(ScenarioConfig.from_dict(dict(cell.config), base_dir=base_dir))
                 resume = (run_dir / CHECKPOINT).is_file()
                 try:
                     result = optimize(scenario, seed=cell.seed, checkpoint_dir=run_dir, resume=resume,
                                       progress=False)
-                except EngineMismatch as exc:  # kept for inspection, as `run` keeps it
+                except EngineMismatch as exc:  # kept for inspection, as `run` keeps it (and run again later)
                     if exc.result is not None:
                         exc.result.save(run_dir, force=True, figures=False)
                     raise
                 result.save(run_dir, force=True, figures=cell.figures)
-            doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
-            took = time.perf_counter() - start
-            info = {"worker": worker, "cell_time_s": took, "started": began, "finished": time.time()}
-            atomic_write(run_dir / "cell.json", (json.dumps(
-                {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed, **info},
-                indent=2) + "\n").encode())
+                doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
+                took = time.perf_counter() - start
+                info = {"worker": worker, "cell_time_s": took, "started": began, "finished": time.time(),
+                        "resumed": resume}
+                atomic_write(run_dir / "cell.json", (json.dumps({**mark, **info}, indent=2) + "\n").encode())
             return _row(cell, run_dir, doc, status="ok", **info)
+        except CellBusy:
+            raise  # not the cell's failure: the sweep submits it again
         except Exception as exc:  # noqa: BLE001 - a cell's own failure is its row, the sweep goes on
             return _row(cell, run_dir, None, worker=worker, error=f"{type(exc).__name__}: {exc}",
                         cell_time_s=time.perf_counter() - start, started=began, finished=time.time())
+
+
+class CellBusy(UnderactuatedError):
+    """A cell's directory is locked by a run that may still be going on (another worker the
+    scheduler still knows); the sweep submits the cell again later."""
+
+
+#: Seconds a task waits for a busy cell's lock before it gives the cell back to the sweep.
+BUSY_WAIT = 10.0
+
+
+@contextlib.contextmanager
+def _take(run_dir: Path, worker: str) -> Iterator[Any]:
+    """The cell's ``RunLock``, taken. A lock of a dead process on this host is stale (``RunLock``);
+    one from another host is stale when the worker that wrote it (``cell.json``'s ``running_on``)
+    is no longer one of the scheduler's workers. Otherwise wait ``BUSY_WAIT`` s, then ``CellBusy``."""
+    from .rundir import LOCK_FILE, RunLock
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    end = time.monotonic() + BUSY_WAIT
+    while True:
+        lock = RunLock(run_dir)
+        try:
+            lock.acquire()
+            break
+        except UnderactuatedError as exc:
+            if "in use" not in str(exc):
+                raise
+            try:
+                holder = json.loads((run_dir / "cell.json").read_text(encoding="utf-8")).get("running_on")
+            except (OSError, ValueError, AttributeError):
+                holder = None
+            live = _live_workers()
+            if holder and holder != worker and live is not None and holder not in live:
+                os.unlink(run_dir / LOCK_FILE)  # its worker is gone from the cluster: nobody runs it
+                continue
+            if time.monotonic() > end:
+                raise CellBusy(f"cell {run_dir.name}: {exc}") from None
+            time.sleep(0.5)
+    try:
+        yield lock
+    finally:
+        lock.release()
+
+
+def _live_workers() -> set[str] | None:
+    """Addresses of the scheduler's workers (None when not on a Dask worker)."""
+    try:
+        from distributed import get_client, get_worker
+
+        get_worker()
+        return set(get_client().scheduler_info(n_workers=-1)["workers"])
+    except (ImportError, ValueError):
+        return None
+    except TypeError:  # an older distributed without n_workers
+        from distributed import get_client
+
+        return set(get_client().scheduler_info()["workers"])
 
 
 # ------------------------------------------------------------------------------------ table
@@ -626,10 +752,7 @@ def summary_figure(table: SweepTable) -> bytes | None:
     """A PNG: each metric against the first numeric axis (or the number of joints for an arm axis),
     one line per combination of the other axes but the seed, median with the min–max spread
     over seeds. None when no axis but the seed varies."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     rows = table.ok()
     others = [a for a in table.axes if a != "seed"]
@@ -646,7 +769,8 @@ def summary_figure(table: SweepTable) -> bytes | None:
         x_key, x_label = f"axis.{x_axis}", x_axis
     group_axes = [a for a in others if a != x_axis]
     metrics = [(k, lab) for k, lab in SUMMARY_METRICS if any(isinstance(r.get(k), (int, float)) for r in rows)]
-    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.4), squeeze=False)
+    fig = Figure(figsize=(4.2 * len(metrics), 3.4))
+    axes = fig.subplots(1, len(metrics), squeeze=False)
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(tuple(str(r.get(f"axis.{a}")) for a in group_axes), []).append(r)
@@ -678,7 +802,6 @@ def summary_figure(table: SweepTable) -> bytes | None:
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
     return buf.getvalue()
 
 
@@ -706,6 +829,12 @@ def claim(out: Path, spec: SweepSpec, cells_: Sequence[Cell]) -> None:
             held = json.loads(mark.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             raise UnderactuatedError(f"{mark} is not readable ({exc}); give another --out") from exc
+        from . import __version__
+
+        if held.get("identity") != identity and held.get("version") not in (None, __version__):
+            raise UnderactuatedError(
+                f"{str(out)!r} holds the sweep {held.get('name')!r} made by underactuated {held['version']} (this is "
+                f"{__version__}): its cells would all run again; give another --out")
         if held.get("identity") != identity:
             raise UnderactuatedError(
                 f"{str(out)!r} holds another sweep ({held.get('name')!r}, {len(held.get('cells', []))} cells, "
@@ -715,8 +844,10 @@ def claim(out: Path, spec: SweepSpec, cells_: Sequence[Cell]) -> None:
         raise UnderactuatedError(f"sweep folder {str(out)!r} exists, is not empty and holds no sweep; give "
                                  "another --out")
     out.mkdir(parents=True, exist_ok=True)
-    doc = {"name": spec.name, "identity": identity, "spec": {**spec.to_dict(), "axes": [k for k, _ in spec.axes],
-                                                             "values": {k: list(v) for k, v in spec.axes}},
+    from . import __version__
+
+    written = {**spec.to_dict(), "axes": [k for k, _ in spec.axes], "values": {k: list(v) for k, v in spec.axes}}
+    doc = {"name": spec.name, "identity": identity, "version": __version__, "spec": written,
            "cells": [{"cell": c.dirname, "key": c.key, "values": dict(c.values), "seed": c.seed} for c in cells_]}
     atomic_write(mark, (json.dumps(doc, indent=2) + "\n").encode())
 
@@ -727,7 +858,7 @@ def _local_client(workers: int | None) -> tuple[Any, Any]:
     distributed = _require_dask()
     import dask
 
-    n = workers or max(1, os.cpu_count() or 1)
+    n = workers or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
     env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
         cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
@@ -814,6 +945,17 @@ def default_out(spec: SweepSpec) -> Path:
     return Path("sweeps") / safe_run_name(spec.name)
 
 
+def _retryable() -> tuple[type[BaseException], ...]:
+    """Errors of a task that died outside its cell: its worker was lost, or the cell was busy."""
+    kinds: list[type[BaseException]] = [CellBusy]
+    for module, name in (("distributed", "KilledWorker"), ("distributed.scheduler", "KilledWorker"),
+                         ("distributed.comm.core", "CommClosedError"), ("distributed.client", "FutureCancelledError"),
+                         ("concurrent.futures", "CancelledError")):
+        with contextlib.suppress(ImportError, AttributeError):
+            kinds.append(getattr(__import__(module, fromlist=[name]), name))
+    return tuple(kinds)
+
+
 def sweep(
     spec: SweepSpec | str | Path | Mapping[str, Any],
     client: Any = None,
@@ -823,55 +965,70 @@ def sweep(
     workers: int | None = None,
     progress: bool | None = None,
     on_row: Callable[[dict[str, Any]], Any] | None = None,
+    todo: Sequence[Cell] | None = None,
 ) -> SweepTable:
     """Run every cell of ``spec`` (``load_sweep``) and return the table (also written to ``out``:
     ``table.csv``, ``table.jsonl``, ``table.md``, ``figures/summary.png``, ``sweep.log``).
 
     Args:
         spec: a ``SweepSpec``, a sweep file or a mapping of its keys.
-        client: a ``distributed.Client`` to run on; default: ``scheduler`` if given, else an
+        client: a ``distributed.Client`` to run on (left open); default: a client of the scheduler
+            at ``scheduler`` (an address such as ``tcp://10.0.0.1:8786``) if given, else of an
             embedded ``LocalCluster`` of ``workers`` single-threaded processes (default: one per
-            core), closed at the end.
+            core); either is closed at the end.
         out: the sweep folder (default ``sweeps/<name>``); cells already complete in it are not
             run again.
         progress: print a line per finished cell on stderr (default: yes); the log gets them anyway.
         on_row: called with each row as its cell finishes.
+        todo: ``cells(spec)`` if the caller has it already.
     """
     spec = load_sweep(spec)
-    todo = cells(spec)  # every check before the folder is touched or a worker started
+    if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
+        raise UnderactuatedError(f"workers = {workers!r}: an integer >= 1 (worker processes of the local cluster)")
+    if workers is not None and (client is not None or scheduler is not None):
+        raise UnderactuatedError("workers sizes the local cluster: leave it out with a client or a scheduler")
+    todo = list(todo) if todo is not None else cells(spec)  # every check before the folder is touched
+    distributed = _require_dask()
     out = Path(out) if out is not None else default_out(spec)
-    claim(out, spec, todo)
-    out = out.resolve()
+    own = connect(scheduler) if client is None and scheduler is not None else None  # unreachable: before claim
+    cluster = None
     from . import __version__
 
-    rows: dict[int, dict[str, Any]] = {}
-    for cell in todo:
-        doc = _complete(out / "cells" / cell.dirname, cell)
-        if doc is not None:
-            rows[cell.index] = _row(cell, out / "cells" / cell.dirname, doc, status="ok", reused=True,
-                                    **_cell_info(out / "cells" / cell.dirname))
-    reporter = _Reporter(out, len(todo), len(rows), progress is not False)
+    try:
+        claim(out, spec, todo)
+        out = out.resolve()
+        rows: dict[int, dict[str, Any]] = {}
+        for cell in todo:
+            doc = _complete(out / "cells" / cell.dirname, cell)
+            if doc is not None:
+                rows[cell.index] = _row(cell, out / "cells" / cell.dirname, doc, status="ok", reused=True,
+                                        **_cell_info(out / "cells" / cell.dirname))
+        reporter = _Reporter(out, len(todo), len(rows), progress is not False)
+    except BaseException:
+        if own is not None:
+            own.close()
+        raise
     reporter.say(f"sweep {spec.name}: {len(todo)} cells, {len(rows)} complete already, {len(todo) - len(rows)} to run "
                  f"-> {out}")
-    cluster = own = None
     try:
         pending = [c for c in todo if c.index not in rows]
         if pending:
-            distributed = _require_dask()
             started = time.perf_counter()
-            if client is None:
-                if scheduler is not None:
-                    client = own = connect(scheduler)
-                else:
-                    cluster, client = _local_client(workers)
-                    own = client
-            ready = time.perf_counter()
-            reporter.say(f"dask: {client.scheduler.address}, {len(client.scheduler_info(n_workers=-1)['workers'])} "
-                         f"workers" + (f", started in {ready - started:.1f} s" if cluster is not None else ""))
+            if own is not None:
+                client = own
+            elif client is None:
+                cluster, client = _local_client(workers)
+                own = client
+            n = len(client.nthreads())
+            reporter.say(f"dask: {client.scheduler.address}, {n} workers"
+                         + (f", started in {time.perf_counter() - started:.1f} s" if cluster is not None else "")
+                         + ("; waiting for workers to join" if n == 0 else ""))
+
             def submit(c: Cell) -> Any:
                 return client.submit(run_cell, c, str(out), __version__, pure=False,
                                      key=f"underactuated-cell-{c.dirname}-{os.urandom(3).hex()}")
 
+            retryable = _retryable()
             futures = {submit(c): c for c in pending}
             tries = {c.index: 0 for c in pending}
             queue = distributed.as_completed(list(futures))
@@ -879,7 +1036,7 @@ def sweep(
                 c = futures.pop(fut)
                 try:
                     row = fut.result()
-                except Exception as exc:  # noqa: BLE001 - the task died outside the cell (KilledWorker, ...)
+                except retryable as exc:  # the task died outside the cell (its worker, a busy lock)
                     if tries[c.index] < spec.retries:
                         tries[c.index] += 1
                         reporter.say(f"cell {c.dirname} ({c.label()}): {type(exc).__name__}: {exc}; resubmitted "
@@ -889,6 +1046,8 @@ def sweep(
                         queue.add(again)
                         continue
                     row = _row(c, out / "cells" / c.dirname, None, error=f"{type(exc).__name__}: {exc}")
+                except Exception as exc:  # noqa: BLE001 - e.g. a worker that cannot load the task: recorded
+                    row = _row(c, out / "cells" / c.dirname, None, error=f"{type(exc).__name__}: {exc}")
                 rows[c.index] = row
                 reporter.cell(row, c.label())
                 if on_row is not None:
@@ -897,6 +1056,10 @@ def sweep(
         _write_outputs(out, table)
         reporter.say(f"sweep {spec.name}: {len(table.ok())} ok, {len(table.failed())} failed; wrote {out / TABLE_CSV}")
         return table
+    except KeyboardInterrupt:
+        reporter.say(f"sweep {spec.name}: interrupted with {len(todo) - len(rows)} cells not finished; "
+                     "finished cells are kept, the same command continues")
+        raise
     finally:
         if own is not None:
             own.close()
@@ -911,4 +1074,4 @@ def _cell_info(run_dir: Path) -> dict[str, Any]:
         mark = json.loads((run_dir / "cell.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return {}
-    return {k: mark[k] for k in ("worker", "cell_time_s", "started", "finished") if k in mark}
+    return {k: mark[k] for k in ("worker", "cell_time_s", "started", "finished", "resumed") if k in mark}
