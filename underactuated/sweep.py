@@ -909,6 +909,7 @@ class _Reporter:
         elapsed = time.perf_counter() - self.start
         eta = elapsed / finished * remaining if finished else math.nan
         what = "ok" if row["status"] == "ok" else f"FAILED: {row['error']}"
+        what += " (resumed from its checkpoint)" if row.get("resumed") else ""
         t = row.get("cell_time_s")
         self.say(f"[{finished + self.skipped}/{self.total}] done {self.done + self.skipped}, failed {self.failed}, "
                  f"remaining {remaining}, ETA {_clock(eta)}  cell {row['cell']} ({label}) {what}"
