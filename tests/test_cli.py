@@ -250,3 +250,26 @@ def test_python_dash_m_bad_input_exit_code(tmp_path):
     )
     assert proc.returncode == 2
     assert "'nope-robot'" in proc.stderr and proc.stdout == ""
+
+
+def test_version_and_defaults_in_help(capsys):
+    import underactuated
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"underactuated {underactuated.__version__}"
+    with pytest.raises(SystemExit):
+        main(["generate", "-h"])
+    out = capsys.readouterr().out
+    assert "(default: 0.3)" in out and "(default: horizontal)" in out and "(default: 9.81)" in out
+
+
+def test_scenarios_show_prints_a_template_that_loads_as_the_builtin(tmp_path, capsys):
+    from underactuated import load_scenario
+
+    assert main(["scenarios", "--show", "paper-4.1-obstacle"]) == 0
+    f = tmp_path / "paper-4.1-obstacle.toml"
+    f.write_text(capsys.readouterr().out)
+    assert load_scenario(f).config == load_scenario("paper-4.1-obstacle").config
+    assert main(["scenarios", "--show", "nope"]) == 2
+    assert "unknown scenario 'nope'; valid: paper-4.1-free" in capsys.readouterr().err

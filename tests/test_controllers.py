@@ -269,3 +269,53 @@ def test_bad_controller_input_raises(kwargs, match):
     arm = robots.load("paper-3r")
     with pytest.raises(SimulationError, match=match):
         partly_stable_controllers(arm, **kwargs)
+
+
+# ------------------------------------------------------------------ single-state torques
+def test_psc_torque_of_one_state_imposes_the_pd_error_dynamics_on_the_paper_arm():
+    """τ from ``PSC.torque`` at one state, applied through the errata's closed-form model
+    (M q̈ + h = τ), gives q̈_S = kp e + kv ė on the regulated joints and τ_P = 0."""
+    arm = robots.load("paper-3r")
+    fam = partly_stable_controllers(arm)
+    rng = np.random.default_rng(7)
+    q, v = rng.uniform(-1.5, 1.5, 3), rng.uniform(-1, 1, 3)
+    goal = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    for psc in fam:
+        tau = psc.torque(q, v, goal)
+        assert tau.shape == (3,) and tau[2] == 0.0
+        qdd = np.linalg.solve(errata_M(q), tau - errata_h(q, v))
+        S = list(psc.regulated)
+        want = fam.kp * (goal[:3] - q) + fam.kv * (goal[3:] - v)
+        np.testing.assert_allclose(qdd[S], want[S], rtol=1e-9, atol=1e-9)
+    # a goal of positions alone means at rest there
+    np.testing.assert_array_equal(fam[1].torque(q, v, goal[:3]), fam[1].torque(q, v, goal))
+
+
+def test_family_torques_batch_equals_the_simulators_first_torque():
+    arm = robots.load("paper-3r")
+    fam = partly_stable_controllers(arm)
+    x0 = np.array([0.2, -0.3, 0.4, 0.1, 0.0, -0.2])
+    goal = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    for k in range(len(fam)):
+        tr = simulate(arm, fam, genes=[k, 0], x0=x0, x_goal=goal, T=0.1, dt=0.01)
+        tau, singular = fam.torques(k, x0[:3], x0[3:], goal)
+        np.testing.assert_allclose(tau, tr.tau[0], rtol=0, atol=1e-12)
+        assert singular is False
+    Q = np.tile(x0[:3], (3, 1))
+    V = np.tile(x0[3:], (3, 1))
+    tau, singular = fam.torques(np.arange(3), Q, V, goal)
+    assert tau.shape == (3, 3) and singular.shape == (3,)
+    np.testing.assert_array_equal(tau[1], fam[1].torque(x0[:3], x0[3:], goal))
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda f: f.torques(3, np.zeros(3), np.zeros(3), np.ones(3)), "PSC indices 0..2"),
+        (lambda f: f.torques(0, np.zeros(2), np.zeros(2), np.ones(3)), "q and v must both be"),
+        (lambda f: f.torques(0, np.zeros(3), np.zeros(3), np.ones(4)), "goal must be"),
+    ],
+)
+def test_bad_torque_calls_name_the_problem(call, match):
+    with pytest.raises(SimulationError, match=match):
+        call(partly_stable_controllers(robots.load("paper-3r")))

@@ -210,3 +210,33 @@ def test_no_citation_of_notes_outside_the_repository():
         if OUTSIDE_NOTES.search(line)
     ]
     assert not hits, "cite docs/architecture.md or docs/errata.md instead: " + "; ".join(hits)
+
+
+def test_the_scenario_file_reference_has_every_key():
+    """docs/scenario-files.md documents every key a scenario file takes, with its default."""
+    import dataclasses
+
+    from underactuated import Obstacle
+    from underactuated.scenario import GA_KEYS, GASettings, ScenarioConfig
+    from underactuated.space import SEARCH_KEYS
+
+    text = (REPO / "docs" / "scenario-files.md").read_text(encoding="utf-8")
+    keys = [f.name for f in dataclasses.fields(ScenarioConfig) if f.name not in ("base_dir", "ga", "search")]
+    keys += list(GA_KEYS) + list(SEARCH_KEYS) + [f.name for f in dataclasses.fields(Obstacle)]
+    missing = [k for k in keys if f"`{k}`" not in text]
+    assert not missing, f"docs/scenario-files.md lacks {missing}"
+    for f in dataclasses.fields(GASettings):  # defaults as the code has them
+        if f.default is not None:
+            assert f"| `{f.name}` | `{f.default}` |" in text, f.name
+
+
+def test_license_citation_and_typing_marker_ship():
+    import tomllib
+
+    assert "BSD 3-Clause License" in (REPO / "LICENSE").read_text(encoding="utf-8")
+    meta = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    assert meta["license"] == "BSD-3-Clause"
+    cff = (REPO / "CITATION.cff").read_text(encoding="utf-8")
+    assert "Motion Planning and Trajectory Tracking of Underactuated Three-link Robots" in cff
+    assert f"version: {meta['version']}" in cff
+    assert (REPO / "underactuated" / "py.typed").is_file()

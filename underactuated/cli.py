@@ -73,8 +73,18 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from importlib import resources
+
+    from .exceptions import UnknownName
     from .scenario import builtin_names, load_scenario
 
+    if args.show is not None:  # the built-in's TOML: a template to copy and edit
+        if args.show not in builtin_names():
+            raise UnknownName("scenario", args.show, builtin_names())
+        text = (resources.files("underactuated") / "scenarios" / f"{args.show}.toml").read_text(encoding="utf-8")
+        sys.stdout.write(f"# underactuated scenarios --show {args.show} > my_task.toml; every key: "
+                         "docs/scenario-files.md\n" + text)
+        return 0
     for name in builtin_names():
         sc = load_scenario(name)
         print(f"{name:<22} {sc.description}")
@@ -211,9 +221,25 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Help(argparse.HelpFormatter):
+    """Help that shows each option's default (unless the text already says it, or there is none)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        empty = action.default in (None, False, argparse.SUPPRESS) or action.default == []
+        if "default" in text or empty or not action.option_strings:
+            return text
+        value = ",".join(map(str, action.default)) if isinstance(action.default, list) else action.default
+        return f"{text} (default: {value})"
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with the CLI's failure contract: a bad argument is one line ``PROG: error: ...``
-    (naming where the usage is), exit code 2."""
+    (naming where the usage is), exit code 2; help shows the defaults."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _Help)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (usage: {self.prog} -h)\n")
@@ -224,7 +250,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="underactuated",
         description="Plan and track motions of underactuated arms by switching partly stable controllers.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"underactuated {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     g = sub.add_parser("generate", help="write the URDF of a planar n-link arm")
     g.add_argument("--links", type=int, required=True, help="number of links n >= 2")
@@ -247,7 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--friction", type=_floats, default=None, help="Coulomb joint friction, N m")
     g.add_argument("--effort", type=_floats, default=None, help="effort limit of active joints, N m")
     g.add_argument("--radius", type=_floats, default=None, help="link radius (capsule), m")
-    g.add_argument("--plane", choices=["horizontal", "vertical"], default="horizontal")
+    g.add_argument("--plane", choices=["horizontal", "vertical"], default="horizontal",
+                   help="horizontal: gravity along the joint axes (no effect); vertical: in the plane of motion")
     g.add_argument("--gravity", type=float, default=9.81, help="gravity magnitude, m/s²")
     g.add_argument("--name", default="arm", help="robot name")
     g.add_argument("-o", "--output", default=None, help="output URDF file (default: stdout)")
@@ -259,7 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--passive", type=_joints, default=None, help="override the passive joints")
     i.set_defaults(func=_cmd_info)
 
-    s = sub.add_parser("scenarios", help="list the built-in scenarios")
+    s = sub.add_parser("scenarios", help="list the built-in scenarios, or print one as a template TOML")
+    s.add_argument("--show", default=None, metavar="NAME", help="print this built-in's TOML (a template to edit)")
     s.set_defaults(func=_cmd_scenarios)
 
     r = sub.add_parser("run", help="find the switching sequence of a scenario with the GA and save the result")

@@ -28,7 +28,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -55,12 +55,29 @@ class PSC:
         regulated: S, the 0-based joints driven by the PD law.
         free: U, the other joints, whose accelerations follow from the passive rows.
         collocated: True if S is the actuated set.
+        family: the ``PSCFamily`` it belongs to (its arm, gains and limits; set by
+            ``partly_stable_controllers``).
     """
 
     index: int
     regulated: tuple[int, ...]
     free: tuple[int, ...]
     collocated: bool
+    family: PSCFamily | None = field(default=None, repr=False, compare=False)
+
+    def torque(self, q: np.ndarray, v: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The joint torque this PSC applies in state (q, v): ``PSCFamily.torques`` for one state.
+
+        Args:
+            q, v: joint positions and velocities ``(n,)`` (or a batch ``(B, n)``), rad, rad/s.
+            goal: the goal ``(n,)`` positions, or ``(2n,)`` [q; v] as a scenario's ``goal``.
+
+        Returns:
+            τ ``(n,)`` (or ``(B, n)``), N m, zero on the passive joints.
+        """
+        if self.family is None:
+            raise SimulationError(f"PSC {self.index} has no family: make it with partly_stable_controllers(arm)")
+        return self.family.torques(self.index, q, v, goal)[0]
 
     def __str__(self) -> str:
         joints = ", ".join(f"q{i + 1}" for i in self.regulated)
@@ -190,6 +207,48 @@ class PSCFamily:
             qdd[np.ix_(fallback, U)] = np.linalg.solve(M_P[fallback][:, :, U], rhs[..., None])[..., 0]
         return qdd, singular
 
+    def torques(
+        self, index: int | np.ndarray, q: np.ndarray, v: np.ndarray, goal: np.ndarray,
+        a_goal: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The torques PSC ``index`` applies in states (q, v), as the simulator applies them:
+        τ = M(q) q̈ + h(q, v) with the PSC's q̈ (PD law on S toward ``goal``, the passive rows
+        solved for U), τ_P = 0, then the torque limits. For running a PSC in another simulator
+        or on hardware, one state at a time or in batches.
+
+        Args:
+            index: the PSC per state: an int, or ``(B,)`` ints.
+            q, v: ``(n,)`` or ``(B, n)``, rad and rad/s.
+            goal: ``(n,)`` goal positions (at rest), or ``(2n,)`` [q; v] (a scenario's ``goal``);
+                or one per state ``(B, n)`` / ``(B, 2n)``.
+            a_goal: desired accelerations ``(n,)`` or ``(B, n)`` added to the PD law (default 0).
+
+        Returns:
+            ``(tau, singular)``: τ ``(n,)`` or ``(B, n)`` in N m, and whether M[P,U] was
+            ill-conditioned there (a bool, or ``(B,)``): the collocated PSC's torque is returned
+            for such a state, where a rollout with ``singular_policy = "infeasible"`` stops.
+        """
+        n = self.arm.n
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        single = q.ndim == 1
+        qb, vb = np.atleast_2d(q), np.atleast_2d(v)
+        if qb.ndim != 2 or qb.shape[1] != n or vb.shape != qb.shape:
+            raise SimulationError(f"q and v must both be (n,) or (B, n) with n = {n}, got {q.shape} and {v.shape}")
+        g = np.asarray(goal, dtype=float)
+        if g.shape[-1:] not in ((n,), (2 * n,)) or g.ndim > 2:
+            raise SimulationError(f"goal must be (n,) positions or (2n,) [q; v] with n = {n}, got shape {g.shape}")
+        q_goal, v_goal = (g, None) if g.shape[-1] == n else (g[..., :n], g[..., n:])
+        idx = np.broadcast_to(np.asarray(index), (qb.shape[0],))
+        if not np.issubdtype(idx.dtype, np.integer) or np.any((idx < 0) | (idx >= len(self))):
+            raise SimulationError(f"index = {np.asarray(index).tolist()}: PSC indices 0..{len(self) - 1}")
+        M, h = self.arm.mass_matrix(qb), self.arm.bias(qb, vb)
+        P = list(self.arm.passive)
+        qdd, singular = self.accelerations(idx, qb, vb, M[:, P, :], h[:, P], q_goal, v_goal, a_goal)
+        tau = np.einsum("bij,bj->bi", M, qdd) + h
+        tau[:, P] = 0.0
+        tau, _ = self.saturate(tau)
+        return (tau[0], bool(singular[0])) if single else (tau, singular)
+
     def saturate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Clip τ to the torque limits; return ``(tau, saturated (B,) bool)``."""
         if self.torque_limit is None:
@@ -265,4 +324,7 @@ def partly_stable_controllers(
         PSC(index=k, regulated=S, free=tuple(i for i in range(arm.n) if i not in S), collocated=(S == active))
         for k, S in enumerate(sets)
     )
-    return PSCFamily(arm, gains[0], gains[1], controllers, float(singular_tol), singular_policy, limit)
+    family = PSCFamily(arm, gains[0], gains[1], controllers, float(singular_tol), singular_policy, limit)
+    for c in controllers:  # each PSC knows its family (PSC.torque)
+        object.__setattr__(c, "family", family)
+    return family
