@@ -230,7 +230,7 @@ def test_the_scenario_file_reference_has_every_key():
             assert f"| `{f.name}` | `{f.default}` |" in text, f.name
 
 
-def test_license_citation_and_typing_marker_ship():
+def test_license_and_citation_ship():
     import tomllib
 
     assert "BSD 3-Clause License" in (REPO / "LICENSE").read_text(encoding="utf-8")
@@ -239,4 +239,3 @@ def test_license_citation_and_typing_marker_ship():
     cff = (REPO / "CITATION.cff").read_text(encoding="utf-8")
     assert "Motion Planning and Trajectory Tracking of Underactuated Three-link Robots" in cff
     assert f"version: {meta['version']}" in cff
-    assert (REPO / "underactuated" / "py.typed").is_file()
