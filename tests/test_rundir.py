@@ -176,7 +176,8 @@ def test_a_result_that_cannot_be_written_leaves_the_old_run_intact(result, run):
 def test_a_rerun_without_figures_removes_the_old_figures(other, run):
     (run / "notes.txt").write_text("keep me")
     save_result(other, run, force=True, figures=False)
-    assert sorted(p.name for p in run.iterdir()) == ["notes.txt", "result.json", "trajectory.npz"]
+    assert sorted(p.name for p in run.iterdir()) == ["notes.txt", "result.json", "robot.urdf", "trajectory.csv",
+                                                     "trajectory.npz"]
     np.testing.assert_array_equal(load_result(run).genes, GENES_B)
 
 
@@ -534,3 +535,44 @@ def test_the_html_export_replaces_a_planted_symlink(tmp_path):
     export_html(sc.trajectory([0, 1]), run / "animation.html", scenario=sc)
     assert outside.read_text() == "keep me"
     assert not (run / "animation.html").is_symlink() and (run / "animation.html").stat().st_size > 100_000
+
+
+# ------------------------------------------------------------------ self-contained runs
+def test_a_moved_run_loads_without_its_robot_file(tmp_path):
+    """The run keeps its URDF: moved elsewhere, with the original URDF deleted and the working
+    directory changed, it loads, and the arm is the one the run used."""
+    from underactuated import ArmSpec, generate_urdf
+
+    urdf = tmp_path / "mine.urdf"
+    urdf.write_text(generate_urdf(ArmSpec.uniform(3, passive=[2], length=0.25)))
+    sc = load_scenario("paper-4.1-obstacle", robot=str(urdf), T=1.0, segments=4)
+    res = _result(sc, np.array([0, 1, 2, 0]))
+    save_result(res, tmp_path / "run", figures=False)
+    os.replace(tmp_path / "run", tmp_path / "moved")
+    urdf.unlink()
+    back = Result.load(tmp_path / "moved")
+    assert back.scenario.arm.urdf == res.scenario.arm.urdf
+    assert back.scenario.config == sc.config  # the config as the run had it (robot as written)
+    np.testing.assert_array_equal(back.trajectory.q, res.trajectory.q)
+    doc = json.loads((tmp_path / "moved" / "result.json").read_text())
+    assert doc["format_version"] == 2
+    assert doc["joints"] == {"names": ["joint1", "joint2", "joint3"], "passive": ["joint3"]}
+    assert doc["units"]["q"] == "rad" and doc["units"]["tau"] == "N m"
+    (tmp_path / "moved" / "robot.urdf").write_text(generate_urdf(ArmSpec.uniform(3, passive=[2])))
+    with pytest.raises(UnderactuatedError, match="not the URDF this run used"):
+        Result.load(tmp_path / "moved")
+
+
+def test_the_trajectory_csv_holds_the_npz_arrays(saved):
+    import csv
+
+    res = Result.load(saved)
+    rows = list(csv.reader((saved / "trajectory.csv").read_text().splitlines()))
+    head, body = rows[0], np.array(rows[1:], dtype=float)
+    assert head[:2] == ["t [s]", "q joint1 [rad]"] and "tau joint3 [N m]" in head and "psc" in head
+    tr = res.trajectory
+    np.testing.assert_array_equal(body[:, 0], tr.t)
+    np.testing.assert_array_equal(body[:, 1:4], tr.q)
+    np.testing.assert_array_equal(body[:, 7:10], tr.tau)
+    np.testing.assert_array_equal(body[:, head.index("psc")], tr.active)
+    np.testing.assert_array_equal(body[:, -2:], tr.tip)

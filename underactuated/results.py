@@ -1,12 +1,16 @@
 """Saving and loading a run directory.
 
-``DIR/result.json``: ``scenario`` (name), ``config`` (every scenario setting), ``seed``,
+``DIR/result.json``: ``format_version`` (``FORMAT_VERSION``), ``scenario`` (name), ``config``
+(every scenario setting), ``robot`` (the source as written, and the SHA-256 of the run's copy
+``DIR/robot.urdf``, from which the run loads: the directory is self-contained), ``joints``
+(names, passive ones), ``units``, ``seed``,
 ``genes``, ``versions`` (package versions), ``metrics`` (see ``search.result_metrics``; every
 number of it from one engine, ``metrics_engine``, with the search engine's own scores and their
 differences under ``cross_check``) and ``history`` (one object per generation). ``config`` has
 the scenario TOML's nesting (``ga`` a table); the flat ``config`` of older files still loads.
 ``DIR/trajectory.npz``: ``t, q, v, tau, genes, active, tip`` and the rollout's flags ``stop,
-diverged, singular, singular_events, saturated_events``. Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
+diverged, singular, singular_events, saturated_events``; ``DIR/trajectory.csv`` the same samples
+by joint name with units, for tools that do not read npz. Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
 ``psc_timeline.png``. ``DIR/checkpoint.json`` (``checkpoint.pkl`` in older runs) is the GA
 checkpoint of a run in progress; ``DIR/.lock`` (``RunLock``) marks a run in progress.
 
@@ -120,28 +124,6 @@ def versions() -> dict[str, str]:
     return out
 
 
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 def _trajectory_npz(result: Result) -> bytes:
     tr = result.trajectory
     buf = io.BytesIO()
@@ -163,14 +145,51 @@ def _trajectory_npz(result: Result) -> bytes:
     return buf.getvalue()
 
 
+#: The layout of result.json and the files beside it: 2 adds ``robot.urdf``, ``trajectory.csv``,
+#: ``format_version``, ``robot``, ``joints`` and ``units`` (files without it are version 1 and load).
+FORMAT_VERSION = 2
+#: Units of the trajectory's arrays and of the metrics.
+UNITS = {"t": "s", "q": "rad", "v": "rad/s", "tau": "N m", "tip": "m", "final_error": "rad",
+         "final_velocity_max": "rad/s", "min_clearance": "m", "max_path_deviation": "m", "peak_torque": "N m",
+         "wall_time_s": "s"}
+
+
+def _trajectory_csv(result: Result) -> bytes:
+    """The trajectory as CSV for tools that do not read npz: one row per sample; time, joint
+    positions, velocities and torques by joint name, the active PSC, the tip position."""
+    tr, names = result.trajectory, result.scenario.arm.joint_names
+    cols = ["t [s]"] + [f"q {j} [rad]" for j in names] + [f"v {j} [rad/s]" for j in names]
+    cols += [f"tau {j} [N m]" for j in names] + ["psc"]
+    parts = [tr.t[:, None], tr.q, tr.v, tr.tau]
+    if tr.tip is not None:
+        cols += [f"tip {a} [m]" for a in "xyz"[: tr.tip.shape[1]]]
+    buf = io.StringIO()
+    buf.write(",".join(cols) + "\n")
+    values = np.hstack(parts)
+    for i in range(len(tr.t)):
+        row = [repr(float(x)) for x in values[i]] + [str(int(tr.active[i]))]
+        if tr.tip is not None:
+            row += [repr(float(x)) for x in tr.tip[i]]
+        buf.write(",".join(row) + "\n")
+    return buf.getvalue().encode()
+
+
 def _result_json(result: Result) -> bytes:
+    import hashlib
+
+    arm = result.scenario.arm
     doc = {
+        "format_version": FORMAT_VERSION,
         "scenario": result.scenario.name,
         "config": result.scenario.to_dict(),
         "seed": result.seed,
         "genes": result.genes.tolist(),
         "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
         "versions": versions(),
+        "robot": {"source": result.scenario.config.robot, "file": "robot.urdf",
+                  "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest()},
+        "joints": {"names": list(arm.joint_names), "passive": [arm.joint_names[i] for i in arm.passive]},
+        "units": UNITS,
         "metrics": result.metrics,
         "history": [dataclasses.asdict(h) for h in result.history],
     }
@@ -203,7 +222,8 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
     if (marker.exists() or marker.is_symlink()) and not force:
         raise UnderactuatedError(f"{marker} exists; pass force=True (--force) to replace it")
     doc = _result_json(result)
-    files = {"trajectory.npz": _trajectory_npz(result)}
+    files = {"trajectory.npz": _trajectory_npz(result), "trajectory.csv": _trajectory_csv(result),
+             "robot.urdf": result.scenario.arm.urdf.encode()}
     if figures:
         from .plots import render_figures
 
@@ -301,8 +321,20 @@ def _read_doc(path: Path) -> dict[str, Any]:
 
 
 def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
+    """The run's scenario; its robot from the run's own ``robot.urdf`` when there is one (the run
+    directory is self-contained: the original file may have moved or changed)."""
+    copy = path.parent / "robot.urdf"
+    robot = doc.get("robot")
+    if copy.is_file() and isinstance(robot, dict):
+        import hashlib
+
+        if hashlib.sha256(copy.read_bytes()).hexdigest() != robot.get("sha256"):
+            raise UnderactuatedError(f"{copy} is not the URDF this run used (its SHA-256 differs from result.json's)")
     try:
-        return Scenario.from_config(ScenarioConfig.from_dict(doc["config"]))
+        config = ScenarioConfig.from_dict(doc["config"])
+        if copy.is_file():
+            config = dataclasses.replace(config, robot_file=str(copy.resolve()))
+        return Scenario.from_config(config)
     except UnderactuatedError as exc:
         raise UnderactuatedError(f"{path}: 'config' is not a valid scenario: {exc}") from exc
     except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError, RecursionError) as exc:

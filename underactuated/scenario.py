@@ -182,6 +182,7 @@ class ScenarioConfig:
     ga: GASettings = field(default_factory=GASettings)
     search: SearchSettings = field(default_factory=SearchSettings)
     base_dir: str | None = field(default=None, repr=False, compare=False)
+    robot_file: str | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
@@ -279,6 +280,8 @@ class ScenarioConfig:
         """The robot as ``Arm.from_urdf`` takes it: a URDF file next to the TOML (a relative path
         joined to ``base_dir``) if there is one, else ``robot`` as written, which
         ``Arm.from_urdf`` resolves (a file, else a shipped robot name) like every other caller."""
+        if self.robot_file is not None:  # a run directory's own copy of the URDF (results.load_result)
+            return Path(self.robot_file)
         p = Path(self.robot)
         if self.base_dir and not p.is_absolute() and is_file(Path(self.base_dir) / p):
             return Path(self.base_dir) / p
@@ -290,7 +293,7 @@ class ScenarioConfig:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name == "base_dir":
+            if f.name in ("base_dir", "robot_file"):
                 continue
             if f.name == "obstacles":
                 v = [o.to_dict() for o in v]
@@ -298,7 +301,7 @@ class ScenarioConfig:
                 v = dataclasses.asdict(v)
             elif f.name == "search":
                 v = v.to_dict()
-            elif f.name == "robot" and isinstance(self.robot_source, Path):
+            elif f.name == "robot" and self.robot_file is None and isinstance(self.robot_source, Path):
                 v = str(self.robot_source)  # a file next to the TOML: keep it findable
             elif isinstance(v, tuple):
                 v = [list(x) if isinstance(x, tuple) else x for x in v]
@@ -359,7 +362,7 @@ class ScenarioConfig:
         return dataclasses.replace(self, **top)
 
 
-_FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {"base_dir", "ga", "search"}
+_FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {"base_dir", "robot_file", "ga", "search"}
 
 
 # ---------------------------------------------------------------------------------- runtime
