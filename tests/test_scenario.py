@@ -330,3 +330,60 @@ def test_library_calls_with_wrong_types_raise_toolkit_errors(tmp_path):
     bad.write_bytes(b'robot = "paper-3r"\n# caf\xe9\n')
     with pytest.raises(ScenarioError, match="cannot be read as UTF-8"):
         load_scenario(bad)
+
+
+# ------------------------------------------------------------------ scenarios built in code
+def test_a_scenario_from_an_arm_in_code_runs_saves_and_loads(tmp_path):
+    from underactuated import Arm, ArmSpec, Obstacle, Result, Scenario, optimize
+
+    arm = Arm.from_spec(ArmSpec.uniform(3, passive=[1], length=0.28))
+    sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1e4] * 3 + [100] * 3,
+                  obstacles=[Obstacle("circle", (0.5, 0.5), radius=0.06), {"shape": "circle", "center": [0.1, 0.6],
+                                                                          "radius": 0.03}],
+                  generations=2, population=6, segments=6, T=2.0)
+    assert sc.arm is arm and sc.config.passive == ("joint2",) and len(sc.scene.obstacles) == 2
+    res = optimize(sc, seed=1, progress=False)
+    res.save(tmp_path / "run", figures=False)
+    back = Result.load(tmp_path / "run")  # from the run's own robot.urdf
+    assert back.scenario.arm.urdf == arm.urdf and back.scenario.arm.passive == (1,)
+    assert back.genes.tolist() == res.genes.tolist() and back.metrics == res.metrics
+
+
+@pytest.mark.parametrize(
+    ("settings", "match"),
+    [
+        ({}, "x0= is required"),
+        ({"x0": [0] * 6, "goal": [0] * 6, "weights": [1] * 6, "obstacles": [{"shape": "blob", "center": [0, 0]}]},
+         "obstacle shape 'blob'"),
+        ({"x0": [0] * 4, "goal": [0] * 6, "weights": [1] * 6}, "x0 has 4 entries"),
+        ({"x0": [0] * 6, "goal": [0] * 6, "weights": [1] * 6, "passive": ["joint1"]}, "passive= comes from the Arm"),
+    ],
+)
+def test_scenarios_in_code_are_checked_in_the_constructor(settings, match):
+    from underactuated import Scenario
+
+    with pytest.raises(ScenarioError, match=match):
+        Scenario(robot=load_scenario("paper-4.1-obstacle").arm, **settings)
+    with pytest.raises(ScenarioError, match="robot = 3"):
+        Scenario(robot=3, x0=[0] * 6, goal=[0] * 6, weights=[1] * 6)
+
+
+def test_cost_terms_add_to_the_objective_and_are_kept_by_reference(tmp_path):
+    import cost_terms
+
+    base = load_scenario("paper-4.1-obstacle", T=1.0, segments=4)
+    with_term = base.replace(cost_terms=[cost_terms.final_speed])  # a function: kept as "module:function"
+    assert with_term.config.cost_terms == ("cost_terms:final_speed",)
+    genes = np.random.default_rng(0).integers(0, 3, (5, 4))
+    ev0, ev1 = base.score(genes), with_term.score(genes)
+    np.testing.assert_array_equal(ev1.objective, ev0.objective + cost_terms.final_speed(ev0.raw))
+    assert with_term.to_dict()["cost_terms"] == ["cost_terms:final_speed"] and "cost_terms" not in base.to_dict()
+    from underactuated import ScenarioConfig
+
+    assert ScenarioConfig.from_dict(with_term.to_dict()).cost_terms == ("cost_terms:final_speed",)
+    with pytest.raises(ScenarioError, match="cannot be kept with the scenario"):
+        base.replace(cost_terms=[lambda raw: raw.E])
+    with pytest.raises(ScenarioError, match="cannot be imported"):
+        base.replace(cost_terms=["no_such_module:f"])
+    with pytest.raises(ScenarioError, match="must return one number per row"):
+        base.replace(cost_terms=["cost_terms:wrong_shape"]).score(genes)

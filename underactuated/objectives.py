@@ -31,6 +31,7 @@ Nothing else combines scores.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -109,6 +110,8 @@ class ObjectiveSettings:
         path_tolerance: ε, m; clearance_margin: required clearance, m (feasibility mode).
         final_tolerance: max |q(T) − q_goal| allowed, rad, in both modes (None: no such constraint).
         rest_tolerance: max |q̇(T)| allowed, rad/s, in both modes (None: no such constraint).
+        cost_terms: callables ``term(raw: RawScores) -> (B,)`` whose values are added to the
+            objective (a scenario's ``cost_terms``, ``"module:function"`` references).
     """
 
     constraint: str = "feasibility"
@@ -121,6 +124,7 @@ class ObjectiveSettings:
     clearance_margin: float = 0.0
     final_tolerance: float | None = None
     rest_tolerance: float | None = None
+    cost_terms: tuple[Callable[[RawScores], np.ndarray], ...] = ()
 
     def __post_init__(self) -> None:
         if self.constraint not in CONSTRAINTS:
@@ -201,6 +205,12 @@ def _evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     s = settings
     failed = raw.failed
     F = raw.E + s.terminal_weight * raw.terminal
+    for term in s.cost_terms:  # the user's terms, (B,) each
+        value = np.asarray(term(raw), dtype=float)
+        if value.shape != F.shape:
+            raise ScenarioError(f"cost term {getattr(term, '__name__', term)!r} returned shape {value.shape}; "
+                                f"it must return one number per row {F.shape}")
+        F = F + value
     if s.constraint == "penalty":
         if s.has_obstacles:
             F = F + np.where(raw.clearance <= 0, s.penalty * np.abs(raw.clearance), 0.0)

@@ -133,6 +133,37 @@ class GASettings:
         return self.mutation or 1.0 / segments
 
 
+def _reference(fn: Any) -> str:
+    """``"module:function"`` of a module-level function (what a saved run can import again)."""
+    ref = f"{getattr(fn, '__module__', None)}:{getattr(fn, '__qualname__', None)}"
+    try:
+        same = _cost_term(ref) is fn
+    except ScenarioError:
+        same = False
+    if not same:
+        raise ScenarioError(f"cost term {fn!r} cannot be kept with the scenario (a lambda, a local function or "
+                            "an object): define it at module level and give it, or \"module:function\"")
+    return ref
+
+
+def _cost_term(ref: Any) -> Any:
+    """The callable a ``cost_terms`` entry ``"package.module:function"`` names."""
+    import importlib
+
+    if not isinstance(ref, str) or ref.count(":") != 1:
+        raise ScenarioError(f"cost_terms entry {ref!r}: a reference \"package.module:function\" to a function "
+                            "term(raw: RawScores) -> (B,) added to the objective")
+    module, name = ref.split(":")
+    try:
+        fn = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ScenarioError(f"cost_terms entry {ref!r} cannot be imported ({type(exc).__name__}: {exc}); it must "
+                            "be importable wherever the scenario runs (its workers and later loads too)") from None
+    if not callable(fn):
+        raise ScenarioError(f"cost_terms entry {ref!r} is not callable")
+    return fn
+
+
 def _tuple(key: str, value: Any) -> Any:
     if value is None or isinstance(value, tuple):
         return value
@@ -181,6 +212,7 @@ class ScenarioConfig:
     description: str = ""
     ga: GASettings = field(default_factory=GASettings)
     search: SearchSettings = field(default_factory=SearchSettings)
+    cost_terms: tuple[str, ...] = ()
     base_dir: str | None = field(default=None, repr=False, compare=False)
     robot_file: str | None = field(default=None, repr=False, compare=False)
 
@@ -189,8 +221,13 @@ class ScenarioConfig:
         for key in ("name", "robot", "description", "constraint", "backend", "singular_policy"):
             if not isinstance(getattr(self, key), str):
                 raise ScenarioError(f"{key} = {getattr(self, key)!r}: must be a string")
-        for key in ("x0", "goal", "weights", "kp", "kv", "passive"):
+        if callable(self.cost_terms):
+            put("cost_terms", (self.cost_terms,))
+        for key in ("x0", "goal", "weights", "kp", "kv", "passive", "cost_terms"):
             put(key, _tuple(key, getattr(self, key)))
+        put("cost_terms", tuple(_reference(t) if callable(t) else t for t in self.cost_terms))
+        for ref in self.cost_terms:
+            _cost_term(ref)  # importable and callable, or a ScenarioError now
         for key in ("x0", "goal", "weights"):
             if getattr(self, key) is None:
                 raise ScenarioError(f"{key} is required: a list of 2n numbers ([q; v])")
@@ -273,6 +310,7 @@ class ScenarioConfig:
             has_path=self.path is not None, penalty=self.penalty, path_penalty=self.path_penalty,
             path_tolerance=self.path_tolerance, clearance_margin=self.clearance_margin,
             final_tolerance=self.final_tolerance, rest_tolerance=self.rest_tolerance,
+            cost_terms=tuple(_cost_term(ref) for ref in self.cost_terms),
         )
 
     @property
@@ -293,8 +331,8 @@ class ScenarioConfig:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name in ("base_dir", "robot_file"):
-                continue
+            if f.name in ("base_dir", "robot_file") or (f.name == "cost_terms" and not v):
+                continue  # (no cost terms: the config of the paper's scenarios as before)
             if f.name == "obstacles":
                 v = [o.to_dict() for o in v]
             elif f.name == "ga":
@@ -426,11 +464,14 @@ class Runtime:
         return PinocchioEngine(self.task)
 
     @classmethod
-    def build(cls, config: ScenarioConfig, previous: Scenario | None = None) -> Runtime:
-        """Build the runtime of ``config``, reusing the parts of ``previous`` it shares."""
+    def build(cls, config: ScenarioConfig, previous: Scenario | None = None, arm: Arm | None = None) -> Runtime:
+        """Build the runtime of ``config``, reusing the parts of ``previous`` it shares (or with
+        this ``arm`` instead of loading ``config.robot``)."""
         old = previous.config if previous is not None else None
         prev = previous.runtime if previous is not None else None
-        if prev is not None and _same(old, config, _ARM_KEYS):
+        if arm is not None:
+            pass
+        elif prev is not None and _same(old, config, _ARM_KEYS):
             arm = prev.arm
         else:
             try:
@@ -484,22 +525,48 @@ def _path_points(config: ScenarioConfig, arm: Arm) -> np.ndarray | None:
 
 
 # ---------------------------------------------------------------------------------- scenario
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Scenario:
     """A planning or tracking task: its ``config`` and the ``runtime`` built from it.
 
     The settings read as attributes (``sc.T``, ``sc.segments``, ``sc.population``, ...) are the
-    config's (``ga`` settings included). Make one with ``load_scenario`` or
-    ``Scenario.from_config``.
+    config's (``ga`` settings included). Make one with ``load_scenario``, with
+    ``Scenario.from_config``, or in code::
+
+        Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1e4] * 3 + [100] * 3,
+                 obstacles=[Obstacle("circle", (0.5, 0.5), radius=0.06)], generations=100)
+
+    ``robot`` is an ``Arm`` (any: generated, from a URDF, from example-robot-data) or what a
+    scenario file's ``robot`` takes (a shipped name or a URDF path); the other keywords are the
+    scenario file's keys (``docs/scenario-files.md``; ``ga.``/``search.`` settings by name or
+    dotted), obstacles as ``Obstacle`` objects or mappings. Everything is checked here
+    (``ScenarioError``). An ``Arm``'s URDF is saved with each run (``robot.urdf``), so its runs
+    load anywhere.
     """
 
     config: ScenarioConfig
     runtime: Runtime
 
+    def __init__(self, config: ScenarioConfig | None = None, runtime: Runtime | None = None, /,
+                 **settings: Any) -> None:
+        if config is not None:
+            if settings or not isinstance(config, ScenarioConfig) or not (runtime is None or isinstance(
+                    runtime, Runtime)):
+                raise ScenarioError("Scenario(config[, runtime]) takes a ScenarioConfig, or give keywords only: "
+                                    "Scenario(robot=..., x0=..., goal=..., weights=..., ...)")
+            runtime = runtime if runtime is not None else Runtime.build(config)
+        else:
+            if runtime is not None:
+                raise ScenarioError("a runtime needs its ScenarioConfig: Scenario(config, runtime)")
+            config, runtime = _from_keywords(settings)
+        object.__setattr__(self, "config", config)
+        object.__setattr__(self, "runtime", runtime)
+
     @classmethod
     def from_config(cls, config: ScenarioConfig, previous: Scenario | None = None) -> Scenario:
         """The scenario of ``config`` (reusing the runtime parts of ``previous`` it shares)."""
         return cls(config, Runtime.build(config, previous))
+
 
     def __getattr__(self, name: str) -> Any:  # only for names that are not attributes
         if name.startswith("_") or name in ("config", "runtime"):
@@ -635,6 +702,34 @@ class Scenario:
         runtime parts the changed settings do not touch."""
         return Scenario.from_config(self.config.replace(**overrides), previous=self)
 
+
+def _from_keywords(settings: dict[str, Any]) -> tuple[ScenarioConfig, Runtime]:
+    """``Scenario(robot=..., ...)``: the config and runtime of keyword settings (an ``Arm`` used as is)."""
+    if "robot" not in settings:
+        raise ScenarioError("Scenario(...) needs robot=: an Arm, a shipped robot name or a URDF file")
+    robot = settings.pop("robot")
+    name = settings.pop("name", "custom")
+    arm = robot if isinstance(robot, Arm) else None
+    if arm is not None:
+        if "passive" in settings:
+            raise ScenarioError("passive= comes from the Arm itself: give it when making the Arm")
+        settings["passive"] = [arm.joint_names[i] for i in arm.passive]
+        robot = arm.name
+    elif not isinstance(robot, (str, Path)):
+        raise ScenarioError(f"robot = {robot!r}: an Arm, a shipped robot name or a URDF file path")
+    top = {k: v for k, v in settings.items() if k in _FIELDS}
+    for key in ("x0", "goal", "weights"):
+        if key not in top:
+            raise ScenarioError(f"{key}= is required: a list of 2n numbers ([q; v])")
+    try:
+        config = ScenarioConfig(name=name, robot=str(robot), **{k: top[k] for k in ("x0", "goal", "weights")})
+    except TypeError as exc:  # pragma: no cover - the three are always given
+        raise ScenarioError(str(exc)) from exc
+    rest = {k: v for k, v in settings.items() if k not in ("x0", "goal", "weights")}
+    config = config.replace(**rest) if rest else config
+    if arm is None:
+        return config, Runtime.build(config)
+    return config, Runtime.build(config, arm=arm)
 
 def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
     """``["key=value", ...]`` (the CLI's ``--set``) as overrides for ``load_scenario``: each

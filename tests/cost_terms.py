@@ -1,0 +1,13 @@
+"""Cost terms for the tests (``cost_terms = ["cost_terms:name"]``): module-level functions of
+the raw scores, as a user writes them."""
+
+import numpy as np
+
+
+def final_speed(raw):
+    """1e6 × max |q̇(T)| per row: a penalty on arriving with speed."""
+    return 1e6 * np.abs(raw.final_v).max(axis=1)
+
+
+def wrong_shape(raw):
+    return np.zeros(3)
