@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
+from matplotlib.ticker import MaxNLocator
 
 from .rundir import atomic_write
 
@@ -38,6 +39,7 @@ def plot_history(history: Sequence[Generation]) -> Figure:
             zorder=3,
         )
     ax.set_xlabel("generation")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations (and stage batches) are whole
     ax.set_ylabel("objective")
     ax2 = ax.twinx()
     ax2.plot(gen, [h.feasible_fraction for h in history], color="C2", alpha=0.6, label="feasible fraction")
@@ -55,21 +57,31 @@ def plot_history(history: Sequence[Generation]) -> Figure:
     return fig
 
 
-def plot_joints(tr: Trajectory, goal: np.ndarray | None = None, passive: Sequence[int] = ()) -> Figure:
-    """Joint angles (rad) and velocities (rad/s) against time."""
+def plot_joints(tr: Trajectory, goal: np.ndarray | None = None, passive: Sequence[int] = (),
+                names: Sequence[str] | None = None, torque_limit: np.ndarray | None = None) -> Figure:
+    """Joint angles (rad), velocities (rad/s) and the active joints' torques (N m, with the
+    torque limits dashed when set) against time; joints by ``names`` (default q1..qn)."""
     n = tr.q.shape[1]
-    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, constrained_layout=True)
+    names = list(names) if names is not None else [f"q{j + 1}" for j in range(n)]
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True, constrained_layout=True)
     for j in range(n):
         style = "--" if j in passive else "-"
-        axes[0].plot(tr.t, tr.q[:, j], style, color=f"C{j}", label=f"q{j + 1}" + (" (passive)" if j in passive else ""))
-        axes[1].plot(tr.t, tr.v[:, j], style, color=f"C{j}", label=f"dq{j + 1}")
+        axes[0].plot(tr.t, tr.q[:, j], style, color=f"C{j}", label=names[j] + (" (passive)" if j in passive else ""))
+        axes[1].plot(tr.t, tr.v[:, j], style, color=f"C{j}", label=names[j])
         if goal is not None:
             axes[0].axhline(goal[j], color=f"C{j}", lw=0.6, ls=":")
+        if j not in passive:  # τ_P = 0: only the actuated joints have a torque to show
+            axes[2].plot(tr.t, tr.tau[:, j], color=f"C{j}", label=names[j])
+            if torque_limit is not None and np.isfinite(torque_limit[j]):
+                for sign in (1, -1):
+                    axes[2].axhline(sign * torque_limit[j], color=f"C{j}", lw=0.8, ls="--")
     axes[0].set_ylabel("joint angle [rad]")
     axes[1].set_ylabel("joint velocity [rad/s]")
-    axes[1].set_xlabel("time [s]")
-    axes[0].legend(fontsize=8, ncol=min(n, 4))
-    axes[1].legend(fontsize=8, ncol=min(n, 4))
+    axes[2].set_ylabel("torque [N m]")
+    axes[2].set_title("active joints" + (" (limits dashed)" if torque_limit is not None else ""), fontsize=8)
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.legend(fontsize=8, ncol=min(n, 4))
     return fig
 
 
@@ -140,15 +152,18 @@ def plot_motion(
     return fig
 
 
-def plot_timeline(tr: Trajectory, n_psc: int, schedule: dict | None = None) -> Figure:
-    """The PSC in force over time; with a searched ``schedule`` (``SearchSpace.describe``) also
-    its switching instants (dotted) and gains (kp, kv scales of PSC 1 in the title)."""
-    fig, ax = plt.subplots(figsize=(7, 2.4), constrained_layout=True)
-    ax.step(tr.t, tr.active + 1, where="post", color="C0")
-    ax.set_yticks(range(1, n_psc + 1))
-    ax.set_ylabel("PSC (law)")
+def plot_timeline(tr: Trajectory, n_psc: int, schedule: dict | None = None,
+                  labels: Sequence[str] | None = None) -> Figure:
+    """The PSC in force over time, numbered from 0 as the genes, ``result.json`` and the viewer
+    number them (``labels``: a tick label per PSC, e.g. the joints it regulates); with a
+    searched ``schedule`` (``SearchSpace.describe``) also its switching instants (dotted) and
+    gains (kp, kv scales of PSC 0 in the title)."""
+    fig, ax = plt.subplots(figsize=(7, 0.9 + 0.35 * max(n_psc, 3)), constrained_layout=True)
+    ax.step(tr.t, tr.active, where="post", color="C0")
+    ax.set_yticks(range(n_psc), labels if labels is not None else [str(k) for k in range(n_psc)], fontsize=8)
+    ax.set_ylabel("PSC (gene)")
     ax.set_xlabel("time [s]")
-    ax.set_ylim(0.5, n_psc + 0.5)
+    ax.set_ylim(-0.5, n_psc - 0.5)
     title = "active partly stable controller"
     if schedule is not None and schedule.get("durations_mode") == "free":
         for t in schedule["switching_times"]:
@@ -157,22 +172,38 @@ def plot_timeline(tr: Trajectory, n_psc: int, schedule: dict | None = None) -> F
     if schedule is not None and schedule.get("gains_mode", "fixed") != "fixed":
         kp = np.round(np.asarray(schedule["kp"][0]), 2).tolist()
         kv = np.round(np.asarray(schedule["kv"][0]), 2).tolist()
-        title += f"\nsearched gains ({schedule['gains_mode']}), PSC 1: kp {kp}, kv {kv}"
+        title += f"\nsearched gains ({schedule['gains_mode']}), PSC 0: kp {kp}, kv {kv}"
     ax.set_title(title, fontsize=9)
     return fig
 
 
-def render_figures(result: Result) -> dict[str, bytes]:
-    """The four figures of a result (``ga_history.png`` only with a history) as PNG bytes, by
-    file name; nothing is written."""
+def psc_labels(family) -> list[str]:
+    """A label per PSC: its index and the joints it regulates, e.g. ``"1: joint1, joint3"``."""
+    names = family.arm.joint_names
+    return [f"{c.index}: {', '.join(names[i] for i in c.regulated)}" + (" (coll.)" if c.collocated else "")
+            for c in family]
+
+
+#: Formats ``render_figures`` and ``save_figures`` write.
+FIGURE_FORMATS = ("png", "pdf", "svg")
+
+
+def render_figures(result: Result, fmt: str = "png") -> dict[str, bytes]:
+    """The four figures of a result (``ga_history`` only with a history) as bytes in ``fmt``
+    (``FIGURE_FORMATS``), by file name; nothing is written."""
     import io
 
+    if fmt not in FIGURE_FORMATS:
+        raise ValueError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
     sc = result.scenario
+    limit = sc.controllers.torque_limit
     makers = {
-        "ga_history.png": (lambda: plot_history(result.history)) if result.history else None,
-        "joints.png": lambda: plot_joints(result.trajectory, np.asarray(sc.goal), sc.arm.passive),
-        "motion.png": lambda: plot_motion(sc.arm, result.trajectory, sc.obstacles, sc.path_points),
-        "psc_timeline.png": lambda: plot_timeline(result.trajectory, sc.n_psc, result.metrics.get("schedule")),
+        "ga_history": (lambda: plot_history(result.history)) if result.history else None,
+        "joints": lambda: plot_joints(result.trajectory, np.asarray(sc.goal), sc.arm.passive, sc.arm.joint_names,
+                                      None if limit is None else np.asarray(limit)),
+        "motion": lambda: plot_motion(sc.arm, result.trajectory, sc.obstacles, sc.path_points),
+        "psc_timeline": lambda: plot_timeline(result.trajectory, sc.n_psc, result.metrics.get("schedule"),
+                                              psc_labels(sc.controllers)),
     }
     rendered = {}
     for name, make in makers.items():
@@ -181,15 +212,15 @@ def render_figures(result: Result) -> dict[str, bytes]:
         fig = make()
         try:
             buf = io.BytesIO()
-            fig.savefig(buf, format="png", dpi=110)
+            fig.savefig(buf, format=fmt, dpi=110)
         finally:
             plt.close(fig)
-        rendered[name] = buf.getvalue()
+        rendered[f"{name}.{fmt}"] = buf.getvalue()
     return rendered
 
 
-def save_figures(result: Result, out) -> list[str]:
-    """Write the four figures of a result as PNG into ``out``, each through a temporary file
+def save_figures(result: Result, out, fmt: str = "png") -> list[str]:
+    """Write the four figures of a result in ``fmt`` (png, pdf, svg) into ``out``, each through a temporary file
     moved into place (a symlink at a figure's name is replaced, not followed); return their file
     names. ``results.save_result`` uses ``render_figures`` and writes them itself, before
     ``result.json``."""
@@ -197,7 +228,7 @@ def save_figures(result: Result, out) -> list[str]:
 
     out = Path(out)
     written = []
-    for name, data in render_figures(result).items():
+    for name, data in render_figures(result, fmt).items():
         atomic_write(out / name, data)
         written.append(name)
     return written

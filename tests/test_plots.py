@@ -1,0 +1,62 @@
+"""The figures show what a user checks first: torques of the active joints (with limits), PSCs
+numbered as the genes with the joints they regulate, whole generations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from underactuated import load_scenario
+from underactuated.plots import plot_history, plot_joints, plot_timeline, psc_labels, render_figures
+from underactuated.results import Generation, Result
+from underactuated.search import result_metrics
+
+
+@pytest.fixture(scope="module")
+def result():
+    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=4, torque_limit=[2.0, 1.5, 1.0])
+    genes = np.array([0, 1, 2, 0])
+    tr, ev = sc.trajectory(genes), sc.score(genes[None, :])
+    history = tuple(Generation(g, 10 * g, 1.0 / g, 1.0 / g, 0.0, 0.5, None) for g in range(1, 4))
+    return Result(sc, 0, genes, float(ev.fitness[0]), result_metrics(sc, genes, ev, tr, 0.0, 1, 0), tr, history)
+
+
+def test_the_joint_figure_has_a_torque_panel_of_the_active_joints_with_limits(result):
+    sc = result.scenario
+    fig = plot_joints(result.trajectory, np.asarray(sc.goal), sc.arm.passive, sc.arm.joint_names,
+                      np.asarray(sc.controllers.torque_limit))
+    torque = fig.axes[2]
+    assert torque.get_ylabel() == "torque [N m]"
+    assert [line.get_label() for line in torque.get_lines() if not line.get_label().startswith("_")] == \
+        ["joint1", "joint2"]  # joint3 is passive: no torque
+    np.testing.assert_array_equal(torque.get_lines()[0].get_ydata(), result.trajectory.tau[:, 0])
+    dashed = sorted(line.get_ydata()[0] for line in torque.get_lines() if line.get_linestyle() == "--")
+    assert dashed == [-2.0, -1.5, 1.5, 2.0]  # the limits of the active joints
+    assert [line.get_label() for line in fig.axes[0].get_lines() if not line.get_label().startswith("_")] == \
+        ["joint1", "joint2", "joint3 (passive)"]
+
+
+def test_the_timeline_numbers_pscs_as_the_genes_with_their_joints(result):
+    sc = result.scenario
+    labels = psc_labels(sc.controllers)
+    assert labels == ["0: joint1, joint2 (coll.)", "1: joint1, joint3", "2: joint2, joint3"]
+    fig = plot_timeline(result.trajectory, sc.n_psc, None, labels)
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_yticklabels()] == labels
+    assert list(ax.get_yticks()) == [0, 1, 2]
+    assert set(np.unique(ax.get_lines()[0].get_ydata())) == set(result.trajectory.active.tolist())
+
+
+def test_generation_ticks_are_whole_numbers(result):
+    fig = plot_history(result.history)
+    ticks = [t for t in fig.axes[0].get_xticks() if 1 <= t <= 3]
+    assert ticks and all(float(t).is_integer() for t in ticks)
+
+
+@pytest.mark.parametrize(("fmt", "magic"), [("png", b"\x89PNG"), ("pdf", b"%PDF"), ("svg", b"<?xml")])
+def test_figures_render_in_each_format(result, fmt, magic):
+    out = render_figures(result, fmt)
+    assert sorted(out) == sorted(f"{n}.{fmt}" for n in ("ga_history", "joints", "motion", "psc_timeline"))
+    assert all(data.startswith(magic) for data in out.values())
+    with pytest.raises(ValueError, match="allowed: png, pdf, svg"):
+        render_figures(result, "gif")
