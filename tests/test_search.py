@@ -241,3 +241,52 @@ def test_backends_give_the_same_scores():
     five = load_scenario("paper-4.1-free").replace(robot="5r", x0=[0.0] * 10, goal=[0.5] * 5 + [0.0] * 5,
                                                       weights=[1.0] * 10, kp=None, kv=None)
     assert five.backend_used == "compiled"  # any planar chain takes the kernel
+
+
+# ------------------------------------------------------------------ ending a search early
+SMALL_RUN = {"T": 2.0, "segments": 6, "population": 8, "generations": 12}
+
+
+def test_a_callback_that_stops_gives_the_result_of_that_many_generations():
+    from underactuated import StopSearch
+
+    sc = load_scenario("paper-4.1-obstacle", **SMALL_RUN)
+    by_return = optimize(sc, seed=3, callback=lambda line: line.generation >= 4, progress=False)
+
+    def raise_at_4(line):
+        if line.generation >= 4:
+            raise StopSearch
+
+    by_raise = optimize(sc, seed=3, callback=raise_at_4, progress=False)
+    four = optimize(sc.replace(generations=4), seed=3, progress=False)
+    for res in (by_return, by_raise):
+        assert res.metrics["stopped"] == "callback" and len(res.history) == 4
+        assert res.genes.tolist() == four.genes.tolist() and res.fitness == four.fitness
+    assert "stopped" not in four.metrics  # a run to its last generation: the metrics as always
+
+
+def test_a_time_limit_ends_the_ga_and_skips_the_later_stages():
+    sc = load_scenario("paper-4.1-obstacle", **SMALL_RUN, **{"search.gains": "global",
+                                                             "search.stages": ["ga", "cmaes"]})
+    res = optimize(sc, seed=0, time_limit=1e-6, progress=False)
+    assert res.metrics["stopped"] == "time_limit" and len(res.history) == 1
+    assert [(s["stage"], s["skipped"]) for s in res.metrics["stages"]] == [("ga", False), ("cmaes", True)]
+
+
+def test_stagnation_ends_the_ga_when_its_best_stops_improving():
+    sc = load_scenario("paper-4.1-obstacle", **(SMALL_RUN | {"generations": 60}))
+    res = optimize(sc, seed=1, stagnation=3, progress=False)
+    best = [h.best_fitness for h in res.history]
+    assert res.metrics["stopped"] == "stagnation" and len(best) < 60
+    def stagnant(i):  # generations i-2..i brought nothing below the best of 0..i-3
+        return i >= 3 and not min(best[i - 2: i + 1]) < min(best[: i - 2])
+
+    assert stagnant(len(best) - 1)  # it stopped at the first generation that ended 3 without improvement
+    assert not any(stagnant(i) for i in range(len(best) - 1))
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [({"time_limit": 0}, "time_limit = 0"),
+                                                ({"stagnation": 0}, "stagnation = 0")])
+def test_bad_termination_settings_are_refused(kwargs, match):
+    with pytest.raises(UnderactuatedError, match=match):
+        optimize(load_scenario("paper-4.1-obstacle", **SMALL_RUN), **kwargs)

@@ -22,7 +22,7 @@ from .model import Arm
 from .objectives import Evaluation, ObjectiveSettings, RawScores, evaluate
 from .results import Generation, Result
 from .scenario import GASettings, Scenario, ScenarioConfig, load_scenario
-from .search import optimize
+from .search import StopSearch, optimize
 from .simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
 from .spec import ArmSpec
 from .task import Task
@@ -54,6 +54,7 @@ __all__ = [
     "ScenarioError",
     "SimulationError",
     "SpecError",
+    "StopSearch",
     "Task",
     "Trajectory",
     "URDFError",

@@ -114,7 +114,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     with RunLock(out):  # one run per directory, for the whole run
         try:
             result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show,
-                              limits=None if args.no_limits else (MAX_RK4_STEPS, MAX_MEMORY))
+                              limits=None if args.no_limits else (MAX_RK4_STEPS, MAX_MEMORY),
+                              time_limit=args.time_limit, stagnation=args.stagnation)
         except RunInterrupted as exc:  # one line: where the checkpoint is and how to go on
             again = ["underactuated", "run", args.scenario, "--out", str(out), "--resume"]
             again += ["--seed", str(args.seed)] if args.seed is not None else []
@@ -309,6 +310,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--html", action="store_true", help="also write DIR/animation.html (self-contained)")
+    r.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                   help="end the GA after this much search time and skip later stages (metrics.stopped)")
+    r.add_argument("--stagnation", type=int, default=None, metavar="N",
+                   help="end the GA when its best has not improved for N generations")
     r.add_argument("--no-limits", action="store_true",
                    help="run even beyond the work and memory limits (search.MAX_RK4_STEPS, MAX_MEMORY)")
     r.set_defaults(func=_cmd_run)

@@ -229,6 +229,8 @@ def optimize(
     progress: bool | None = None,
     engine: Engine | None = None,
     limits: tuple[float, float] | None = (MAX_RK4_STEPS, MAX_MEMORY),
+    time_limit: float | None = None,
+    stagnation: int | None = None,
 ) -> Result:
     """Find the best switching sequence of ``scenario`` with pymoo's GA.
 
@@ -240,8 +242,14 @@ def optimize(
     Args:
         scenario: the task (``load_scenario``).
         seed: GA seed, an integer >= 0 (default: the scenario's).
-        callback: called with each ``Generation`` line after it is done; raising stops the run
-            (the last checkpoint stays on disk).
+        callback: called with each ``Generation`` line after it is done; returning ``True`` (or
+            raising ``StopSearch``) ends the search there and the best so far is the result
+            (``metrics["stopped"] = "callback"``); raising anything else stops the run (the
+            last checkpoint stays on disk).
+        time_limit: seconds of search (resumed time included) after which the GA ends at the
+            generation in progress and the later stages are skipped (``"time_limit"``).
+        stagnation: the GA ends when its best fitness has not improved for this many
+            generations (``"stagnation"``); the later stages still run.
         checkpoint_dir: where ``checkpoint.pkl`` is written every ``checkpoint_every``
             generations (None: no checkpoints).
         resume: continue from ``checkpoint_dir/checkpoint.pkl``.
@@ -256,6 +264,10 @@ def optimize(
             more than ``CROSS_CHECK_TOLERANCE`` (its ``result`` attribute holds the run).
     """
     seed = scenario.seed if seed is None else check_seed(seed)  # the config's seed is checked
+    if time_limit is not None and not (isinstance(time_limit, (int, float)) and time_limit > 0):
+        raise UnderactuatedError(f"time_limit = {time_limit!r}: seconds > 0 (or None)")
+    if stagnation is not None and (not isinstance(stagnation, int) or isinstance(stagnation, bool) or stagnation < 1):
+        raise UnderactuatedError(f"stagnation = {stagnation!r}: a number of generations >= 1 (or None)")
     if limits is not None:
         check_work(scenario, *limits)
     ckpt = Path(checkpoint_dir) / checkpoint.FILE if checkpoint_dir is not None else None
@@ -286,6 +298,7 @@ def optimize(
         checkpoint.save(ckpt, algorithm, scenario, seed, history, elapsed_before + time.perf_counter() - start,
                         problem.rollouts, problem.diverged, stage_state)
 
+    stopped = "generations"  # what ended the search
     with _Signals() as signals:
         try:
             while stage_state is None and algorithm.has_next():
@@ -298,12 +311,20 @@ def optimize(
                                          or not algorithm.has_next()):
                     save_checkpoint()
                     saved = True
-                if callback is not None:
-                    callback(line)
+                if callback is not None and _asks_to_stop(callback, line):
+                    stopped = "callback"
+                elif time_limit is not None and elapsed_before + time.perf_counter() - start >= time_limit:
+                    stopped = "time_limit"
+                elif stagnation is not None and _stagnant(history, stagnation):
+                    stopped = "stagnation"
                 if signals.received is not None:
                     if ckpt is not None and not saved:
                         save_checkpoint()
                     raise RunInterrupted(signals.received, line.generation, scenario.generations, ckpt)
+                if stopped != "generations":
+                    if ckpt is not None and not saved:
+                        save_checkpoint()
+                    break
         finally:
             bar.close()
         if stage_state is None:  # the GA's answer starts the later stages
@@ -315,6 +336,12 @@ def optimize(
                                     "fitness": history[-1].best_fitness}]}  # the GA's best, as scored
             if len(scenario.search.stages) > 1 and ckpt is not None:
                 save_checkpoint()
+        if stopped in ("callback", "time_limit"):  # the search ends here: the later stages are skipped
+            for name in scenario.search.stages[int(stage_state["next"]):]:
+                stage_state["log"].append({"stage": name, "rollouts": 0, "skipped": True, "moved": False,
+                                           "fitness": stage_state["log"][-1]["fitness"],
+                                           "why": f"stopped by {stopped}"})
+            stage_state["next"] = len(scenario.search.stages)
         _run_stages(scenario, problem, stage_state, history, seed, signals, callback,
                     save_checkpoint if ckpt is not None else None, ckpt, show)
     genes = np.asarray(stage_state["genes"], dtype=np.intp)
@@ -327,6 +354,8 @@ def optimize(
     passed = engine is not scenario.runtime.built_engine
     backend = (engine.name, "engine passed to optimize") if passed else None
     metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged, backend)
+    if stopped != "generations":  # (a run to its last generation has no such key: the paper's metrics)
+        metrics["stopped"] = stopped
     metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
     metrics["metrics_engine"] = reference.name
     metrics["stages"] = [dict(entry) for entry in stage_state["log"]]
@@ -344,6 +373,23 @@ def optimize(
             result,
         )
     return result
+
+
+class StopSearch(Exception):  # noqa: N818 - a request, not an error
+    """Raised by an ``optimize`` callback to end the search with the best so far as the result."""
+
+
+def _asks_to_stop(callback: Callable[[Generation], Any], line: Generation) -> bool:
+    try:
+        return callback(line) is True
+    except StopSearch:
+        return True
+
+
+def _stagnant(history: list[Generation], window: int) -> bool:
+    """The GA's best fitness has not improved over the last ``window`` generations."""
+    ga = [h.best_fitness for h in history if h.stage == "ga"]
+    return len(ga) > window and not min(ga[-window:]) < min(ga[:-window])
 
 
 def stage_seed(seed: int, index: int) -> int:
