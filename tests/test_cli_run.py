@@ -107,3 +107,16 @@ def test_penalty_mode_does_not_call_a_collision_feasible(tmp_path, capsys):
     m = json.loads((out / "result.json").read_text())["metrics"]
     assert m["min_clearance"] < 0 and m["search_feasible"] and not m["feasible"]
     assert code == 1 and "no feasible sequence found" in capsys.readouterr().err
+
+
+def test_run_time_limit_and_stagnation_end_the_search_early(tmp_path, capsys):
+    base = ["--set", "T=2.0", "--set", "segments=4", "--set", "population=6", "--set", "generations=40", "--quiet",
+            "--no-figures"]
+    main(["run", "paper-4.1-obstacle", "--out", str(tmp_path / "a"), "--time-limit", "1e-6", *base])
+    doc = json.loads((tmp_path / "a" / "result.json").read_text())
+    assert doc["metrics"]["stopped"] == "time_limit" and len(doc["history"]) == 1
+    main(["run", "paper-4.1-obstacle", "--out", str(tmp_path / "b"), "--stagnation", "2", *base])
+    doc = json.loads((tmp_path / "b" / "result.json").read_text())
+    assert doc["metrics"]["stopped"] == "stagnation" and len(doc["history"]) < 40
+    assert main(["run", "paper-4.1-obstacle", "--out", str(tmp_path / "c"), "--stagnation", "0", *base]) == 2
+    assert "stagnation = 0" in capsys.readouterr().err

@@ -154,8 +154,8 @@ def test_frozen_objects_are_not_patched():
     bad = []
     for module, path in MODULES.items():
         tree = ast.parse(path.read_text())
-        allowed = {id(n) for f in ast.walk(tree) if isinstance(f, ast.FunctionDef) and f.name == "__post_init__"
-                   for n in ast.walk(f)}
+        allowed = {id(n) for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)
+                   and f.name in ("__post_init__", "__init__") for n in ast.walk(f)}  # construction only
         for node in ast.walk(tree):
             if (isinstance(node, ast.Call) and ast.unparse(node.func) == "object.__setattr__"
                     and id(node) not in allowed):

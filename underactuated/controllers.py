@@ -25,6 +25,7 @@ Either way the number of singular steps is counted and reported.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Iterator, Sequence
@@ -105,6 +106,9 @@ class PSCFamily:
     singular_tol: float = 1e-2
     singular_policy: str = "infeasible"
     torque_limit: np.ndarray | None = None
+
+    def __post_init__(self) -> None:  # each PSC knows its family (PSC.torque)
+        object.__setattr__(self, "controllers", tuple(dataclasses.replace(c, family=self) for c in self.controllers))
 
     def __len__(self) -> int:
         return len(self.controllers)
@@ -324,7 +328,4 @@ def partly_stable_controllers(
         PSC(index=k, regulated=S, free=tuple(i for i in range(arm.n) if i not in S), collocated=(S == active))
         for k, S in enumerate(sets)
     )
-    family = PSCFamily(arm, gains[0], gains[1], controllers, float(singular_tol), singular_policy, limit)
-    for c in controllers:  # each PSC knows its family (PSC.torque)
-        object.__setattr__(c, "family", family)
-    return family
+    return PSCFamily(arm, gains[0], gains[1], controllers, float(singular_tol), singular_policy, limit)
