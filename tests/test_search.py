@@ -290,3 +290,21 @@ def test_stagnation_ends_the_ga_when_its_best_stops_improving():
 def test_bad_termination_settings_are_refused(kwargs, match):
     with pytest.raises(UnderactuatedError, match=match):
         optimize(load_scenario("paper-4.1-obstacle", **SMALL_RUN), **kwargs)
+
+
+@pytest.mark.parametrize("stages", [["ga"], ["ga", "polish"]])
+def test_resume_with_more_generations_extends_a_finished_run(tmp_path, stages):
+    """A finished run resumed with more generations equals a run made with that many from the
+    start (and its later stages run again from the longer GA's answer)."""
+    sc = load_scenario("paper-4.1-obstacle", **(SMALL_RUN | {"generations": 4, "checkpoint_every": 2}),
+                       **{"search.stages": stages})
+    short = optimize(sc, seed=5, checkpoint_dir=tmp_path, progress=False)
+    longer = sc.replace(generations=7)
+    extended = optimize(longer, seed=5, checkpoint_dir=tmp_path, resume=True, progress=False)
+    fresh = optimize(longer, seed=5, progress=False)
+    assert len(short.history) < len(extended.history)
+    assert extended.genes.tolist() == fresh.genes.tolist() and extended.fitness == fresh.fitness
+    assert extended.history == fresh.history
+    assert extended.metrics["rollouts"] == fresh.metrics["rollouts"]
+    with pytest.raises(UnderactuatedError, match=r"ga.generations 7 -> 3"):  # fewer than it ran: another run
+        optimize(sc.replace(generations=3), seed=5, checkpoint_dir=tmp_path, resume=True, progress=False)

@@ -109,6 +109,9 @@ def _differences(saved: dict[str, Any], scenario: Scenario, seed: int) -> list[s
     new = _flat(scenario.to_dict())
     robot, now = saved.get("robot") or {}, fingerprint(scenario)
     ignored = IGNORED + (("robot",) if robot == now else ())  # the same URDF at another path: a moved folder
+    reached = saved.get("generation")
+    if isinstance(reached, int) and isinstance(new.get("ga.generations"), int) and new["ga.generations"] >= reached:
+        ignored += ("ga.generations",)  # more generations: the run is extended (``load``)
     for key in sorted(set(old) | set(new)):
         if key not in ignored and old.get(key) != new.get(key):
             diffs.append(f"{key} {old.get(key)!r} -> {new.get(key)!r}")
@@ -136,6 +139,10 @@ def _array(pop: dict[str, Any], key: str, shape: tuple[int, int], dtype: type) -
 
 def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
     """Read and validate the checkpoint at ``path`` for this scenario and seed.
+
+    A checkpoint of the same run with fewer generations than ``scenario`` (a finished or stopped
+    run) is extended: the GA goes on from it, exactly as a run made with that many generations from
+    the start (pymoo's GA does not look at its generation budget), and the later stages rerun.
 
     Raises:
         UnderactuatedError: no checkpoint (or only an old pickled one), a corrupt one, or one of
@@ -193,6 +200,13 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         if ga_lines != generation:
             raise ValueError(f"the history has {ga_lines} GA lines for generation {generation}")
         state["stages"] = _stages(doc.get("stages"), scenario)
+        if state["stages"] is not None and generation < scenario.generations:
+            # extended with more generations: the GA goes on from its last population, and the later
+            # stages run again after it (they start from the GA's answer); their history lines go
+            later = sum(int(e.get("rollouts", 0)) for e in state["stages"]["log"] if e["stage"] != "ga")
+            state["stages"] = None
+            state["history"] = [h for h in state["history"] if h.stage == "ga"]
+            doc["rollouts"] = int(doc["rollouts"]) - later  # the GA's own count goes on
         if state["stages"] is not None and generation != scenario.generations:
             raise ValueError(f"a stage block at GA generation {generation} of {scenario.generations}: the later "
                              "stages start only after the whole GA")
