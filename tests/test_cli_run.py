@@ -120,3 +120,36 @@ def test_run_time_limit_and_stagnation_end_the_search_early(tmp_path, capsys):
     assert doc["metrics"]["stopped"] == "stagnation" and len(doc["history"]) < 40
     assert main(["run", "paper-4.1-obstacle", "--out", str(tmp_path / "c"), "--stagnation", "0", *base]) == 2
     assert "stagnation = 0" in capsys.readouterr().err
+
+
+def test_a_piped_run_says_its_backend_and_progress_in_plain_lines(tmp_path):
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "underactuated", "run", "paper-4.1-obstacle", "--out", str(tmp_path / "a"),
+           "--set", "T=2.0", "--set", "segments=4", "--set", "population=6", "--set", "generations=20",
+           "--no-figures"]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)  # stderr is a pipe: no bar
+    assert "backend: compiled (the numba kernel" in p.stderr
+    lines = [x for x in p.stderr.splitlines() if x.startswith("GA ")]
+    assert [x.split()[1] for x in lines] == [f"{g}/20" for g in range(2, 21, 2)]  # every tenth of the run
+    assert "rollouts/s" in lines[-1] and "ETA" in lines[-1] and "\r" not in p.stderr
+    q = subprocess.run(cmd[:6] + [str(tmp_path / "b")] + cmd[7:] + ["--quiet"], capture_output=True, text=True,
+                       timeout=300)
+    assert "backend:" not in q.stderr and "GA " not in q.stderr
+
+
+def test_the_kernel_cache_is_known_present_or_absent(tmp_path):
+    import subprocess
+    import sys
+
+    code = "from underactuated.kernel.engine import compiled_cache_present as c; print(c())"
+    env = dict(__import__("os").environ, NUMBA_CACHE_DIR=str(tmp_path))  # an empty cache: a first run
+    cold = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert cold.stdout.strip() == "False"
+    from underactuated import load_scenario
+
+    load_scenario("paper-4.1-obstacle").engine.warmup()  # compiled or loaded: the cache is there now
+    from underactuated.kernel.engine import compiled_cache_present
+
+    assert compiled_cache_present() is True

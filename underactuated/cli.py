@@ -91,7 +91,35 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _log_to_stderr(quiet: bool):
+    """Show the library's log lines (``logging.getLogger("underactuated")``: backend, compile,
+    progress lines when stderr is not a terminal, stages) on stderr while a command runs."""
+    import contextlib
+    import logging
+
+    @contextlib.contextmanager
+    def active():
+        logger = logging.getLogger("underactuated")
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        level = logger.level
+        logger.addHandler(handler)
+        logger.setLevel(logging.WARNING if quiet else logging.INFO)
+        try:
+            yield
+        finally:
+            logger.removeHandler(handler)
+            logger.setLevel(level)
+
+    return active()
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    with _log_to_stderr(args.quiet):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from .rundir import RunLock, check_output_dir, safe_run_name
     from .scenario import load_scenario, parse_overrides
     from .search import MAX_MEMORY, MAX_RK4_STEPS, check_work, optimize

@@ -25,6 +25,7 @@ again from its start on ``--resume`` (each is deterministic, so the result is th
 
 from __future__ import annotations
 
+import logging
 import signal
 import sys
 import threading
@@ -49,6 +50,8 @@ from .objectives import Evaluation, ObjectiveSettings, evaluate
 from .results import Generation, Result
 from .scenario import Scenario
 from .simulate import Trajectory
+
+log = logging.getLogger(__name__)  # "underactuated.search": the CLI shows its info lines
 
 #: Largest difference allowed between the search engine's and the reference engine's metrics of
 #: the best sequence (relative above 1, absolute below: |a − b| / max(|a|, |b|, 1)).
@@ -155,21 +158,33 @@ def _history_line(algorithm: GA, generation: int) -> Generation:
 
 
 class _Progress:
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.enabled, self.start = total, enabled, time.perf_counter()
+    """The GA's progress: a bar on a terminal (``enabled``: best, feasible fraction, rollouts/s,
+    ETA), else a plain ``log.info`` line every tenth of the run or 30 s (piped, batch jobs)."""
 
-    def update(self, line: Generation) -> None:
-        if not self.enabled:
-            return
-        done = line.generation / self.total
-        bar = "#" * int(30 * done)
+    def __init__(self, total: int, enabled: bool, first: int = 0, rollouts: int = 0):
+        self.total, self.enabled, self.start = total, enabled, time.perf_counter()
+        self.first, self.rollouts0, self.said = first, rollouts, time.perf_counter()
+
+    def text(self, line: Generation, rollouts: int) -> str:
+        took = time.perf_counter() - self.start
+        done = max(line.generation - self.first, 1)
+        eta = took / done * (self.total - line.generation)
+        rate = (rollouts - self.rollouts0) / took if took > 0 else 0.0
         state = f"best {line.best_objective:.4g}" + (
-            "" if line.best_violation <= 0 else f" (infeasible, cv {line.best_violation:.3g})"
-        )
-        sys.stderr.write(
-            f"\r[{bar:<30}] {line.generation}/{self.total} gen  {state}  {time.perf_counter() - self.start:.0f}s "
-        )
-        sys.stderr.flush()
+            "" if line.best_violation <= 0 else f" (infeasible, cv {line.best_violation:.3g})")
+        return (f"{line.generation}/{self.total} gen  {state}  feasible {line.feasible_fraction:.0%}  "
+                f"{rate:,.0f} rollouts/s  {took:.0f}s, ETA {eta:.0f}s")
+
+    def update(self, line: Generation, rollouts: int) -> None:
+        if self.enabled:
+            bar = "#" * int(30 * line.generation / self.total)
+            sys.stderr.write(f"\r[{bar:<30}] {self.text(line, rollouts)} ")
+            sys.stderr.flush()
+            return
+        step = max(1, self.total // 10)
+        if line.generation % step == 0 or line.generation == self.total or time.perf_counter() - self.said > 30:
+            self.said = time.perf_counter()
+            log.info("GA %s", self.text(line, rollouts))
 
     def close(self) -> None:
         if self.enabled:
@@ -273,6 +288,16 @@ def optimize(
     ckpt = Path(checkpoint_dir) / checkpoint.FILE if checkpoint_dir is not None else None
     setup_start = time.perf_counter()
     engine = scenario.engine_for(engine)
+    reason = scenario.backend_reason if engine is scenario.runtime.built_engine else "engine passed to optimize"
+    if not reason and engine.name == "compiled":
+        reason = "the numba kernel, checked against Pinocchio and coal when built"
+    log.info("backend: %s%s", engine.name, f" ({reason})" if reason else "")
+    if engine.name == "compiled":
+        from .kernel.engine import compiled_cache_present
+
+        if compiled_cache_present() is False:
+            log.warning("compiling the numba kernel: about 40 s on 2 cores, once; later runs load it from the "
+                        "cache in about a second")
     engine.warmup()  # compile (or load from numba's cache) before the clock
     setup = time.perf_counter() - setup_start
     start = time.perf_counter()
@@ -291,7 +316,7 @@ def optimize(
         problem.rollouts, problem.diverged = state["rollouts"], state["diverged"]
         stage_state = state.get("stages")
     show = sys.stderr.isatty() if progress is None else progress
-    bar = _Progress(scenario.generations, show)
+    bar = _Progress(scenario.generations, show, len(history), problem.rollouts)
 
     def save_checkpoint() -> None:
         ckpt.parent.mkdir(parents=True, exist_ok=True)
@@ -305,7 +330,7 @@ def optimize(
                 algorithm.next()
                 line = _history_line(algorithm, len(history) + 1)
                 history.append(line)
-                bar.update(line)
+                bar.update(line, problem.rollouts)
                 saved = False
                 if ckpt is not None and (line.generation % scenario.checkpoint_every == 0
                                          or not algorithm.has_next()):
@@ -446,9 +471,12 @@ def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, 
         state["next"] = index + 1
         if save is not None:
             save()
+        said = (f"stage {index + 1}/{len(names)} {name}: best fitness {entry['fitness']:.6g}"
+                f"{' (skipped)' if entry['skipped'] else ''}, {entry['rollouts']} rollouts")
         if show:
-            sys.stderr.write(f"stage {index + 1}/{len(names)} {name}: best fitness {entry['fitness']:.6g}"
-                             f"{' (skipped)' if entry['skipped'] else ''}, {entry['rollouts']} rollouts\n")
+            sys.stderr.write(said + "\n")
+        else:
+            log.info(said)
         if signals.received is not None:
             raise RunInterrupted(signals.received, scenario.generations, scenario.generations, ckpt,
                                  f"after stage {index + 1}/{len(names)} ({name})")

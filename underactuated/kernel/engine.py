@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Any
 
@@ -243,3 +244,14 @@ class CompiledEngine:
     def tip_position(self, q: np.ndarray) -> np.ndarray:
         """The kernel's tip position per state q (B, n), plane coordinates (B, 2), m."""
         return chain_geometry(self.chain, self.geometry, q)[1]
+
+
+def compiled_cache_present() -> bool | None:
+    """Whether numba's on-disk cache of the kernel's main function exists (True: a run loads it in
+    about a second; False: the first run compiles it, tens of seconds); None if unknown."""
+    try:
+        from .rollout import score_batch
+
+        return bool(os.path.exists(score_batch._cache._cache_file._index_path))
+    except Exception:  # noqa: BLE001 - numba's private layout: unknown, never an error
+        return None
