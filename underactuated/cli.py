@@ -66,8 +66,22 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 def _cmd_info(args: argparse.Namespace) -> int:
     from .model import Arm
+    from .scenario import ERD_PREFIX
 
-    arm = Arm.from_urdf(args.source, passive=args.passive)
+    source = args.source
+    if not source.startswith(ERD_PREFIX) and not Path(source).exists():
+        from .robots import names
+
+        try:
+            from example_robot_data.robots_loader import ROBOTS
+        except ImportError:  # pragma: no cover - a dependency
+            ROBOTS = {}
+        if source not in names() and source in ROBOTS:
+            source = ERD_PREFIX + source  # not shipped here, but an example-robot-data robot
+    if source.startswith(ERD_PREFIX):
+        arm = Arm.from_example_robot_data(source[len(ERD_PREFIX):], passive=args.passive)
+    else:
+        arm = Arm.from_urdf(source, passive=args.passive)
     print(arm.describe())
     return 0
 
@@ -314,7 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=_cmd_generate)
 
     i = sub.add_parser("info", help="print an arm's joints, active/passive split, masses and PSC count")
-    i.add_argument("source", help="URDF file or shipped robot name")
+    i.add_argument("source", help="URDF file, shipped robot name, or example-robot-data robot (ur5, "
+                                  "example-robot-data:ur5)")
     i.add_argument("--passive", type=_joints, default=None, help="override the passive joints")
     i.set_defaults(func=_cmd_info)
 

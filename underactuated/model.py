@@ -138,6 +138,52 @@ class Arm:
         return cls.from_urdf(urdf, passive=passive, package_dirs=dirs, **kw)
 
     @classmethod
+    def from_pinocchio(
+        cls,
+        model: Any,
+        collision_model: Any = None,
+        visual_model: Any = None,
+        *,
+        passive: Sequence[str | int],
+        tip: str | None = None,
+        name: str | None = None,
+    ) -> Arm:
+        """An arm from an existing Pinocchio model (or a ``pinocchio.RobotWrapper``, whose models
+        are used), with its passive joints given by name or index. The models are copied.
+
+        Such an arm has no URDF: it simulates, plans and draws like any other, but its runs cannot
+        be saved as run directories (``Result.save`` says so); load it from its URDF for that.
+        """
+        if hasattr(model, "model") and hasattr(model, "collision_model"):  # a RobotWrapper
+            collision_model = model.collision_model if collision_model is None else collision_model
+            visual_model = model.visual_model if visual_model is None else visual_model
+            model = model.model
+        if not isinstance(model, pin.Model):
+            raise URDFError(f"model = {short_repr(repr(model))}: a pinocchio.Model or a RobotWrapper")
+        names = tuple(model.names[1:])
+        kinds = [j.shortname() for j in model.joints[1:]]
+        if model.nq != model.nv or any(k not in _REVOLUTE for k in kinds):
+            raise URDFError(f"not a chain of 1-DoF revolute joints: Pinocchio joint types {kinds}")
+        split = resolve_joints(passive, names)
+        if not split:
+            raise PassiveJointError(f"passive={passive!r} names no joint of {list(names)}")
+        if len(split) >= len(names):
+            raise PassiveJointError(f"all joints {list(names)} would be passive; at least one must be active")
+        model = pin.Model(model)
+        geoms = [pin.GeometryModel() if g is None else g.copy() for g in (collision_model, visual_model)]
+        frames = [f.name for f in model.frames]
+        if tip is None:
+            tip = "tip" if "tip" in frames else frames[-1]
+        elif tip not in frames:
+            from .exceptions import UnknownName
+
+            raise UnknownName("tip frame", tip, frames)
+        return cls(name=name or model.name or "arm", model=model, collision_model=geoms[0], visual_model=geoms[1],
+                   passive=split, joint_names=names, damping=np.array(model.damping, dtype=float).copy(),
+                   friction=np.array(model.friction, dtype=float).copy(), tip_frame=tip, urdf="",
+                   passive_source="argument")
+
+    @classmethod
     def _from_parsed(
         cls,
         parsed: ParsedURDF,

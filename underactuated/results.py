@@ -174,6 +174,22 @@ def _trajectory_csv(result: Result) -> bytes:
     return buf.getvalue().encode()
 
 
+def _erd_version() -> str:
+    try:
+        return metadata.version("example-robot-data")
+    except metadata.PackageNotFoundError:
+        return "none"
+
+
+def _loader(robot: str) -> dict[str, Any]:
+    """The loader of an ecosystem robot (``scenario.ERD_PREFIX``) with its version, else nothing."""
+    from .scenario import ERD_PREFIX
+
+    if not robot.startswith(ERD_PREFIX):
+        return {}
+    return {"loader": {"name": "example-robot-data", "robot": robot[len(ERD_PREFIX):], "version": _erd_version()}}
+
+
 def _result_json(result: Result) -> bytes:
     import hashlib
 
@@ -187,7 +203,7 @@ def _result_json(result: Result) -> bytes:
         "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
         "versions": versions(),
         "robot": {"source": result.scenario.config.robot, "file": "robot.urdf",
-                  "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest()},
+                  "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(), **_loader(result.scenario.config.robot)},
         "joints": {"names": list(arm.joint_names), "passive": [arm.joint_names[i] for i in arm.passive]},
         "units": UNITS,
         "metrics": result.metrics,
@@ -215,6 +231,10 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
     that a second run cannot interleave its checkpoints and results with this one.
     """
     out = Path(out)
+    if not result.scenario.arm.urdf:
+        raise UnderactuatedError("this run's arm was built from a Pinocchio model (Arm.from_pinocchio) and has no "
+                                 "URDF, so its run directory could not be loaded again; build the arm from its URDF "
+                                 "(Arm.from_urdf) to save runs")
     refuse_symlink(out)
     if out.exists() and not out.is_dir():
         raise UnderactuatedError(f"output path {str(out)!r} exists and is not a directory")
@@ -323,22 +343,32 @@ def _read_doc(path: Path) -> dict[str, Any]:
 def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
     """The run's scenario; its robot from the run's own ``robot.urdf`` when there is one (the run
     directory is self-contained: the original file may have moved or changed)."""
+    import hashlib
+
+    from .scenario import ERD_PREFIX
+
     copy = path.parent / "robot.urdf"
     robot = doc.get("robot")
-    if copy.is_file() and isinstance(robot, dict):
-        import hashlib
-
+    ecosystem = str(doc["config"].get("robot", "")).startswith(ERD_PREFIX)  # its loader finds the meshes
+    if copy.is_file() and isinstance(robot, dict) and not ecosystem:
         if hashlib.sha256(copy.read_bytes()).hexdigest() != robot.get("sha256"):
             raise UnderactuatedError(f"{copy} is not the URDF this run used (its SHA-256 differs from result.json's)")
     try:
         config = ScenarioConfig.from_dict(doc["config"])
-        if copy.is_file():
+        if copy.is_file() and not ecosystem:
             config = dataclasses.replace(config, robot_file=str(copy.resolve()))
-        return Scenario.from_config(config)
+        scenario = Scenario.from_config(config)
     except UnderactuatedError as exc:
         raise UnderactuatedError(f"{path}: 'config' is not a valid scenario: {exc}") from exc
     except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError, RecursionError) as exc:
         raise UnderactuatedError(f"{path}: 'config' is not a valid scenario ({type(exc).__name__}: {exc})") from exc
+    if ecosystem and isinstance(robot, dict) and robot.get("sha256") not in (None, hashlib.sha256(
+            scenario.arm.urdf.encode()).hexdigest()):
+        loader = robot.get("loader") or {}
+        raise UnderactuatedError(
+            f"{path}: {config.robot} is not the URDF this run used: the run had example-robot-data "
+            f"{loader.get('version', '?')}, this machine has {_erd_version()}; its URDF is kept in {copy}")
+    return scenario
 
 
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:

@@ -9,6 +9,8 @@ W (2n,), ``terminal_weight`` [0], ``constraint`` ["feasibility" | "penalty"], ``
 ``[[obstacles]]`` (see ``collision.Obstacle``), ``path`` (``"tip-line"`` or a list of points),
 ``singular_policy`` ["infeasible"], ``singular_tol`` [1e-2], ``torque_limit`` [none],
 ``backend`` ["auto" | "pinocchio" | "compiled"], ``seed`` [0], ``description``,
+``package_dirs`` [the URDF's folder and parents; folders for ``package://`` meshes],
+``cost_terms`` [none; ``"module:function"`` terms added to the objective],
 ``rest_tolerance`` [none; rad/s, a constraint on max |q̇(T)|], a ``[ga]`` table:
 ``population`` [100], ``generations`` [300], ``mutation`` (per-gene probability) [1/K],
 ``crossover`` (probability) [0.9], ``checkpoint_every`` [10], and a ``[search]`` table
@@ -213,6 +215,7 @@ class ScenarioConfig:
     ga: GASettings = field(default_factory=GASettings)
     search: SearchSettings = field(default_factory=SearchSettings)
     cost_terms: tuple[str, ...] = ()
+    package_dirs: tuple[str, ...] | None = None
     base_dir: str | None = field(default=None, repr=False, compare=False)
     robot_file: str | None = field(default=None, repr=False, compare=False)
 
@@ -223,7 +226,9 @@ class ScenarioConfig:
                 raise ScenarioError(f"{key} = {getattr(self, key)!r}: must be a string")
         if callable(self.cost_terms):
             put("cost_terms", (self.cost_terms,))
-        for key in ("x0", "goal", "weights", "kp", "kv", "passive", "cost_terms"):
+        if isinstance(self.package_dirs, str):
+            put("package_dirs", (self.package_dirs,))
+        for key in ("x0", "goal", "weights", "kp", "kv", "passive", "cost_terms", "package_dirs"):
             put(key, _tuple(key, getattr(self, key)))
         put("cost_terms", tuple(_reference(t) if callable(t) else t for t in self.cost_terms))
         for ref in self.cost_terms:
@@ -331,7 +336,7 @@ class ScenarioConfig:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name in ("base_dir", "robot_file") or (f.name == "cost_terms" and not v):
+            if f.name in ("base_dir", "robot_file") or (f.name in ("cost_terms", "package_dirs") and not v):
                 continue  # (no cost terms: the config of the paper's scenarios as before)
             if f.name == "obstacles":
                 v = [o.to_dict() for o in v]
@@ -406,7 +411,9 @@ _FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {"base_dir", "r
 # ---------------------------------------------------------------------------------- runtime
 #: The config fields each part of the runtime is built from (a part is reused by ``replace``
 #: when these and the parts it is built on are unchanged).
-_ARM_KEYS = ("robot_source", "passive")
+_ARM_KEYS = ("robot_source", "passive", "package_dirs")
+#: A scenario's ``robot`` that names an example-robot-data robot (its loader finds the meshes).
+ERD_PREFIX = "example-robot-data:"
 _CONTROLLER_KEYS = ("kp", "kv", "singular_tol", "singular_policy", "torque_limit")
 _TASK_KEYS = ("x0", "goal", "weights", "T", "dt", "path", "obstacles")
 
@@ -474,9 +481,15 @@ class Runtime:
         elif prev is not None and _same(old, config, _ARM_KEYS):
             arm = prev.arm
         else:
+            passive = list(config.passive) if config.passive is not None else None
             try:
-                arm = Arm.from_urdf(config.robot_source,
-                                    passive=list(config.passive) if config.passive is not None else None)
+                if config.robot.startswith(ERD_PREFIX) and config.robot_file is None:
+                    arm = Arm.from_example_robot_data(config.robot[len(ERD_PREFIX):], passive=passive)
+                else:
+                    dirs = None if config.package_dirs is None else [
+                        str(Path(config.base_dir) / d) if config.base_dir and not Path(d).is_absolute() else d
+                        for d in config.package_dirs]
+                    arm = Arm.from_urdf(config.robot_source, passive=passive, package_dirs=dirs)
             except UnderactuatedError as exc:
                 where = f" (relative paths are taken from {config.base_dir})" if config.base_dir else ""
                 raise ScenarioError(f"robot = {config.robot!r}{where}: {exc}") from exc
