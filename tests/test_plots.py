@@ -60,3 +60,42 @@ def test_figures_render_in_each_format(result, fmt, magic):
     assert all(data.startswith(magic) for data in out.values())
     with pytest.raises(ValueError, match="allowed: png, pdf, svg"):
         render_figures(result, "gif")
+
+
+def test_a_gif_of_the_motion_without_a_browser(result, tmp_path):
+    from PIL import Image
+
+    from underactuated.plots import animate_motion
+
+    out = animate_motion(result, tmp_path / "m.gif", fps=10, speed=1.0)
+    with Image.open(out) as im:
+        assert im.n_frames == len(np.arange(0.0, 1.0 + 1e-12, 0.1))  # 1 s of motion at 10 frames/s
+    from underactuated import UnderactuatedError
+
+    with pytest.raises(UnderactuatedError, match="must end in .gif or .mp4"):
+        animate_motion(result, tmp_path / "m.avi")
+    import shutil
+
+    if shutil.which("ffmpeg") is None:
+        with pytest.raises(UnderactuatedError, match="needs ffmpeg"):
+            animate_motion(result, tmp_path / "m.mp4")
+
+
+def test_show_movie_writes_a_gif_beside_the_run_but_never_over_its_files(result, tmp_path, capsys):
+    from underactuated.cli import main
+
+    result.save(tmp_path / "run", figures=False)
+    assert main(["show", str(tmp_path / "run"), "--movie", str(tmp_path / "m.gif"), "--fps", "5"]) == 0
+    assert (tmp_path / "m.gif").read_bytes()[:6] == b"GIF89a"
+    assert main(["show", str(tmp_path / "run"), "--movie", str(tmp_path / "run" / "result.json")]) == 2
+
+
+def test_a_spatial_arm_is_drawn_in_3d_with_labelled_axes():
+    from underactuated import Scenario
+    from underactuated.plots import plot_motion
+
+    sc = Scenario(robot="example-robot-data:ur5", passive=["elbow_joint"], x0=[0] * 12, goal=[0.5] * 6 + [0] * 6,
+                  weights=[1] * 12, T=0.2, segments=2, backend="pinocchio")
+    tr = sc.trajectory(np.array([0, 1]))
+    ax = plot_motion(sc.arm, tr).axes[0]
+    assert ax.name == "3d" and (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x [m]", "y [m]", "z [m]")

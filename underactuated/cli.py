@@ -248,7 +248,14 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
     if args.html is not None:  # never over a file of the run (result.json, trajectory.npz, ...)
         check_outside_run_files(args.result_dir, args.html)
+    if args.movie is not None:
+        check_outside_run_files(args.result_dir, args.movie)
     result = load_result(args.result_dir)
+    if args.movie is not None:  # no browser, no server: a GIF or MP4 file
+        from .plots import animate_motion
+
+        print(f"wrote {animate_motion(result, args.movie, fps=args.fps, speed=args.speed)}")
+        return 0
     if args.html is not None:
         out = export_html(result, args.html, speed=args.speed, loop=False)
         print(f"wrote {out}")
@@ -379,6 +386,9 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("show", help="animate a saved result in meshcat (prints the URL) or write an HTML file")
     w.add_argument("result_dir", help="a run directory written by 'run'")
     w.add_argument("--html", default=None, metavar="FILE", help="write a self-contained HTML animation instead")
+    w.add_argument("--movie", default=None, metavar="FILE.gif|FILE.mp4",
+                   help="write the motion as a GIF (or an MP4, with ffmpeg) instead, without a browser")
+    w.add_argument("--fps", type=float, default=20.0, help="frames per second of --movie")
     w.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")
     w.add_argument("--hold", type=float, default=None, help="keep the viewer this many seconds (default: Ctrl-C)")
     w.set_defaults(func=_cmd_show)

@@ -13,9 +13,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 from matplotlib.ticker import MaxNLocator
 
+from .exceptions import UnderactuatedError
 from .rundir import atomic_write
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from .collision import Obstacle
     from .model import Arm
     from .results import Generation, Result
@@ -119,9 +122,12 @@ def plot_motion(
     path: np.ndarray | None = None,
     frames: int = 25,
 ) -> Figure:
-    """Stroboscopic diagram of the arm in its plane, with obstacles, desired path and tip trace."""
-    fig, ax = plt.subplots(figsize=(6, 6), constrained_layout=True)
+    """Stroboscopic diagram of the arm in its plane, with obstacles, desired path and tip trace
+    (a spatial arm: in 3-D, world x, y, z)."""
     idx = np.unique(np.linspace(0, len(tr.t) - 1, frames).round().astype(int))
+    if not arm.planar:
+        return _plot_motion_3d(arm, tr, idx, obstacles, path)
+    fig, ax = plt.subplots(figsize=(6, 6), constrained_layout=True)
     pts = arm.to_plane(arm.frame_positions(tr.q[idx]))[..., :2]
     for k, p in enumerate(pts):
         shade = 0.25 + 0.75 * k / max(len(pts) - 1, 1)
@@ -150,6 +156,92 @@ def plot_motion(
     ax.legend(fontsize=8, loc="best")
     ax.grid(alpha=0.3)
     return fig
+
+
+def _plot_motion_3d(arm: Arm, tr: Trajectory, idx: np.ndarray, obstacles: Sequence[Obstacle],
+                    path: np.ndarray | None) -> Figure:
+    """``plot_motion`` of a spatial arm: the links in world coordinates on 3-D axes."""
+    fig = plt.figure(figsize=(6.5, 6), constrained_layout=True)
+    ax = fig.add_subplot(projection="3d")
+    pts = arm.frame_positions(tr.q[idx])
+    for k, p in enumerate(pts):
+        shade = 0.25 + 0.75 * k / max(len(pts) - 1, 1)
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], "-", color=plt.cm.viridis(shade), lw=1.2, alpha=0.8)
+    for j in arm.passive:
+        ax.scatter(*pts[-1, j], facecolors="none", edgecolors="C3", s=40,
+                   label="passive joint" if j == arm.passive[0] else None)
+    tip = arm.frame_positions(tr.q, [arm.tip_frame])[:, 0]
+    ax.plot(tip[:, 0], tip[:, 1], tip[:, 2], color="C1", lw=1, label="tip trace")
+    if path is not None and path.shape[1] == 3:
+        ax.plot(path[:, 0], path[:, 1], path[:, 2], "k--", lw=1, label="desired path")
+    for ob in obstacles:
+        c = np.r_[np.asarray(ob.center, dtype=float), 0.0][:3]
+        ax.scatter(*c, color="0.3", s=60, alpha=0.6, label=f"{ob.shape} (centre)")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title("motion in 3-D, world frame (dark: start, light: end)")
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+#: Movie formats ``animate_motion`` writes (MP4 needs ffmpeg on the PATH).
+MOVIE_FORMATS = (".gif", ".mp4")
+
+
+def animate_motion(result: Result, path, fps: float = 20.0, speed: float = 1.0) -> Path:
+    """A movie of the motion without a browser: GIF (Pillow) or MP4 (ffmpeg), by ``path``'s
+    suffix, at ``fps`` frames per second and ``speed`` times real time; planar arms in their
+    plane with obstacles, desired path and tip trace. Returns the path written."""
+    from pathlib import Path
+
+    from matplotlib import animation
+
+    from .viz.scene import check_playback
+
+    path = Path(path)
+    if path.suffix.lower() not in MOVIE_FORMATS:
+        raise UnderactuatedError(f"movie file {str(path)!r}: the name must end in {' or '.join(MOVIE_FORMATS)}")
+    tr, sc = result.trajectory, result.scenario
+    check_playback(float(tr.t[-1] - tr.t[0]), speed, fps)
+    if path.suffix.lower() == ".mp4" and not animation.writers.is_available("ffmpeg"):
+        raise UnderactuatedError("an MP4 needs ffmpeg on the PATH (e.g. apt install ffmpeg); a .gif needs nothing")
+    times = np.arange(tr.t[0], tr.t[-1] + 1e-12, speed / fps)
+    idx = np.searchsorted(tr.t, times).clip(0, len(tr.t) - 1)
+    arm = sc.arm
+    fig = plot_motion(arm, tr, sc.obstacles, sc.path_points, frames=2)  # the scene, then the arm moves in it
+    ax = fig.axes[0]
+    for artist in [*ax.lines, *ax.collections]:  # keep the scene (tip trace, path, obstacles): the arm moves
+        if artist.get_label() in ("passive joint", "") or (artist in ax.lines and artist.get_label() not in (
+                "tip trace", "desired path")):
+            artist.remove()
+    planar = arm.planar
+    pts = arm.to_plane(arm.frame_positions(tr.q[idx]))[..., :2] if planar else arm.frame_positions(tr.q[idx])
+    P = list(arm.passive)
+    (links,) = ax.plot(*pts[0].T, "-o", color="C0", lw=2.5, ms=4, label="arm")
+    (passive,) = ax.plot(*pts[0, P].T, "o", mfc="none", mec="C3", ms=9, label="passive joint")
+    ax.set_title(f"{sc.name}: the motion at {speed:g}x real time")
+    ax.legend(fontsize=8, loc="best")
+    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top") if planar else ax.text2D(
+        0.02, 0.97, "", transform=ax.transAxes)
+
+    def draw(k: int):
+        if planar:
+            links.set_data(pts[k, :, 0], pts[k, :, 1])
+            passive.set_data(pts[k, P, 0], pts[k, P, 1])
+        else:
+            links.set_data_3d(pts[k, :, 0], pts[k, :, 1], pts[k, :, 2])
+            passive.set_data_3d(pts[k, P, 0], pts[k, P, 1], pts[k, P, 2])
+        label.set_text(f"t = {tr.t[idx[k]]:.2f} s   PSC {int(tr.active[idx[k]])}")
+        return links, passive, label
+
+    movie = animation.FuncAnimation(fig, draw, frames=len(idx), blit=False)
+    writer = animation.PillowWriter(fps=fps) if path.suffix.lower() == ".gif" else animation.FFMpegWriter(fps=fps)
+    try:
+        movie.save(str(path), writer=writer)
+    finally:
+        plt.close(fig)
+    return path
 
 
 def plot_timeline(tr: Trajectory, n_psc: int, schedule: dict | None = None,
