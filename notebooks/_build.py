@@ -472,6 +472,79 @@ viz.export_html(tr, OUT / "06_acrobot.html", arm=arm, controllers=family)"""),
 ]
 
 
+NOTEBOOKS["07_robots_not_shipped.ipynb"] = [
+    md("""\
+# 7. Robots that are not shipped: a UR5 with a passive elbow, and an arm built in code
+
+Nothing here comes from `robots/` or a scenario file. A `Scenario` is made in code from any
+robot: an example-robot-data name (its loader finds the meshes), a URDF file, or an `Arm` built
+in Python. Every setting is checked when the scenario is made, the run saves the robot's URDF
+with it, and the saved run loads again anywhere."""),
+    code(SETUP),
+    code(BUDGET),
+    md("""\
+## A UR5 whose elbow is passive
+
+`example-robot-data:ur5` with `passive=["elbow_joint"]`: six revolute joints, five actuated, so
+C(6, 5) = 6 partly stable controllers. It is a spatial arm, so it runs on the batched Pinocchio
+engine (the compiled kernel covers planar chains). Its budget here is small whatever the
+setting above: a spatial rollout costs about fifty times a planar one."""),
+    code("""\
+from underactuated import Result, Scenario, optimize
+
+ur5 = Scenario(
+    robot="example-robot-data:ur5", passive=["elbow_joint"], name="ur5-passive-elbow",
+    x0=[0.0] * 12, goal=[0.6, -0.6, 0.5, 0.0, 0.0, 0.0] + [0.0] * 6,
+    weights=[1e3] * 6 + [10.0] * 6, kp=[8.0] * 6, kv=[4.0] * 6,
+    T=2.0, segments=8, backend="pinocchio",
+    **({"population": 12, "generations": 6} | {k: v for k, v in overrides.items() if k in ("population", "generations")}))
+print(ur5.arm.describe())
+for psc in ur5.controllers:
+    print(psc)"""),
+    code("""\
+res = optimize(ur5, seed=0)
+m = res.metrics
+print("final error", round(m["final_error"], 4), "rad;", m["rollouts"], "rollouts in", round(m["wall_time_s"], 1), "s")
+res.save(OUT / "07_ur5", force=True)
+back = Result.load(OUT / "07_ur5")  # from the run directory alone
+print("loaded back:", back.genes.tolist() == res.genes.tolist(), back.scenario.arm.name)"""),
+    code("""\
+from underactuated import plots
+
+plots.plot_joints(res.trajectory, np.asarray(ur5.goal), ur5.arm.passive, ur5.arm.joint_names)"""),
+    code("plots.plot_motion(ur5.arm, res.trajectory)  # a spatial arm: 3-D, world axes"),
+    md("""\
+## An arm built in code, with an obstacle and an extra cost
+
+A 4-link planar arm with a passive second joint, an `Obstacle` object, and the compiled kernel
+(planar chains). `PSC.torque` gives the torque a controller applies in one state, for running it
+in another simulator or on hardware."""),
+    code("""\
+from underactuated import Arm, ArmSpec, Obstacle
+
+arm = Arm.from_spec(ArmSpec.uniform(4, passive=[1], length=0.25, mass=0.25))
+sc = Scenario(robot=arm, name="four-links-in-code", x0=[0.0] * 8, goal=[1.0, 0.5, 0.5, 0.3] + [0.0] * 4,
+              weights=[1e4] * 4 + [100.0] * 4, obstacles=[Obstacle("circle", (0.55, 0.45), radius=0.05)],
+              **({"T": 6.0, "segments": 30, "population": 60, "generations": 80} | overrides))
+res4 = optimize(sc, seed=1)
+print("final error", round(res4.metrics["final_error"], 4), "rad, min clearance", round(res4.metrics["min_clearance"], 4), "m")
+psc = sc.controllers[int(res4.genes[0])]
+print(psc, "-> torque at the start:", psc.torque(np.zeros(4), np.zeros(4), sc.goal).round(3), "N m")"""),
+    code("plots.plot_motion(sc.arm, res4.trajectory, sc.obstacles)"),
+    md(VIEWER_MD),
+    code("""\
+from underactuated import viz
+
+viewer = viz.Viewer()
+viewer.animate(res)
+viewer.jupyter_cell()"""),
+    code("""\
+viz.export_html(res, OUT / "07_ur5.html")"""),
+    md(CLOSE_MD),
+    code("viewer.close()"),
+]
+
+
 def build(out_dir: str | Path | None = None) -> list[Path]:
     """Write every notebook into ``out_dir`` (default: this folder); return the paths written."""
     folder = HERE if out_dir is None else Path(out_dir)
