@@ -71,7 +71,8 @@ def test_resume_refuses_a_corrupt_or_foreign_checkpoint(small, tmp_path):
     optimize(small.replace(generations=2), seed=0, checkpoint_dir=tmp_path, progress=False)
     with pytest.raises(UnderactuatedError, match="another run: seed 0 -> 5"):
         optimize(small.replace(generations=2), seed=5, checkpoint_dir=tmp_path, resume=True, progress=False)
-    with pytest.raises(UnderactuatedError, match=r"another run: ga.generations 2 -> 12; segments 5 -> 6"):
+    # more generations alone would extend the run (test_resume_with_more_generations_extends_a_finished_run)
+    with pytest.raises(UnderactuatedError, match=r"another run: segments 5 -> 6\."):
         optimize(small.replace(segments=6), seed=0, checkpoint_dir=tmp_path, resume=True, progress=False)
     # the checkpoint period cannot change the result: it does not block a resume
     optimize(small.replace(generations=2, checkpoint_every=7), seed=0, checkpoint_dir=tmp_path, resume=True,

@@ -167,7 +167,7 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         P, K, D = scenario.population, scenario.segments, scenario.space.n_ga_real
         c = scenario.objective.n_constraints
         pop = doc["population"]
-        state = {
+        state: dict[str, Any] = {
             "X": _array(pop, "X", (P, K + D), float if D else np.int64),
             "F": _array(pop, "F", (P, 1), float),
             "G": _array(pop, "G", (P, c), float),
@@ -200,7 +200,9 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         if ga_lines != generation:
             raise ValueError(f"the history has {ga_lines} GA lines for generation {generation}")
         state["stages"] = _stages(doc.get("stages"), scenario)
-        if state["stages"] is not None and generation < scenario.generations:
+        saved_generations = ((doc.get("config") or {}).get("ga") or {}).get("generations")
+        extended = isinstance(saved_generations, int) and scenario.generations > saved_generations
+        if state["stages"] is not None and extended and generation < scenario.generations:
             # extended with more generations: the GA goes on from its last population, and the later
             # stages run again after it (they start from the GA's answer); their history lines go
             later = sum(int(e.get("rollouts", 0)) for e in state["stages"]["log"] if e["stage"] != "ga")

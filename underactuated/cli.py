@@ -38,10 +38,10 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
     if not 2 <= n <= MAX_LINKS:
         raise UnderactuatedError(f"--links {n}: an arm needs 2 to {MAX_LINKS} links (spec.MAX_LINKS)")
-    lengths = per_link(args.length, "length")
+    lengths = per_link(args.length, "length") or []  # --length has a default: never None
     spec = ArmSpec(
         lengths=lengths,
-        masses=per_link(args.mass, "mass"),
+        masses=per_link(args.mass, "mass") or [],
         coms=per_link(args.com, "com") or [x / 2.0 for x in lengths],
         passive=args.passive,
         inertias=per_link(args.inertia, "inertia"),

@@ -30,8 +30,10 @@ import itertools
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .exceptions import SimulationError
 from .model import Arm
@@ -66,7 +68,7 @@ class PSC:
     collocated: bool
     family: PSCFamily | None = field(default=None, repr=False, compare=False)
 
-    def torque(self, q: np.ndarray, v: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    def torque(self, q: ArrayLike, v: ArrayLike, goal: ArrayLike) -> np.ndarray:
         """The joint torque this PSC applies in state (q, v): ``PSCFamily.torques`` for one state.
 
         Args:
@@ -199,22 +201,22 @@ class PSCFamily:
                     A = A[~bad]
             qdd_S = pd(rows, c.index)[:, S]
             rhs = -h_P[rows] - np.einsum("bps,bs->bp", M_P[rows][:, :, S], qdd_S)
-            qdd[np.ix_(rows, S)] = qdd_S
-            qdd[np.ix_(rows, U)] = np.linalg.solve(A, rhs[..., None])[..., 0]
+            qdd[np.ix_(rows, S)] = qdd_S  # type: ignore[arg-type]
+            qdd[np.ix_(rows, U)] = np.linalg.solve(A, rhs[..., None])[..., 0]  # type: ignore[arg-type]
         fallback = np.flatnonzero(singular)
         if fallback.size:
             c = self.controllers[0]
             S, U = list(c.regulated), list(c.free)
             qdd_S = pd(fallback, 0)[:, S]
             rhs = -h_P[fallback] - np.einsum("bps,bs->bp", M_P[fallback][:, :, S], qdd_S)
-            qdd[np.ix_(fallback, S)] = qdd_S
-            qdd[np.ix_(fallback, U)] = np.linalg.solve(M_P[fallback][:, :, U], rhs[..., None])[..., 0]
+            qdd[np.ix_(fallback, S)] = qdd_S  # type: ignore[arg-type]
+            qdd[np.ix_(fallback, U)] = np.linalg.solve(M_P[fallback][:, :, U], rhs[..., None])[..., 0]  # type: ignore[arg-type]
         return qdd, singular
 
     def torques(
-        self, index: int | np.ndarray, q: np.ndarray, v: np.ndarray, goal: np.ndarray,
-        a_goal: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
+        self, index: ArrayLike, q: ArrayLike, v: ArrayLike, goal: ArrayLike,
+        a_goal: ArrayLike | None = None,
+    ) -> tuple[Any, Any]:
         """The torques PSC ``index`` applies in states (q, v), as the simulator applies them:
         τ = M(q) q̈ + h(q, v) with the PSC's q̈ (PD law on S toward ``goal``, the passive rows
         solved for U), τ_P = 0, then the torque limits. For running a PSC in another simulator
@@ -247,7 +249,8 @@ class PSCFamily:
             raise SimulationError(f"index = {np.asarray(index).tolist()}: PSC indices 0..{len(self) - 1}")
         M, h = self.arm.mass_matrix(qb), self.arm.bias(qb, vb)
         P = list(self.arm.passive)
-        qdd, singular = self.accelerations(idx, qb, vb, M[:, P, :], h[:, P], q_goal, v_goal, a_goal)
+        qdd, singular = self.accelerations(idx, qb, vb, M[:, P, :], h[:, P], q_goal, v_goal,
+                                              None if a_goal is None else np.asarray(a_goal, dtype=float))
         tau = np.einsum("bij,bj->bi", M, qdd) + h
         tau[:, P] = 0.0
         tau, _ = self.saturate(tau)

@@ -64,6 +64,7 @@ def raw_scores(task: Task, bt: BatchTrajectory) -> RawScores:
     E, terminal = state_cost(bt.q, bt.v, task.goal, task.weights)
     flat = bt.q.reshape(-1, n)
     if task.has_obstacles and B:
+        assert task.scene is not None  # has_obstacles: the task has its scene
         clearance = task.scene.clearance(flat).reshape(B, -1).min(axis=1)
     else:
         clearance = np.full(B, np.inf)

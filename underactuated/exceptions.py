@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 
 class UnderactuatedError(ValueError):
@@ -56,7 +57,7 @@ class EngineMismatch(UnderactuatedError):
     work can still be saved and inspected.
     """
 
-    def __init__(self, message: str, result: object = None):
+    def __init__(self, message: str, result: Any = None):
         self.result = result
         super().__init__(message)
 

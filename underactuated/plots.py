@@ -91,7 +91,7 @@ def plot_joints(tr: Trajectory, goal: np.ndarray | None = None, passive: Sequenc
 def _draw_obstacle(ax, ob: Obstacle) -> None:
     c = np.array(ob.center[:2])
     if ob.shape in ("circle", "sphere"):
-        ax.add_patch(Circle(c, ob.radius, color="0.3", alpha=0.6))
+        ax.add_patch(Circle((float(c[0]), float(c[1])), ob.radius, color="0.3", alpha=0.6))
         return
     ca, sa = np.cos(ob.angle), np.sin(ob.angle)
     R = np.array([[ca, -sa], [sa, ca]])
@@ -103,7 +103,7 @@ def _draw_obstacle(ax, ob: Obstacle) -> None:
         a, b = c - R[:, 0] * ob.length / 2, c + R[:, 0] * ob.length / 2
         ax.plot(*np.stack([a, b]).T, color="0.3", alpha=0.6, lw=2, solid_capstyle="round")
         for p in (a, b):
-            ax.add_patch(Circle(p, ob.radius, color="0.3", alpha=0.6))
+            ax.add_patch(Circle((float(p[0]), float(p[1])), ob.radius, color="0.3", alpha=0.6))
         ax.add_patch(
             Polygon(
                 np.stack(
@@ -222,7 +222,7 @@ def animate_motion(result: Result, path, fps: float = 20.0, speed: float = 1.0) 
     (passive,) = ax.plot(*pts[0, P].T, "o", mfc="none", mec="C3", ms=9, label="passive joint")
     ax.set_title(f"{sc.name}: the motion at {speed:g}x real time")
     ax.legend(fontsize=8, loc="best")
-    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top") if planar else ax.text2D(
+    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top") if planar else ax.text2D(  # type: ignore[attr-defined]
         0.02, 0.97, "", transform=ax.transAxes)
 
     def draw(k: int):
@@ -230,13 +230,13 @@ def animate_motion(result: Result, path, fps: float = 20.0, speed: float = 1.0) 
             links.set_data(pts[k, :, 0], pts[k, :, 1])
             passive.set_data(pts[k, P, 0], pts[k, P, 1])
         else:
-            links.set_data_3d(pts[k, :, 0], pts[k, :, 1], pts[k, :, 2])
-            passive.set_data_3d(pts[k, P, 0], pts[k, P, 1], pts[k, P, 2])
+            links.set_data_3d(pts[k, :, 0], pts[k, :, 1], pts[k, :, 2])  # type: ignore[attr-defined]
+            passive.set_data_3d(pts[k, P, 0], pts[k, P, 1], pts[k, P, 2])  # type: ignore[attr-defined]
         label.set_text(f"t = {tr.t[idx[k]]:.2f} s   PSC {int(tr.active[idx[k]])}")
         return links, passive, label
 
     movie = animation.FuncAnimation(fig, draw, frames=len(idx), blit=False)
-    writer = animation.PillowWriter(fps=fps) if path.suffix.lower() == ".gif" else animation.FFMpegWriter(fps=fps)
+    writer = animation.PillowWriter(fps=fps) if path.suffix.lower() == ".gif" else animation.FFMpegWriter(fps=fps)  # type: ignore[arg-type]
     try:
         movie.save(str(path), writer=writer)
     finally:

@@ -262,7 +262,7 @@ class ScenarioConfig:
             unknown = sorted(set(self.search) - set(SEARCH_KEYS))
             if unknown:
                 raise ScenarioError(f"unknown [search] keys {unknown}; allowed: {list(SEARCH_KEYS)}")
-            put("search", SearchSettings(**{k: tuple(v) if isinstance(v, list) else v
+            put("search", SearchSettings(**{k: tuple(v) if isinstance(v, list) else v  # type: ignore[arg-type]
                                             for k, v in self.search.items()}))
         elif not isinstance(self.search, SearchSettings):
             raise ScenarioError(f"search must be a [search] table, got {self.search!r}")
@@ -375,7 +375,7 @@ class ScenarioConfig:
             if key not in d:
                 raise ScenarioError(f"{key!r} is missing (required: name, robot, x0, goal, weights)")
         try:
-            return cls(**d, ga=ga, search=search, base_dir=base_dir)
+            return cls(**d, ga=ga, search=search, base_dir=base_dir)  # type: ignore[arg-type]
         except TypeError as exc:
             raise ScenarioError(f"bad scenario settings: {exc}") from exc
 
@@ -494,7 +494,7 @@ class Runtime:
                 where = f" (relative paths are taken from {config.base_dir})" if config.base_dir else ""
                 raise ScenarioError(f"robot = {config.robot!r}{where}: {exc}") from exc
         same_arm = prev is not None and arm is prev.arm
-        if same_arm and _same(old, config, _CONTROLLER_KEYS):
+        if prev is not None and same_arm and _same(old, config, _CONTROLLER_KEYS):
             controllers = prev.controllers
         else:
             limit = config.torque_limit
@@ -502,7 +502,8 @@ class Runtime:
                 arm, config.kp, config.kv, singular_tol=config.singular_tol, singular_policy=config.singular_policy,
                 torque_limit=np.array(limit) if isinstance(limit, tuple) else limit,
             )
-        if same_arm and controllers is prev.controllers and _same(old, config, _TASK_KEYS + ("backend",)):
+        if prev is not None and same_arm and controllers is prev.controllers and _same(
+                old, config, _TASK_KEYS + ("backend",)):
             return prev
         n = arm.n
         for key in ("x0", "goal"):
@@ -514,7 +515,8 @@ class Runtime:
         w = np.asarray(config.weights, dtype=float)
         if w.shape != (2 * n,) or np.any(w < 0) or not np.all(np.isfinite(w)):
             raise ScenarioError(f"weights = {list(config.weights)}: need 2n = {2 * n} finite values >= 0")
-        scene = prev.scene if same_arm and _same(old, config, ("obstacles",)) else Scene.build(arm, config.obstacles)
+        scene = (prev.scene if prev is not None and same_arm and _same(old, config, ("obstacles",))
+                 else Scene.build(arm, config.obstacles))
         path = _path_points(config, arm)
         task = Task(arm, controllers, np.asarray(config.x0, dtype=float), np.asarray(config.goal, dtype=float), w,
                     config.T, config.dt, scene if config.obstacles else None, path)

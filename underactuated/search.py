@@ -319,6 +319,7 @@ def optimize(
     bar = _Progress(scenario.generations, show, len(history), problem.rollouts)
 
     def save_checkpoint() -> None:
+        assert ckpt is not None  # only called with a checkpoint directory
         ckpt.parent.mkdir(parents=True, exist_ok=True)
         checkpoint.save(ckpt, algorithm, scenario, seed, history, elapsed_before + time.perf_counter() - start,
                         problem.rollouts, problem.diverged, stage_state)
@@ -446,6 +447,7 @@ def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, 
             stop = lambda: signals.received is not None  # noqa: E731
             try:
                 if name == "cmaes":
+                    assert reals is not None  # a "cmaes" stage needs real genes (SearchSettings checks)
                     res = stages.cmaes(problem.score, genes, reals, start, search.cmaes_budget(cma_index),
                                        search.cmaes_sigma, stage_seed(seed, index), stop)
                 else:
@@ -453,7 +455,7 @@ def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, 
                                         stop)
             except stages.Stopped:
                 rerun = "; --resume reruns it from its start" if ckpt is not None else ""
-                raise RunInterrupted(signals.received, scenario.generations, scenario.generations, ckpt,
+                raise RunInterrupted(str(signals.received), scenario.generations, scenario.generations, ckpt,
                                      f"in stage {index + 1}/{len(names)} ({name}{rerun})") from None
             state["genes"], state["reals"] = res.genes, res.reals
             # moved: the sequence changed since the last CMA-ES that ran (which clears it)

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .controllers import PSCFamily
 from .exceptions import SimulationError
@@ -183,7 +184,7 @@ def time_grid(T: float, dt: float) -> int:
 
 
 def check_inputs(
-    arm: Arm, family: PSCFamily, genes: np.ndarray, x0: np.ndarray, x_goal: np.ndarray, N: int
+    arm: Arm, family: PSCFamily, genes: np.ndarray, x0: Any, x_goal: Any, N: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Validate and normalise (genes (B, K) int, x0 (B, 2n), x_goal (2n,))."""
     if family.arm is not arm:
@@ -312,12 +313,12 @@ def rollout(
             singular[rows[sing & ~bad]] = True
             stop[dead] = i
             alive[dead] = False
-    for b in np.flatnonzero(stop < N):
-        s = stop[b]
-        q[b, s + 1:] = q[b, s]
-        v[b, s + 1:] = v[b, s]
-        tau[b, s + 1:] = tau[b, s]
-        active[b, s + 1:] = active[b, s]
+    for row in np.flatnonzero(stop < N):
+        s = stop[row]
+        q[row, s + 1:] = q[row, s]
+        v[row, s + 1:] = v[row, s]
+        tau[row, s + 1:] = tau[row, s]
+        active[row, s + 1:] = active[row, s]
     tip = arm.tip_position(q.reshape(-1, n)).reshape(B, N + 1, -1) if kinematics else None
     return BatchTrajectory(
         t=np.arange(N + 1) * dt,
@@ -366,7 +367,7 @@ def simulate(
 def simulate_batch(
     arm: Arm,
     controllers: PSCFamily,
-    genes: np.ndarray,
+    genes: ArrayLike,
     x0: Sequence[float] | np.ndarray,
     x_goal: Sequence[float] | np.ndarray,
     T: float = 10.0,

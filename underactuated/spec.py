@@ -85,20 +85,21 @@ class ArmSpec:
         name: robot name written into the URDF.
     """
 
-    lengths: tuple[float, ...]
-    masses: tuple[float, ...]
-    coms: tuple[float, ...]
-    passive: tuple[int, ...]
-    inertias: tuple[tuple[float, ...], ...] | None = None
-    damping: tuple[float, ...] | None = None
-    friction: tuple[float, ...] | None = None
-    lower: tuple[float, ...] | None = None
-    upper: tuple[float, ...] | None = None
-    effort: tuple[float, ...] | None = None
-    velocity: tuple[float, ...] | None = None
+    # what the constructor takes (sequences or one value for all links); each is a tuple after it
+    lengths: Sequence[float]
+    masses: Sequence[float]
+    coms: Sequence[float]
+    passive: Sequence[Any]  # names or indices; 0-based indices (ints) after construction
+    inertias: Any = None
+    damping: Sequence[float] | float | None = None
+    friction: Sequence[float] | float | None = None
+    lower: Sequence[float] | float | None = None
+    upper: Sequence[float] | float | None = None
+    effort: Sequence[float] | float | None = None
+    velocity: Sequence[float] | float | None = None
     plane: str = "horizontal"
     gravity: float = 9.81
-    radius: tuple[float, ...] | None = None
+    radius: Sequence[float] | float | None = None
     name: str = "arm"
 
     def __post_init__(self) -> None:
@@ -138,7 +139,7 @@ class ArmSpec:
             bad = [i for i, x in enumerate(getattr(self, key)) if x < 0]
             if bad:
                 raise SpecError(f"{key}[{bad[0]}] = {getattr(self, key)[bad[0]]}: must be >= 0")
-        for i, (lo, hi) in enumerate(zip(self.lower, self.upper, strict=True)):
+        for i, (lo, hi) in enumerate(zip(self.per_link("lower"), self.per_link("upper"), strict=True)):
             if not lo < hi:
                 raise SpecError(f"joint {i + 1}: lower limit {lo} must be < upper limit {hi}")
         for key in ("velocity", "radius"):
@@ -146,10 +147,11 @@ class ArmSpec:
             if bad:
                 raise SpecError(f"{key}[{bad[0]}] = {getattr(self, key)[bad[0]]}: must be > 0")
         s(self, "passive", _passive_indices(self.passive, n))
-        bad = [i for i in range(n) if i not in self.passive and self.effort[i] <= 0]
+        effort = self.per_link("effort")
+        bad = [i for i in range(n) if i not in self.passive and effort[i] <= 0]
         if bad:
             raise SpecError(
-                f"effort[{bad[0]}] = {self.effort[bad[0]]} N m for active joint{bad[0] + 1}: "
+                f"effort[{bad[0]}] = {effort[bad[0]]} N m for active joint{bad[0] + 1}: "
                 "active joints need an effort limit > 0"
             )
         s(self, "inertias", self._resolve_inertias(n))
@@ -162,6 +164,10 @@ class ArmSpec:
         if not self.name or not str(self.name).replace("_", "").replace("-", "").isalnum():
             raise SpecError(f"name = {self.name!r}: use letters, digits, '-' and '_'")
 
+    def per_link(self, key: str) -> tuple[float, ...]:
+        """A per-link field after ``__post_init__`` (a tuple of n floats)."""
+        return tuple(getattr(self, key))
+
     def _resolve_inertias(self, n: int) -> tuple[tuple[float, ...], ...]:
         if self.inertias is None:
             raw: Sequence[Any] = [None] * n
@@ -173,13 +179,13 @@ class ArmSpec:
                 raise SpecError(f"inertias must have {n} entries (one per link), got {len(raw)}")
         out = []
         for i, value in enumerate(raw):
-            m, length, r = self.masses[i], self.lengths[i], self.radius[i]
+            m, length, r = self.masses[i], self.lengths[i], self.per_link("radius")[i]
             rod = m * length**2 / 12.0
             given = None if value is None else _inertia_tensor(f"inertias[{i}]", value)
             if given is None or len(given) == 1:
                 izz = rod if given is None else given[0]
                 # axial moment m r²/2, capped at 2 izz where a squat link would break the triangle inequality
-                full = (min(m * r**2 / 2.0, 2.0 * izz), 0.0, 0.0, izz, 0.0, izz)
+                full: tuple[float, ...] = (min(m * r**2 / 2.0, 2.0 * izz), 0.0, 0.0, izz, 0.0, izz)
             else:
                 full = given
             tensor = np.array([[full[0], full[1], full[2]], [full[1], full[3], full[4]], [full[2], full[4], full[5]]])

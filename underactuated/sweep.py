@@ -193,7 +193,7 @@ def _flat(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def load_sweep(source: str | Path | Mapping[str, Any], base_dir: str | Path | None = None) -> SweepSpec:
+def load_sweep(source: SweepSpec | str | Path | Mapping[str, Any], base_dir: str | Path | None = None) -> SweepSpec:
     """A sweep from a TOML file, or from a mapping with its keys (``base_dir`` for relative paths)."""
     if isinstance(source, SweepSpec):
         return source
@@ -343,7 +343,7 @@ def _adapt(base: Any, n: int, given: Iterable[str]) -> dict[str, Any]:
     return out
 
 
-def _named(what: str, fn: Callable[[], Any]) -> Any:
+def _named(what: str, fn: Callable[..., Any]) -> Any:
     """``fn()``, its error prefixed with ``what`` (the axis, value or cell it is about)."""
     try:
         return fn()
@@ -406,16 +406,16 @@ def cells(spec: SweepSpec) -> list[Cell]:
         bases[name] = _named("[set]", lambda plain=plain: plain.replace(**settings))
     first = next(iter(bases.values()))
     shapes_vary = "arm" in dict(spec.axes) or len({len(b.config.x0) for b in bases.values()}) > 1
-    for key, values in spec.axes:  # every key is known before any value is built
+    for key, given in spec.axes:  # every key is known before any value is built
         if key in SPECIAL_AXES:
             continue
         try:
-            first.config.replace(**{key: values[0]})
+            first.config.replace(**{key: given[0]})
         except UnknownName as exc:
             raise UnknownName("sweep axis", key, [*SPECIAL_AXES, *exc.valid]) from None
         except UnderactuatedError:
             pass  # a bad value: reported below with its axis
-        for v in values:  # each value alone; a per-joint one only as a setting when arms differ in size
+        for v in given:  # each value alone; a per-joint one only as a setting when arms differ in size
             where = f"axis {key!r}, value {_short(v)}"
             if shapes_vary and key in _PER_JOINT:
                 _named(where, lambda v=v, key=key: first.config.replace(**{key: v}))
@@ -574,7 +574,7 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
         if nthreads:  # on a worker: its threads for the kernel, one cell at a time (else the caller's)
             import numba
 
-            numba.set_num_threads(max(1, min(nthreads, numba.config.NUMBA_NUM_THREADS)))
+            numba.set_num_threads(max(1, min(nthreads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
         began = time.time()
         try:
             with _take(run_dir, worker):

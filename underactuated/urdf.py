@@ -61,7 +61,7 @@ def _translation(xyz) -> np.ndarray:
 
 
 def _link(spec: ArmSpec, i: int) -> yd.Link:
-    length, radius = spec.lengths[i], spec.radius[i]
+    length, radius = spec.lengths[i], spec.per_link("radius")[i]
     ixx, ixy, ixz, iyy, iyz, izz = spec.inertias[i]  # type: ignore[index]
     inertial = yd.Inertial(
         origin=_translation((spec.coms[i], 0.0, 0.0)),
@@ -401,9 +401,9 @@ def _check_xml(root: etree._Element) -> None:
     if elements > MAX_URDF_ELEMENTS:
         raise URDFError(f"URDF has {elements} XML elements; at most {MAX_URDF_ELEMENTS} are read "
                         "(urdf.MAX_URDF_ELEMENTS)")
-    joints = len(root.findall("joint"))
-    if joints > MAX_URDF_JOINTS:
-        raise URDFError(f"URDF has {joints} <joint> elements; at most {MAX_URDF_JOINTS} are read "
+    n_joints = len(root.findall("joint"))
+    if n_joints > MAX_URDF_JOINTS:
+        raise URDFError(f"URDF has {n_joints} <joint> elements; at most {MAX_URDF_JOINTS} are read "
                         "(urdf.MAX_URDF_JOINTS)")
     links: list[str] = []
     for link in root.findall("link"):
@@ -415,7 +415,7 @@ def _check_xml(root: etree._Element) -> None:
             mass = inertial.find("mass")
             if mass is None:
                 raise URDFError(f"{where}: <inertial> needs a <mass>")
-            m = float(_numbers(mass, "value", 1, where, required=True, minimum=0.0)[0])
+            m = float(_numbers(mass, "value", 1, where, required=True, minimum=0.0)[0])  # type: ignore[index]
             if m != 0.0 and not URDF_MASS_BOUNDS[0] <= m <= URDF_MASS_BOUNDS[1]:
                 raise URDFError(f"{where}: <mass value={m:g}> kg is outside {URDF_MASS_BOUNDS[0]:g}.."
                                 f"{URDF_MASS_BOUNDS[1]:g} kg (or 0, massless): Pinocchio drops the centre of mass "

@@ -107,6 +107,7 @@ class ReuseCache:
                 for k in range(K - 1, 0, -1):  # the longest cached prefix (k genes)
                     slot = self._prefix.get(key[: k * step])
                     if slot is not None:
+                        assert self._records is not None  # a prefix is stored with its record
                         starts[r] = self._records[slot]
                         i0s[r] = boundaries[k]
                         break

@@ -252,6 +252,6 @@ def compiled_cache_present() -> bool | None:
     try:
         from .rollout import score_batch
 
-        return bool(os.path.exists(score_batch._cache._cache_file._index_path))
+        return bool(os.path.exists(score_batch._cache._cache_file._index_path))  # type: ignore[attr-defined]
     except Exception:  # noqa: BLE001 - numba's private layout: unknown, never an error
         return None

@@ -216,6 +216,7 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
         return GeometryParams(links, obs)
     if arm.plane_frame is None:
         raise FastPathUnavailable(f"{arm.name}: the joint axes are not parallel (a spatial arm)")
+    assert scene is not None  # obstacles come with their scene
     if scene.arm is not arm:
         raise FastPathUnavailable("the scene was built for another Arm object")
     to_plane = arm.plane_coordinates

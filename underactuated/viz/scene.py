@@ -13,7 +13,9 @@ normal (planar arms) or from an oblique corner (spatial arms).
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -139,16 +141,22 @@ def _local_corners(obj: pin.GeometryObject) -> np.ndarray:
     return box * np.asarray(obj.meshScale)
 
 
+def _regulates(family: Any, joint: int, psc: int) -> bool:
+    """Whether PSC ``psc`` of ``family`` regulates ``joint`` (the viewer's rings)."""
+    return joint in family[psc].regulated
+
+
 def _text_object(text: str, size: float, font_px: int = 40):
     """A square meshcat plane ``size`` m wide showing ``text``."""
     mg = require_meshcat().geometry
 
-    class _TextTexture(mg.Texture):  # meshcat's viewer draws "_text" textures on a canvas
+    # meshcat's viewer draws "_text" textures on a canvas
+    class _TextTexture(mg.Texture):  # type: ignore[name-defined]
         def lower(self, object_data):
             return {"uuid": self.uuid, "type": "_text", "text": text, "font_size": font_px,
                     "font_face": "sans-serif"}
 
-    class _Plane(mg.Geometry):
+    class _Plane(mg.Geometry):  # type: ignore[name-defined]
         def lower(self, object_data):
             return {"uuid": self.uuid, "type": "PlaneGeometry", "width": size, "height": size,
                     "widthSegments": 1, "heightSegments": 1}
@@ -445,7 +453,8 @@ class Scene:
         end = float(play[-1] * fps)
 
         def visibility(node: str, shown: Callable[[int], bool]) -> None:
-            frames, values = [], []
+            frames: list[float] = []
+            values: list[bool] = []
             for tp, k in sw:
                 v = bool(shown(k))
                 if not values or values[-1] != v:
@@ -457,10 +466,11 @@ class Scene:
             clip.tracks["visible"] = anim_mod.AnimationTrack("visible", "boolean", frames, values)
             anim.clips[self.vis[node].path] = clip
 
+        family = self.family
         for k, node in enumerate(self.label_nodes):
-            visibility(node, lambda a, k=k: a == k)
+            visibility(node, functools.partial(operator.eq, k))
         for i, node in enumerate(self.ring_nodes):
-            visibility(node, lambda a, i=i: i in self.family[a].regulated)
+            visibility(node, functools.partial(_regulates, family, i))
         return anim
 
     def caption(self, tr: Trajectory | None, speed: float) -> dict[str, Any]:
