@@ -157,6 +157,16 @@ def _history_line(algorithm: GA, generation: int) -> Generation:
     )
 
 
+def _in_jupyter() -> bool:
+    """Whether this runs in a Jupyter kernel (its output shows a bar redrawn with ``\\r``)."""
+    ipython = sys.modules.get("IPython")
+    try:
+        shell = ipython.get_ipython() if ipython is not None else None
+    except Exception:  # noqa: BLE001 - any IPython oddity: not Jupyter
+        return False
+    return shell is not None and getattr(shell, "kernel", None) is not None
+
+
 class _Progress:
     """The GA's progress: a bar on a terminal (``enabled``: best, feasible fraction, rollouts/s,
     ETA), else a plain ``log.info`` line every tenth of the run or 30 s (piped, batch jobs)."""
@@ -268,7 +278,8 @@ def optimize(
         checkpoint_dir: where ``checkpoint.pkl`` is written every ``checkpoint_every``
             generations (None: no checkpoints).
         resume: continue from ``checkpoint_dir/checkpoint.pkl``.
-        progress: show a progress bar on stderr (default: when stderr is a terminal).
+        progress: show a progress bar on stderr (default: when stderr is a terminal or this runs in
+            a Jupyter kernel; otherwise a plain ``logging`` line every tenth of the run).
         engine: score with this engine (built from ``scenario.task``) instead of the
             scenario's own.
         limits: (RK4 steps, memory in bytes) a run may take (``work_estimate``), checked before
@@ -315,7 +326,7 @@ def optimize(
         history, elapsed_before = list(state["history"]), state["elapsed"]
         problem.rollouts, problem.diverged = state["rollouts"], state["diverged"]
         stage_state = state.get("stages")
-    show = sys.stderr.isatty() if progress is None else progress
+    show = (sys.stderr.isatty() or _in_jupyter()) if progress is None else progress
     bar = _Progress(scenario.generations, show, len(history), problem.rollouts)
 
     def save_checkpoint() -> None:
