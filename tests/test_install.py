@@ -88,7 +88,7 @@ def wheel(tmp_path_factory) -> Path:
         out,
         REPO,
     )
-    wheels = list(out.glob("underactuated-*.whl"))
+    wheels = list(out.glob("underactuated_psc-*.whl"))  # the distribution underactuated-psc
     assert len(wheels) == 1, wheels
     return wheels[0]
 
@@ -140,7 +140,7 @@ def test_source_tree_resolves_repo_robots(tmp_path):
 def test_installed_distribution_resolves_for_its_kind(tmp_path):
     """The environment's own install of the package: editable -> <repo>/robots, wheel -> package data."""
     try:
-        dist = metadata.distribution("underactuated")
+        dist = metadata.distribution("underactuated-psc")
     except metadata.PackageNotFoundError:
         pytest.skip("underactuated is not installed in this environment (only on sys.path)")
     direct = json.loads(dist.read_text("direct_url.json") or "{}")

@@ -116,9 +116,10 @@ class Result:
 
 def versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
-    for dist in ("underactuated", "pin", "coal", "numpy", "pymoo", "yourdfpy", "numba"):
+    for key, dist in (("underactuated", "underactuated-psc"), *((d, d) for d in (
+            "pin", "coal", "numpy", "pymoo", "yourdfpy", "numba"))):
         try:
-            out[dist] = metadata.version(dist)
+            out[key] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             continue
     return out
