@@ -81,3 +81,17 @@ def test_an_arm_from_a_pinocchio_model_has_the_same_dynamics(tmp_path):
     assert not (tmp_path / "run").exists()
     with pytest.raises(UnderactuatedError, match="all joints"):
         Arm.from_pinocchio(urdf_arm.model, passive=[0, 1, 2])
+
+
+def test_info_takes_package_dirs(tmp_path, capsys):
+    from example_robot_data.robots_loader import ROBOTS
+
+    loader = ROBOTS["double_pendulum"]()
+    root = Path(loader.model_path).resolve()
+    copy = tmp_path / "dp.urdf"
+    copy.write_text((root / loader.path / loader.urdf_subpath / loader.urdf_filename).read_text())
+    assert main(["info", str(copy), "--passive", "joint1"]) == 2
+    assert "mesh" in capsys.readouterr().err
+    dirs = [a for d in (root, root.parent, root.parent.parent) for a in ("--package-dir", str(d))]
+    assert main(["info", str(copy), "--passive", "joint1", *dirs]) == 0
+    assert "n = 2 joints" in capsys.readouterr().out

@@ -81,7 +81,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
     if source.startswith(ERD_PREFIX):
         arm = Arm.from_example_robot_data(source[len(ERD_PREFIX):], passive=args.passive)
     else:
-        arm = Arm.from_urdf(source, passive=args.passive)
+        arm = Arm.from_urdf(source, passive=args.passive, package_dirs=args.package_dir or None)
     print(arm.describe())
     return 0
 
@@ -338,6 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("source", help="URDF file, shipped robot name, or example-robot-data robot (ur5, "
                                   "example-robot-data:ur5)")
     i.add_argument("--passive", type=_joints, default=None, help="override the passive joints")
+    i.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                   help="a folder where package:// meshes are looked up (repeatable)")
     i.set_defaults(func=_cmd_info)
 
     s = sub.add_parser("scenarios", help="list the built-in scenarios, or print one as a template TOML")
