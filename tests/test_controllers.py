@@ -319,3 +319,18 @@ def test_family_torques_batch_equals_the_simulators_first_torque():
 def test_bad_torque_calls_name_the_problem(call, match):
     with pytest.raises(SimulationError, match=match):
         call(partly_stable_controllers(robots.load("paper-3r")))
+
+
+def test_torques_with_a_searched_schedules_gains_equal_what_the_run_applied():
+    from underactuated import load_scenario
+
+    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=4, **{"search.gains": "per-psc"})
+    reals = np.random.default_rng(3).uniform(0, 1, sc.space.n_real)
+    genes = np.array([1, 0, 2, 1])
+    tr = sc.trajectory(genes, reals=reals)
+    schedule = sc.schedule(reals, 1)
+    gains = (np.asarray(schedule.kp)[0], np.asarray(schedule.kv)[0])
+    tau, _ = sc.controllers.torques(int(genes[0]), tr.q[0], tr.v[0], sc.goal, gains=gains)
+    np.testing.assert_allclose(tau, tr.tau[0], atol=1e-12)
+    plain, _ = sc.controllers.torques(int(genes[0]), tr.q[0], tr.v[0], sc.goal)
+    assert not np.allclose(plain, tr.tau[0])  # the family's own gains are not the searched ones

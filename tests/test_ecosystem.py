@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from underactuated import Arm, Scenario, UnderactuatedError, optimize, robots
+from underactuated import Arm, Result, Scenario, UnderactuatedError, optimize, robots
 from underactuated.cli import main
 
 
@@ -95,3 +95,46 @@ def test_info_takes_package_dirs(tmp_path, capsys):
     dirs = [a for d in (root, root.parent, root.parent.parent) for a in ("--package-dir", str(d))]
     assert main(["info", str(copy), "--passive", "joint1", *dirs]) == 0
     assert "n = 2 joints" in capsys.readouterr().out
+
+
+def test_an_example_robot_data_arm_object_saves_a_run_that_loads_in_a_bare_shell(tmp_path):
+    arm = Arm.from_example_robot_data("double_pendulum", passive=["joint1"])  # meshes from package://
+    sc = Scenario(robot=arm, x0=[0] * 4, goal=[np.pi, 0, 0, 0], weights=[1e3, 1e3, 10, 10], T=1.0, segments=4,
+                  population=4, generations=1, backend="pinocchio")
+    optimize(sc, seed=0, progress=False).save(tmp_path / "run", figures=False)
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")}
+    code = "import sys; from underactuated import Result; print(Result.load(sys.argv[1]).scenario.arm.n)"
+    p = subprocess.run([sys.executable, "-c", code, str(tmp_path / "run")], capture_output=True, text=True, env=env,
+                       cwd=str(tmp_path), timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "2"
+
+
+def test_scenarios_of_arm_objects_rebuild_from_the_arms_urdf(tmp_path):
+    spec_arm = Arm.from_spec(robots.spec("paper-3r"))  # named like the shipped robot, but its own object
+    sc = Scenario(robot=spec_arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4)
+    assert sc.config.robot.startswith("arm:")  # never the shipped name
+    other = sc.replace(passive=["joint2"])  # a rebuild: from the Arm's URDF text, not a lookup by name
+    assert other.arm.passive == (1,) and other.arm.urdf == spec_arm.urdf
+    res = optimize(sc.replace(population=4, generations=1), seed=0, progress=False)
+    res.save(tmp_path / "run", figures=False)
+    loaded = Result.load(tmp_path / "run")
+    moved = loaded.scenario.replace(robot="paper-3r", passive=None)  # another robot: not the run's copy
+    assert moved.config.robot == "paper-3r" and moved.arm.urdf == robots.load("paper-3r").urdf
+
+
+def test_arms_without_a_urdf_refuse_checkpoints_and_branched_models_are_refused(tmp_path):
+    import pinocchio as pin
+
+    base = robots.load("paper-3r")
+    arm = Arm.from_pinocchio(base.model, passive=["joint3"])
+    sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4,
+                  population=4, generations=1)
+    with pytest.raises(UnderactuatedError, match="checkpoint could not tell it"):
+        optimize(sc, seed=0, checkpoint_dir=tmp_path, progress=False)
+    tree = pin.Model()
+    for k in range(2):  # two joints on the base: a tree, not a chain
+        j = tree.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), f"j{k}")
+        tree.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    with pytest.raises(UnderactuatedError, match="not a serial chain"):
+        Arm.from_pinocchio(tree, passive=["j1"])

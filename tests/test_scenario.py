@@ -383,7 +383,30 @@ def test_cost_terms_add_to_the_objective_and_are_kept_by_reference(tmp_path):
     assert ScenarioConfig.from_dict(with_term.to_dict()).cost_terms == ("cost_terms:final_speed",)
     with pytest.raises(ScenarioError, match="cannot be kept with the scenario"):
         base.replace(cost_terms=[lambda raw: raw.E])
-    with pytest.raises(ScenarioError, match="cannot be imported"):
-        base.replace(cost_terms=["no_such_module:f"])
+    with pytest.raises(ScenarioError, match="cannot be imported"):  # imported when it scores, not before
+        base.replace(cost_terms=["no_such_module:f"]).score(genes)
+    with pytest.raises(ScenarioError, match="a reference"):
+        base.replace(cost_terms=["not a reference"])
     with pytest.raises(ScenarioError, match="must return one number per row"):
         base.replace(cost_terms=["cost_terms:wrong_shape"]).score(genes)
+
+
+def test_loading_a_run_never_imports_the_cost_terms_it_names(tmp_path, monkeypatch):
+    """A run directory is something people send each other: its cost_terms are not imported
+    when it is loaded (only when the scenario scores, on purpose)."""
+    import sys
+
+    from underactuated import Result, optimize
+
+    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=4, population=4, generations=1,
+                       cost_terms=["cost_terms:final_speed"])
+    optimize(sc, seed=0, progress=False).save(tmp_path / "run", figures=False)
+    doc = json.loads((tmp_path / "run" / "result.json").read_text())
+    doc["config"]["cost_terms"] = ["planted_module:f"]
+    (tmp_path / "run" / "result.json").write_text(json.dumps(doc))
+    (tmp_path / "run" / "planted_module.py").write_text(
+        f"open({str(tmp_path / 'ran')!r}, 'w').write('x')\ndef f(raw):\n    return raw.E\n")
+    monkeypatch.syspath_prepend(str(tmp_path / "run"))  # even where it could be imported from
+    back = Result.load(tmp_path / "run")
+    assert back.scenario.config.cost_terms == ("planted_module:f",)
+    assert not (tmp_path / "ran").exists() and "planted_module" not in sys.modules

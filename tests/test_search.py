@@ -309,3 +309,17 @@ def test_resume_with_more_generations_extends_a_finished_run(tmp_path, stages):
     assert extended.metrics["rollouts"] == fresh.metrics["rollouts"]
     with pytest.raises(UnderactuatedError, match=r"ga.generations 7 -> 3"):  # fewer than it ran: another run
         optimize(sc.replace(generations=3), seed=5, checkpoint_dir=tmp_path, resume=True, progress=False)
+
+
+def test_a_run_stopped_early_with_stages_resumes_and_a_stop_between_stages_works(tmp_path):
+    sc = load_scenario("paper-4.1-obstacle", **(SMALL_RUN | {"generations": 30, "checkpoint_every": 100}),
+                       **{"search.stages": ["ga", "polish", "polish"]})
+    done = optimize(sc, seed=2, stagnation=2, checkpoint_dir=tmp_path, progress=False)
+    again = optimize(sc, seed=2, checkpoint_dir=tmp_path, resume=True, progress=False)  # not "corrupt"
+    assert done.metrics["stopped"] == again.metrics["stopped"] == "stagnation"
+    assert again.genes.tolist() == done.genes.tolist() and again.fitness == done.fitness
+    # a callback that asks to stop on a stage's line: the stages after it are skipped
+    res = optimize(sc, seed=2, callback=lambda line: line.stage == "polish", progress=False)
+    assert res.metrics["stopped"] == "callback"
+    assert [(s["stage"], s["skipped"]) for s in res.metrics["stages"]] == [("ga", False), ("polish", False),
+                                                                            ("polish", True)]

@@ -84,7 +84,8 @@ def save(path: Path, algorithm: GA, scenario: Scenario, seed: int, history: list
     if stages is not None:
         doc["stages"] = {"next": int(stages["next"]), "genes": np.asarray(stages["genes"]).astype(int).tolist(),
                          "reals": None if stages["reals"] is None else np.asarray(stages["reals"], float).tolist(),
-                         "log": stages["log"]}
+                         "log": stages["log"],
+                         **{k: stages[k] for k in ("ga_stopped", "stopped") if isinstance(stages.get(k), str)}}
     return atomic_write(path, (json.dumps(doc, allow_nan=True) + "\n").encode())
 
 
@@ -209,7 +210,8 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             state["stages"] = None
             state["history"] = [h for h in state["history"] if h.stage == "ga"]
             doc["rollouts"] = int(doc["rollouts"]) - later  # the GA's own count goes on
-        if state["stages"] is not None and generation != scenario.generations:
+        if state["stages"] is not None and generation != scenario.generations and not state["stages"].get(
+                "ga_stopped"):
             raise ValueError(f"a stage block at GA generation {generation} of {scenario.generations}: the later "
                              "stages start only after the whole GA")
         rng = doc["rng"]
@@ -265,7 +267,11 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
         if not ok:
             raise ValueError(f"stages.log[{i}] must have stage, rollouts (integer >= 0), fitness (a number) and "
                              "skipped / changed / moved (booleans)")
-    return {"next": nxt, "genes": genes, "reals": reals, "log": log}
+    out = {"next": nxt, "genes": genes, "reals": reals, "log": log}
+    for key in ("ga_stopped", "stopped"):  # the GA (or the search) ended early on purpose: by which rule
+        if isinstance(raw.get(key), str):
+            out[key] = raw[key]
+    return out
 
 
 def restore(algorithm: GA, state: dict[str, Any]) -> None:

@@ -276,11 +276,12 @@ class _Help(argparse.HelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        empty = action.default in (None, False, argparse.SUPPRESS) or action.default == []
-        if "default" in text or empty or not action.option_strings:
+        d = action.default
+        empty = d is None or d is False or d is argparse.SUPPRESS or d == []
+        if "(default" in text or empty or not action.option_strings:
             return text
-        value = ",".join(map(str, action.default)) if isinstance(action.default, list) else action.default
-        return f"{text} (default: {value})"
+        value = ",".join(map(str, d)) if isinstance(d, list) else str(d)
+        return f"{text} (default: {value.replace('%', '%%')})"
 
 
 class _Parser(argparse.ArgumentParser):

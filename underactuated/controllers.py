@@ -215,7 +215,7 @@ class PSCFamily:
 
     def torques(
         self, index: ArrayLike, q: ArrayLike, v: ArrayLike, goal: ArrayLike,
-        a_goal: ArrayLike | None = None,
+        a_goal: ArrayLike | None = None, gains: tuple[ArrayLike, ArrayLike] | None = None,
     ) -> tuple[Any, Any]:
         """The torques PSC ``index`` applies in states (q, v), as the simulator applies them:
         τ = M(q) q̈ + h(q, v) with the PSC's q̈ (PD law on S toward ``goal``, the passive rows
@@ -228,6 +228,8 @@ class PSCFamily:
             goal: ``(n,)`` goal positions (at rest), or ``(2n,)`` [q; v] (a scenario's ``goal``);
                 or one per state ``(B, n)`` / ``(B, 2n)``.
             a_goal: desired accelerations ``(n,)`` or ``(B, n)`` added to the PD law (default 0).
+            gains: ``(kp, kv)``, each ``(C, n)`` (per PSC and joint), instead of the family's: a
+                precise-search run's gains (``result.metrics["schedule"]["kp"]``, ``["kv"]``).
 
         Returns:
             ``(tau, singular)``: τ ``(n,)`` or ``(B, n)`` in N m, and whether M[P,U] was
@@ -249,8 +251,17 @@ class PSCFamily:
             raise SimulationError(f"index = {np.asarray(index).tolist()}: PSC indices 0..{len(self) - 1}")
         M, h = self.arm.mass_matrix(qb), self.arm.bias(qb, vb)
         P = list(self.arm.passive)
+        per_state = None
+        if gains is not None:
+            kp, kv = (np.asarray(g, dtype=float) for g in gains)
+            if kp.shape != (len(self), n) or kv.shape != (len(self), n):
+                raise SimulationError(f"gains must be (kp, kv), each ({len(self)}, {n}) (per PSC and joint), got "
+                                      f"{kp.shape} and {kv.shape}")
+            B = qb.shape[0]
+            per_state = (np.broadcast_to(kp, (B, *kp.shape)), np.broadcast_to(kv, (B, *kv.shape)))
         qdd, singular = self.accelerations(idx, qb, vb, M[:, P, :], h[:, P], q_goal, v_goal,
-                                              None if a_goal is None else np.asarray(a_goal, dtype=float))
+                                              None if a_goal is None else np.asarray(a_goal, dtype=float),
+                                              gains=per_state)
         tau = np.einsum("bij,bj->bi", M, qdd) + h
         tau[:, P] = 0.0
         tau, _ = self.saturate(tau)

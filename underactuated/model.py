@@ -61,6 +61,7 @@ class Arm:
     urdf: str
     spec: ArmSpec | None = None
     passive_source: str = "urdf"
+    package_dirs: tuple[str, ...] = ()  # where its package:// meshes were found (absolute)
     data: pin.Data = field(init=False, repr=False)
     plane_frame: pin.SE3 | None = field(init=False, repr=False)
 
@@ -164,6 +165,9 @@ class Arm:
         kinds = [j.shortname() for j in model.joints[1:]]
         if model.nq != model.nv or any(k not in _REVOLUTE for k in kinds):
             raise URDFError(f"not a chain of 1-DoF revolute joints: Pinocchio joint types {kinds}")
+        if list(model.parents[1:]) != list(range(model.njoints - 1)):
+            raise URDFError(f"not a serial chain: joint parents {list(model.parents[1:])} (each joint's parent must "
+                            "be the one before it)")
         split = resolve_joints(passive, names)
         if not split:
             raise PassiveJointError(f"passive={passive!r} names no joint of {list(names)}")
@@ -256,6 +260,7 @@ class Arm:
             urdf=parsed.xml,
             spec=spec,
             passive_source=source,
+            package_dirs=tuple(str(Path(d).resolve()) for d in dirs),
         )
 
     # ------------------------------------------------------------------ properties

@@ -131,8 +131,8 @@ def plot_motion(
     pts = arm.to_plane(arm.frame_positions(tr.q[idx]))[..., :2]
     for k, p in enumerate(pts):
         shade = 0.25 + 0.75 * k / max(len(pts) - 1, 1)
-        ax.plot(p[:, 0], p[:, 1], "-", color=plt.cm.viridis(shade), lw=1.2, alpha=0.8)
-        ax.plot(p[:-1, 0], p[:-1, 1], "o", color=plt.cm.viridis(shade), ms=2.5)
+        ax.plot(p[:, 0], p[:, 1], "-", color=plt.cm.viridis(shade), lw=1.2, alpha=0.8, gid="pose")
+        ax.plot(p[:-1, 0], p[:-1, 1], "o", color=plt.cm.viridis(shade), ms=2.5, gid="pose")
     for j in arm.passive:
         ax.plot(
             pts[-1, j, 0],
@@ -142,6 +142,7 @@ def plot_motion(
             mec="C3",
             ms=7,
             label="passive joint" if j == arm.passive[0] else None,
+            gid="pose",
         )
     tip = tr.tip if tr.tip is not None else arm.tip_position(tr.q)
     ax.plot(tip[:, 0], tip[:, 1], color="C1", lw=1, label="tip trace")
@@ -166,10 +167,10 @@ def _plot_motion_3d(arm: Arm, tr: Trajectory, idx: np.ndarray, obstacles: Sequen
     pts = arm.frame_positions(tr.q[idx])
     for k, p in enumerate(pts):
         shade = 0.25 + 0.75 * k / max(len(pts) - 1, 1)
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], "-", color=plt.cm.viridis(shade), lw=1.2, alpha=0.8)
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], "-", color=plt.cm.viridis(shade), lw=1.2, alpha=0.8, gid="pose")
     for j in arm.passive:
         ax.scatter(*pts[-1, j], facecolors="none", edgecolors="C3", s=40,
-                   label="passive joint" if j == arm.passive[0] else None)
+                   label="passive joint" if j == arm.passive[0] else None, gid="pose")
     tip = arm.frame_positions(tr.q, [arm.tip_frame])[:, 0]
     ax.plot(tip[:, 0], tip[:, 1], tip[:, 2], color="C1", lw=1, label="tip trace")
     if path is not None and path.shape[1] == 3:
@@ -211,9 +212,8 @@ def animate_motion(result: Result, path, fps: float = 20.0, speed: float = 1.0) 
     arm = sc.arm
     fig = plot_motion(arm, tr, sc.obstacles, sc.path_points, frames=2)  # the scene, then the arm moves in it
     ax = fig.axes[0]
-    for artist in [*ax.lines, *ax.collections]:  # keep the scene (tip trace, path, obstacles): the arm moves
-        if artist.get_label() in ("passive joint", "") or (artist in ax.lines and artist.get_label() not in (
-                "tip trace", "desired path")):
+    for artist in [*ax.lines, *ax.collections]:  # the stroboscopic poses go; the scene stays; the arm moves
+        if artist.get_gid() == "pose":
             artist.remove()
     planar = arm.planar
     pts = arm.to_plane(arm.frame_positions(tr.q[idx]))[..., :2] if planar else arm.frame_positions(tr.q[idx])
@@ -250,9 +250,12 @@ def plot_timeline(tr: Trajectory, n_psc: int, schedule: dict | None = None,
     number them (``labels``: a tick label per PSC, e.g. the joints it regulates); with a
     searched ``schedule`` (``SearchSpace.describe``) also its switching instants (dotted) and
     gains (kp, kv scales of PSC 0 in the title)."""
-    fig, ax = plt.subplots(figsize=(7, 0.9 + 0.35 * max(n_psc, 3)), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7, min(0.9 + 0.35 * max(n_psc, 3), 9.0)), constrained_layout=True)
     ax.step(tr.t, tr.active, where="post", color="C0")
-    ax.set_yticks(range(n_psc), labels if labels is not None else [str(k) for k in range(n_psc)], fontsize=8)
+    every = max(1, n_psc // 24)  # at most about 24 labelled ticks
+    ticks = list(range(0, n_psc, every))
+    names = labels if labels is not None else [str(k) for k in range(n_psc)]
+    ax.set_yticks(ticks, [names[k] for k in ticks], fontsize=8)
     ax.set_ylabel("PSC (gene)")
     ax.set_xlabel("time [s]")
     ax.set_ylim(-0.5, n_psc - 0.5)

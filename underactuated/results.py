@@ -158,20 +158,24 @@ UNITS = {"t": "s", "q": "rad", "v": "rad/s", "tau": "N m", "tip": "m", "final_er
 def _trajectory_csv(result: Result) -> bytes:
     """The trajectory as CSV for tools that do not read npz: one row per sample; time, joint
     positions, velocities and torques by joint name, the active PSC, the tip position."""
-    tr, names = result.trajectory, result.scenario.arm.joint_names
+    import csv
+
+    tr, arm = result.trajectory, result.scenario.arm
+    names = arm.joint_names
     cols = ["t [s]"] + [f"q {j} [rad]" for j in names] + [f"v {j} [rad/s]" for j in names]
     cols += [f"tau {j} [N m]" for j in names] + ["psc"]
-    parts = [tr.t[:, None], tr.q, tr.v, tr.tau]
-    if tr.tip is not None:
-        cols += [f"tip {a} [m]" for a in "xyz"[: tr.tip.shape[1]]]
+    if tr.tip is not None:  # plane coordinates for a planar arm, world ones for a spatial one
+        frame = "plane" if arm.planar else "world"
+        cols += [f"tip {a} ({frame}) [m]" for a in "xyz"[: tr.tip.shape[1]]]
     buf = io.StringIO()
-    buf.write(",".join(cols) + "\n")
-    values = np.hstack(parts)
+    out = csv.writer(buf, lineterminator="\n")
+    out.writerow(cols)
+    values = np.hstack([tr.t[:, None], tr.q, tr.v, tr.tau])
     for i in range(len(tr.t)):
         row = [repr(float(x)) for x in values[i]] + [str(int(tr.active[i]))]
         if tr.tip is not None:
             row += [repr(float(x)) for x in tr.tip[i]]
-        buf.write(",".join(row) + "\n")
+        out.writerow(row)
     return buf.getvalue().encode()
 
 
@@ -204,7 +208,8 @@ def _result_json(result: Result) -> bytes:
         "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
         "versions": versions(),
         "robot": {"source": result.scenario.config.robot, "file": "robot.urdf",
-                  "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(), **_loader(result.scenario.config.robot)},
+                  "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(), "package_dirs": list(arm.package_dirs),
+                  **_loader(result.scenario.config.robot)},
         "joints": {"names": list(arm.joint_names), "passive": [arm.joint_names[i] for i in arm.passive]},
         "units": UNITS,
         "metrics": result.metrics,
@@ -357,7 +362,10 @@ def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
     try:
         config = ScenarioConfig.from_dict(doc["config"])
         if copy.is_file() and not ecosystem:
+            meshes = robot.get("package_dirs") if isinstance(robot, dict) else None
             config = dataclasses.replace(config, robot_file=str(copy.resolve()))
+            if isinstance(meshes, list) and meshes and all(isinstance(d, str) for d in meshes):
+                config = dataclasses.replace(config, mesh_dirs=tuple(meshes))  # where its meshes were found
         scenario = Scenario.from_config(config)
     except UnderactuatedError as exc:
         raise UnderactuatedError(f"{path}: 'config' is not a valid scenario: {exc}") from exc

@@ -138,6 +138,9 @@ class GASettings:
 def _reference(fn: Any) -> str:
     """``"module:function"`` of a module-level function (what a saved run can import again)."""
     ref = f"{getattr(fn, '__module__', None)}:{getattr(fn, '__qualname__', None)}"
+    if ref.startswith("__main__:"):
+        raise ScenarioError(f"cost term {fn!r} is defined in the script being run (__main__): no other process "
+                            "can import it; put it in a module and give \"module:function\"")
     try:
         same = _cost_term(ref) is fn
     except ScenarioError:
@@ -148,14 +151,23 @@ def _reference(fn: Any) -> str:
     return ref
 
 
+def _split_reference(ref: Any) -> tuple[str, str]:
+    """``(module, function)`` of a ``cost_terms`` entry, or a ScenarioError naming the form."""
+    import re
+
+    if not isinstance(ref, str) or not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", ref) or ref.startswith(
+            "__main__:"):
+        raise ScenarioError(f"cost_terms entry {ref!r}: a reference \"package.module:function\" to a function "
+                            "term(raw: RawScores) -> (B,) added to the objective (not in __main__)")
+    module, name = ref.split(":")
+    return module, name
+
+
 def _cost_term(ref: Any) -> Any:
-    """The callable a ``cost_terms`` entry ``"package.module:function"`` names."""
+    """The callable a ``cost_terms`` entry ``"package.module:function"`` names (imported now)."""
     import importlib
 
-    if not isinstance(ref, str) or ref.count(":") != 1:
-        raise ScenarioError(f"cost_terms entry {ref!r}: a reference \"package.module:function\" to a function "
-                            "term(raw: RawScores) -> (B,) added to the objective")
-    module, name = ref.split(":")
+    module, name = _split_reference(ref)
     try:
         fn = getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError, ValueError) as exc:
@@ -218,6 +230,8 @@ class ScenarioConfig:
     package_dirs: tuple[str, ...] | None = None
     base_dir: str | None = field(default=None, repr=False, compare=False)
     robot_file: str | None = field(default=None, repr=False, compare=False)
+    robot_urdf: str | None = field(default=None, repr=False, compare=False)  # an Arm's URDF (Scenario(robot=arm))
+    mesh_dirs: tuple[str, ...] | None = field(default=None, repr=False, compare=False)  # of a loaded run's copy
 
     def __post_init__(self) -> None:
         put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
@@ -231,8 +245,8 @@ class ScenarioConfig:
         for key in ("x0", "goal", "weights", "kp", "kv", "passive", "cost_terms", "package_dirs"):
             put(key, _tuple(key, getattr(self, key)))
         put("cost_terms", tuple(_reference(t) if callable(t) else t for t in self.cost_terms))
-        for ref in self.cost_terms:
-            _cost_term(ref)  # importable and callable, or a ScenarioError now
+        for ref in self.cost_terms:  # the form only: a reference is imported when the scenario scores
+            _split_reference(ref)      # (loading a run never runs code it names)
         for key in ("x0", "goal", "weights"):
             if getattr(self, key) is None:
                 raise ScenarioError(f"{key} is required: a list of 2n numbers ([q; v])")
@@ -336,7 +350,7 @@ class ScenarioConfig:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name in ("base_dir", "robot_file") or (f.name in ("cost_terms", "package_dirs") and not v):
+            if f.name in _INTERNAL or (f.name in ("cost_terms", "package_dirs") and not v):
                 continue  # (no cost terms: the config of the paper's scenarios as before)
             if f.name == "obstacles":
                 v = [o.to_dict() for o in v]
@@ -402,10 +416,14 @@ class ScenarioConfig:
             top["ga"] = dataclasses.replace(self.ga, **ga)
         if search:
             top["search"] = dataclasses.replace(self.search, **search)
+        if "robot" in top or "package_dirs" in top:  # another robot: not the loaded run's copy or Arm
+            top.update(robot_file=None, robot_urdf=None, mesh_dirs=None)
         return dataclasses.replace(self, **top)
 
 
-_FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {"base_dir", "robot_file", "ga", "search"}
+#: Fields the loaders set (not scenario file keys; not compared, not written).
+_INTERNAL = ("base_dir", "robot_file", "robot_urdf", "mesh_dirs")
+_FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {*_INTERNAL, "ga", "search"}
 
 
 # ---------------------------------------------------------------------------------- runtime
@@ -414,6 +432,8 @@ _FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {"base_dir", "r
 _ARM_KEYS = ("robot_source", "passive", "package_dirs")
 #: A scenario's ``robot`` that names an example-robot-data robot (its loader finds the meshes).
 ERD_PREFIX = "example-robot-data:"
+#: The ``robot`` of a scenario made from an ``Arm`` object (``Scenario(robot=arm)``).
+ARM_PREFIX = "arm:"
 _CONTROLLER_KEYS = ("kp", "kv", "singular_tol", "singular_policy", "torque_limit")
 _TASK_KEYS = ("x0", "goal", "weights", "T", "dt", "path", "obstacles")
 
@@ -485,10 +505,18 @@ class Runtime:
             try:
                 if config.robot.startswith(ERD_PREFIX) and config.robot_file is None:
                     arm = Arm.from_example_robot_data(config.robot[len(ERD_PREFIX):], passive=passive)
+                elif config.robot.startswith(ARM_PREFIX) and config.robot_file is None:
+                    if config.robot_urdf is None:
+                        raise ScenarioError(
+                            f"robot = {config.robot!r} was an Arm object without a URDF (Arm.from_pinocchio): it "
+                            "cannot be built again; change the scenario with replace() on the Scenario itself")
+                    arm = Arm.from_urdf(config.robot_urdf, passive=passive, package_dirs=config.package_dirs)
                 else:
                     dirs = None if config.package_dirs is None else [
                         str(Path(config.base_dir) / d) if config.base_dir and not Path(d).is_absolute() else d
                         for d in config.package_dirs]
+                    if config.robot_file is not None and config.mesh_dirs:  # a run's copy: where its meshes were
+                        dirs = [*(dirs or []), *config.mesh_dirs]
                     arm = Arm.from_urdf(config.robot_source, passive=passive, package_dirs=dirs)
             except UnderactuatedError as exc:
                 where = f" (relative paths are taken from {config.base_dir})" if config.base_dir else ""
@@ -729,7 +757,9 @@ def _from_keywords(settings: dict[str, Any]) -> tuple[ScenarioConfig, Runtime]:
         if "passive" in settings:
             raise ScenarioError("passive= comes from the Arm itself: give it when making the Arm")
         settings["passive"] = [arm.joint_names[i] for i in arm.passive]
-        robot = arm.name
+        if arm.package_dirs and "package_dirs" not in settings:
+            settings["package_dirs"] = list(arm.package_dirs)
+        robot = f"{ARM_PREFIX}{arm.name}"  # never a shipped name or a file: the Arm's URDF text is kept
     elif not isinstance(robot, (str, Path)):
         raise ScenarioError(f"robot = {robot!r}: an Arm, a shipped robot name or a URDF file path")
     top = {k: v for k, v in settings.items() if k in _FIELDS}
@@ -744,6 +774,7 @@ def _from_keywords(settings: dict[str, Any]) -> tuple[ScenarioConfig, Runtime]:
     config = config.replace(**rest) if rest else config
     if arm is None:
         return config, Runtime.build(config)
+    config = dataclasses.replace(config, robot_urdf=arm.urdf or None)
     return config, Runtime.build(config, arm=arm)
 
 def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:

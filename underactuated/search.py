@@ -296,6 +296,10 @@ def optimize(
         raise UnderactuatedError(f"stagnation = {stagnation!r}: a number of generations >= 1 (or None)")
     if limits is not None:
         check_work(scenario, *limits)
+    if checkpoint_dir is not None and not scenario.arm.urdf:
+        raise UnderactuatedError("this arm was built from a Pinocchio model (Arm.from_pinocchio) and has no URDF: a "
+                                 "checkpoint could not tell it from another; run without checkpoint_dir, or build "
+                                 "the arm from its URDF")
     ckpt = Path(checkpoint_dir) / checkpoint.FILE if checkpoint_dir is not None else None
     setup_start = time.perf_counter()
     engine = scenario.engine_for(engine)
@@ -371,16 +375,31 @@ def optimize(
             stage_state = {"next": 1, "genes": genes[0], "reals": None if reals is None else reals[0],
                            "log": [{"stage": "ga", "rollouts": problem.rollouts, "skipped": False, "moved": True,
                                     "fitness": history[-1].best_fitness}]}  # the GA's best, as scored
+            if stopped != "generations":
+                stage_state["ga_stopped"] = stopped  # (a resume knows the GA ended early on purpose)
+            if stopped in ("callback", "time_limit"):  # the search ends here: the later stages are skipped
+                _skip_rest(scenario, stage_state, stopped)
             if len(scenario.search.stages) > 1 and ckpt is not None:
                 save_checkpoint()
-        if stopped in ("callback", "time_limit"):  # the search ends here: the later stages are skipped
-            for name in scenario.search.stages[int(stage_state["next"]):]:
-                stage_state["log"].append({"stage": name, "rollouts": 0, "skipped": True, "moved": False,
-                                           "fitness": stage_state["log"][-1]["fitness"],
-                                           "why": f"stopped by {stopped}"})
-            stage_state["next"] = len(scenario.search.stages)
-        _run_stages(scenario, problem, stage_state, history, seed, signals, callback,
-                    save_checkpoint if ckpt is not None else None, ckpt, show)
+        else:  # resumed after the GA: what ended it
+            stopped = str(stage_state.get("ga_stopped") or stage_state.get("stopped") or "generations")
+
+        def halt() -> str | None:  # between stages: a callback that asked to stop, or the time limit
+            if asked:
+                return "callback"
+            if time_limit is not None and elapsed_before + time.perf_counter() - start >= time_limit:
+                return "time_limit"
+            return None
+
+        asked: list[bool] = []
+
+        def on_line(line: Generation) -> None:
+            if callback is not None and _asks_to_stop(callback, line):
+                asked.append(True)
+
+        _run_stages(scenario, problem, stage_state, history, seed, signals, on_line if callback else None,
+                    save_checkpoint if ckpt is not None else None, ckpt, show, halt)
+        stopped = str(stage_state.get("stopped") or stopped)
     genes = np.asarray(stage_state["genes"], dtype=np.intp)
     reals = None if stage_state["reals"] is None else np.asarray(stage_state["reals"], dtype=float)
     searched = scenario.score(genes[None, :], engine, None if reals is None else reals[None, :])
@@ -418,7 +437,7 @@ class StopSearch(Exception):  # noqa: N818 - a request, not an error
 
 def _asks_to_stop(callback: Callable[[Generation], Any], line: Generation) -> bool:
     try:
-        return callback(line) is True
+        return bool(isinstance(answer := callback(line), (bool, np.bool_)) and answer)
     except StopSearch:
         return True
 
@@ -434,15 +453,31 @@ def stage_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
 
 
+def _skip_rest(scenario: Scenario, state: dict[str, Any], why: str) -> None:
+    """Record the stages not yet run as skipped (the search was stopped by ``why``)."""
+    for name in scenario.search.stages[int(state["next"]):]:
+        state["log"].append({"stage": name, "rollouts": 0, "skipped": True, "moved": False,
+                             "fitness": state["log"][-1]["fitness"], "why": f"stopped by {why}"})
+    state["next"] = len(scenario.search.stages)
+    state["stopped"] = why
+
+
 def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, Any], history: list[Generation],
                 seed: int, signals: _Signals, callback: Callable[[Generation], Any] | None,
-                save: Callable[[], None] | None, ckpt: Path | None, show: bool) -> None:
+                save: Callable[[], None] | None, ckpt: Path | None, show: bool,
+                halt: Callable[[], str | None] = lambda: None) -> None:
     """Run the stages after the GA from ``state["next"]`` on, updating ``state`` (the best row,
     the stage log) and ``history``; checkpoint after each; a signal stops the stage in progress
     (it reruns from its start on resume)."""
     search = scenario.search
     names = search.stages
     for index in range(int(state["next"]), len(names)):
+        why = halt()
+        if why is not None:  # a callback asked to stop, or the time is up: the rest is skipped
+            _skip_rest(scenario, state, why)
+            if save is not None:
+                save()
+            break
         name = names[index]
         genes = np.asarray(state["genes"], dtype=np.intp)
         reals = None if state["reals"] is None else np.asarray(state["reals"], dtype=float)
