@@ -43,12 +43,18 @@ def _chain_xml(n: int) -> str:
 
 def _peak_rss(code: str) -> tuple[int, str]:
     """Run ``code`` in a fresh interpreter; return its peak resident memory (bytes) and stdout."""
-    script = textwrap.dedent(code) + (
-        "\nimport resource; print('RSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    # VmHWM, the peak of this process's own memory: ru_maxrss survives exec, so on Linux it would
+    # report the pytest parent's size when the child was forked from it (seen: 828 MB)
+    script = textwrap.dedent(code) + textwrap.dedent("""
+        import pathlib, resource
+        status = pathlib.Path("/proc/self/status")
+        hwm = [l for l in status.read_text().splitlines() if l.startswith("VmHWM:")] if status.exists() else []
+        print("RSS", hwm[0].split()[1] if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    """)
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     rss = int(done.stdout.rsplit("RSS", 1)[1])
-    return rss * 1024, done.stdout
+    return rss * 1024, done.stdout  # kB -> bytes
 
 
 # ------------------------------------------------------------------------------ link count
