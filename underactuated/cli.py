@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import shlex
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
@@ -105,27 +107,21 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def _log_to_stderr(quiet: bool):
+@contextlib.contextmanager
+def _log_to_stderr(quiet: bool) -> Iterator[None]:
     """Show the library's log lines (``logging.getLogger("underactuated")``: backend, compile,
     progress lines when stderr is not a terminal, stages) on stderr while a command runs."""
-    import contextlib
-    import logging
-
-    @contextlib.contextmanager
-    def active():
-        logger = logging.getLogger("underactuated")
-        handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(logging.Formatter("%(message)s"))
-        level = logger.level
-        logger.addHandler(handler)
-        logger.setLevel(logging.WARNING if quiet else logging.INFO)
-        try:
-            yield
-        finally:
-            logger.removeHandler(handler)
-            logger.setLevel(level)
-
-    return active()
+    logger = logging.getLogger("underactuated")
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    level = logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.WARNING if quiet else logging.INFO)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -202,7 +198,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     where = f"the scheduler at {args.scheduler}" if args.scheduler else (
         "a local cluster of one worker per core" if args.workers is None else
         f"a local cluster of {args.workers} worker{'s' if args.workers > 1 else ''}")
-    print(f"sweep {spec.name}: {len(todo)} cells ({', '.join(f'{k} {n}' for k, n in axis_sizes(spec))}"
+    print(f"sweep {spec.name}: {len(todo)} cells ({', '.join(f'{k} {n}' for k, n in axis_sizes(spec, todo))}"
           f"{', zipped' if spec.mode == 'zip' else ''}) on {where} -> {out}", flush=True)
     if args.dry_run:
         for c in todo:

@@ -496,31 +496,8 @@ class Runtime:
         this ``arm`` instead of loading ``config.robot``)."""
         old = previous.config if previous is not None else None
         prev = previous.runtime if previous is not None else None
-        if arm is not None:
-            pass
-        elif prev is not None and _same(old, config, _ARM_KEYS):
-            arm = prev.arm
-        else:
-            passive = list(config.passive) if config.passive is not None else None
-            try:
-                if config.robot.startswith(ERD_PREFIX) and config.robot_file is None:
-                    arm = Arm.from_example_robot_data(config.robot[len(ERD_PREFIX):], passive=passive)
-                elif config.robot.startswith(ARM_PREFIX) and config.robot_file is None:
-                    if config.robot_urdf is None:
-                        raise ScenarioError(
-                            f"robot = {config.robot!r} was an Arm object without a URDF (Arm.from_pinocchio): it "
-                            "cannot be built again; change the scenario with replace() on the Scenario itself")
-                    arm = Arm.from_urdf(config.robot_urdf, passive=passive, package_dirs=config.package_dirs)
-                else:
-                    dirs = None if config.package_dirs is None else [
-                        str(Path(config.base_dir) / d) if config.base_dir and not Path(d).is_absolute() else d
-                        for d in config.package_dirs]
-                    if config.robot_file is not None and config.mesh_dirs:  # a run's copy: where its meshes were
-                        dirs = [*(dirs or []), *config.mesh_dirs]
-                    arm = Arm.from_urdf(config.robot_source, passive=passive, package_dirs=dirs)
-            except UnderactuatedError as exc:
-                where = f" (relative paths are taken from {config.base_dir})" if config.base_dir else ""
-                raise ScenarioError(f"robot = {config.robot!r}{where}: {exc}") from exc
+        if arm is None:
+            arm = prev.arm if prev is not None and _same(old, config, _ARM_KEYS) else _load_arm(config)
         same_arm = prev is not None and arm is prev.arm
         if prev is not None and same_arm and _same(old, config, _CONTROLLER_KEYS):
             controllers = prev.controllers
@@ -549,6 +526,30 @@ class Runtime:
         task = Task(arm, controllers, np.asarray(config.x0, dtype=float), np.asarray(config.goal, dtype=float), w,
                     config.T, config.dt, scene if config.obstacles else None, path)
         return cls(arm, controllers, scene, path, task, config.backend)
+
+
+def _load_arm(config: ScenarioConfig) -> Arm:
+    """The arm ``config.robot`` names: an example-robot-data robot through its loader, an Arm
+    object's URDF text, or a URDF file or shipped name (with the package and mesh folders)."""
+    passive = list(config.passive) if config.passive is not None else None
+    try:
+        if config.robot.startswith(ERD_PREFIX) and config.robot_file is None:
+            return Arm.from_example_robot_data(config.robot[len(ERD_PREFIX):], passive=passive)
+        if config.robot.startswith(ARM_PREFIX) and config.robot_file is None:
+            if config.robot_urdf is None:
+                raise ScenarioError(
+                    f"robot = {config.robot!r} was an Arm object without a URDF (Arm.from_pinocchio): it "
+                    "cannot be built again; change the scenario with replace() on the Scenario itself")
+            return Arm.from_urdf(config.robot_urdf, passive=passive, package_dirs=config.package_dirs)
+        dirs = None if config.package_dirs is None else [
+            str(Path(config.base_dir) / d) if config.base_dir and not Path(d).is_absolute() else d
+            for d in config.package_dirs]
+        if config.robot_file is not None and config.mesh_dirs:  # a run's copy: where its meshes were
+            dirs = [*(dirs or []), *config.mesh_dirs]
+        return Arm.from_urdf(config.robot_source, passive=passive, package_dirs=dirs)
+    except UnderactuatedError as exc:
+        where = f" (relative paths are taken from {config.base_dir})" if config.base_dir else ""
+        raise ScenarioError(f"robot = {config.robot!r}{where}: {exc}") from exc
 
 
 def _path_points(config: ScenarioConfig, arm: Arm) -> np.ndarray | None:
@@ -632,7 +633,10 @@ class Scenario:
     path_points = property(lambda self: self.runtime.path_points, doc="desired tip path (P, d), m, or None")
     task = property(lambda self: self.runtime.task, doc="what the engines simulate and measure")
     engine = property(lambda self: self.runtime.engine, doc="the scoring engine the backend selects")
-    objective = property(lambda self: self.config.objective, doc="the objective settings")
+    @cached_property
+    def objective(self) -> ObjectiveSettings:
+        """The objective settings (built once: every scored batch reads them)."""
+        return self.config.objective
 
     @cached_property
     def space(self) -> SearchSpace:

@@ -369,9 +369,10 @@ def _expand(spec: SweepSpec) -> list[tuple[str, list[Any]]]:
     return axes
 
 
-def axis_sizes(spec: SweepSpec) -> list[tuple[str, int]]:
-    """Each axis with its number of values (an arm table with a list of links counts each arm)."""
-    return [(k, len(v)) for k, v in _expand(spec)]
+def axis_sizes(spec: SweepSpec, todo: Sequence[Cell]) -> list[tuple[str, int]]:
+    """Each axis with its number of values among the cells (an arm table with a list of links
+    counts each arm)."""
+    return [(k, len({_canonical(dict(c.values)[k]) for c in todo})) for k, _ in spec.axes]
 
 
 def _combinations(spec: SweepSpec, axes: list[tuple[str, list[Any]]]) -> list[tuple[int, ...]]:
@@ -474,17 +475,15 @@ def cells(spec: SweepSpec) -> list[Cell]:
 
 
 def _build(base: Any, over: dict[str, Any], arm: _Arm | None, previous: Any) -> Any:
-    """The scenario of one cell (a generated arm from its text in a temporary folder), reusing
-    the runtime of ``previous`` (a scenario of the same base and arm) where it can."""
-    import tempfile
-
-    from .scenario import Scenario
+    """The scenario of one cell (a generated arm from its text; the worker writes the file),
+    reusing the runtime of ``previous`` (a scenario of the same base and arm) where it can."""
+    from .model import Arm
+    from .scenario import Runtime, Scenario
 
     config = base.config.replace(**over)
     if arm is not None and arm.urdf is not None:
-        with tempfile.TemporaryDirectory() as tmp:
-            (Path(tmp) / "arm.urdf").write_text(arm.urdf)
-            return Scenario.from_config(dataclasses.replace(config, base_dir=tmp))
+        made = previous.arm if previous is not None else Arm.from_urdf(arm.urdf)
+        return Scenario(config, Runtime.build(config, previous, arm=made))
     return Scenario.from_config(config, previous=previous)
 
 
@@ -657,13 +656,9 @@ def _live_workers() -> set[str] | None:
         from distributed import get_client, get_worker
 
         get_worker()
-        return set(get_client().scheduler_info(n_workers=-1)["workers"])
     except (ImportError, ValueError):
         return None
-    except TypeError:  # an older distributed without n_workers
-        from distributed import get_client
-
-        return set(get_client().scheduler_info()["workers"])
+    return set(get_client().nthreads())  # every worker's address
 
 
 # ------------------------------------------------------------------------------------ table
