@@ -129,6 +129,64 @@ def test_generate_to_stdout_and_spec_out(tmp_path, capsys):
     assert json.loads(spec_file.read_text())["passive"] == [1]
 
 
+@pytest.mark.parametrize(
+    "axes, directions",
+    [("z,y,y,x", "x,z,-y,x"), ("0,0,1;0,1,0;0,1,0;1,0,0", "1,0,0;0,0,1;0,-1,0;x"), ("z;y;y;x", "x,z,-y,x")],
+)
+def test_generate_a_spatial_arm_round_trip(tmp_path, capsys, axes, directions):
+    spec_file = tmp_path / "arm.json"
+    out = generate(tmp_path, capsys, "--links", "4", "--passive", "joint3", f"--axes={axes}",
+                   f"--directions={directions}", "--spec-out", str(spec_file))
+    j = joints(out)
+    assert [[float(x) for x in j[f"joint{i}"].find("axis").get("xyz").split()] for i in range(1, 5)] == [
+        [0, 0, 1], [0, 1, 0], [0, 1, 0], [1, 0, 0]]
+    assert j["joint4"].find("origin").get("xyz") == "0.0 -0.3 0.0"  # link 3 along -y
+    spec = ArmSpec.load(spec_file)
+    assert spec.axes == ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0))
+    assert spec.directions[2] == (0.0, -1.0, 0.0)
+    from underactuated import generate_urdf
+
+    assert generate_urdf(spec) == out.read_text()  # the spec file regenerates the URDF
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "n = 4 joints, m = 3 active" in text and "plane: spatial" in text
+    assert "passive: ['joint3']  (from urdf)" in text
+
+
+def test_generate_all_axes_y_is_planar(tmp_path, capsys):
+    out = generate(tmp_path, capsys, "--links", "3", "--passive", "2", "--axes", "y")
+    assert main(["info", str(out)]) == 0
+    assert "plane: planar, gravity in the plane" in capsys.readouterr().out  # the arm swings in world xz
+
+
+@pytest.mark.parametrize(
+    "argv, shown",
+    [
+        (["--axes", "z,w,y"], "axes[1] = 'w': a joint axis must be one of x, y, z, -x, -y, -z or a non-zero"),
+        (["--axes", "0,0,0"], "axes = [0.0, 0.0, 0.0] is the zero vector"),
+        (["--axes", "z,y"], "axes must be one value or 3 values (one per joint), got 2"),
+        (["--directions", "nan,0,1"], "directions = [nan, 0.0, 1.0]: a link direction must be"),
+        (["--directions", "1,0;x;x"], "directions[0] = [1.0, 0.0]"),
+        (["--directions", "x,up,x"], "directions[1] = 'up'"),
+    ],
+)
+def test_bad_axes_and_directions_exit_2_with_one_line(argv, shown, capsys):
+    assert main(["generate", "--links", "3", "--passive", "2", *argv]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith("underactuated generate: error: ") and shown in captured.err
+    assert captured.err.count("\n") == 1
+
+
+@pytest.mark.parametrize("value", ["0,0,a;z;z", "z,0,1"])
+def test_unparsable_axes_exit_2_with_one_line(value, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["generate", "--links", "3", "--passive", "2", f"--axes={value}"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --axes:" in err and "is not a comma list of numbers" in err and err.count("\n") == 1
+
+
 # ---------------------------------------------------------------- info
 def test_info_of_a_file(tmp_path, capsys):
     out = generate(

@@ -308,3 +308,99 @@ def test_spec_is_frozen():
     spec = ArmSpec(**three())
     with pytest.raises(AttributeError):
         spec.lengths = (1.0, 1.0, 1.0)  # type: ignore[misc]
+
+
+# ---------------------------------------------------------------- spatial arms: axes and directions
+def test_axes_and_directions_default_to_the_planar_arm():
+    spec = ArmSpec(**three())
+    assert spec.axes == ((0.0, 0.0, 1.0),) * 3
+    assert spec.directions == ((1.0, 0.0, 0.0),) * 3
+    assert ArmSpec(**three(axes="z", directions=[1, 0, 0])) == spec
+    assert ArmSpec(**three(axes=[(0, 0, 5)], directions=["x", "x", "x"])) == spec
+    # a default spec's dict (and so its JSON file) has no axes or directions keys, as before
+    assert "axes" not in spec.to_dict() and "directions" not in spec.to_dict()
+    assert list(spec.to_dict())[-1] == "name"
+
+
+def test_old_spec_dicts_load_unchanged():
+    data = ArmSpec(**three()).to_dict()
+    assert ArmSpec.from_dict(data).axes == ((0.0, 0.0, 1.0),) * 3  # no axes key: the planar arm
+
+
+def test_axes_letters_vectors_broadcast_and_normalise():
+    spec = ArmSpec(**three(axes=["z", "-y", (3.0, 0.0, 4.0)], directions=(0, 2, 0)))
+    assert spec.axes == ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (0.6, 0.0, 0.8))
+    assert spec.directions == ((0.0, 1.0, 0.0),) * 3
+    assert ArmSpec(**three(axes="-x")).axes == ((-1.0, 0.0, 0.0),) * 3
+    assert ArmSpec(**three(axes=np.array([[0, 0, 1], [0, 1, 0], [1, 0, 0]]))).axes[1] == (0.0, 1.0, 0.0)
+    # no -0.0 is stored (it would show in files as "-0.0")
+    assert all(math.copysign(1.0, c) == 1.0 for a in ArmSpec(**three(axes="-z")).axes for c in a[:2])
+    rng = np.random.default_rng(0)
+    for v in rng.normal(size=(20, 3)) * 10.0 ** rng.uniform(-6, 6, (20, 1)):
+        a = ArmSpec(**three(axes=tuple(v))).axes[0]
+        assert abs(np.linalg.norm(a) - 1.0) < 1e-15
+        np.testing.assert_allclose(a, v / np.linalg.norm(v), rtol=1e-15, atol=1e-16)
+
+
+def test_spatial_dict_json_round_trip(tmp_path):
+    rng = np.random.default_rng(1)
+    spec = ArmSpec(**three(axes=[tuple(rng.normal(size=3)), "y", "-x"], directions=rng.normal(size=(3, 3)),
+                           inertias=[None, 0.01, (0.01, 0.001, 0.0, 0.02, 0.0, 0.03)]))
+    data = spec.to_dict()
+    assert data["axes"][1:] == [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]
+    again = ArmSpec.from_dict(json.loads(json.dumps(data, allow_nan=False)))
+    assert again == spec and again.to_dict() == data
+    spec.save(tmp_path / "arm.json")
+    assert ArmSpec.load(tmp_path / "arm.json") == spec
+    only_axes = ArmSpec(**three(axes="y")).to_dict()
+    assert "axes" in only_axes and "directions" not in only_axes
+
+
+@pytest.mark.parametrize("direction", ["y", "-z", (1.0, -2.0, 0.5)])
+def test_rod_inertia_turns_with_the_link(direction):
+    spec = ArmSpec(**three(directions=direction, inertias=[None, 0.004, (0.01, 0.001, 0.0, 0.02, 0.0, 0.03)]))
+    d = np.array(spec.directions[0])
+    normal = np.cross(d, [0.3, 0.5, 0.7])
+    normal /= np.linalg.norm(normal)
+    for i, (transverse, axial) in enumerate([(0.00225, 0.3 * 0.01**2 / 2), (0.004, 0.3 * 0.01**2 / 2)]):
+        ixx, ixy, ixz, iyy, iyz, izz = spec.inertias[i]
+        tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        np.testing.assert_allclose(tensor @ d, axial * d, rtol=0, atol=1e-17)  # m r²/2 about the link
+        np.testing.assert_allclose(tensor @ normal, transverse * normal, rtol=0, atol=1e-17)  # m l²/12 across
+    assert spec.inertias[2] == (0.01, 0.001, 0.0, 0.02, 0.0, 0.03)  # a full tensor stays in the link frame
+
+
+BAD_VECTORS = [
+    ((0, 0, 0), "is the zero vector"),
+    ([0.0, 0.0, 0.0], "is the zero vector"),
+    ((math.nan, 0, 1), "non-zero finite 3-vector"),
+    ((0, math.inf, 1), "non-zero finite 3-vector"),
+    ((1, 0), "non-zero finite 3-vector"),
+    ((1, 0, 0, 0), "non-zero finite 3-vector"),
+    ("w", "one of x, y, z, -x, -y, -z"),
+    ("+x", "one of x, y, z, -x, -y, -z"),
+    ("xy", "one of x, y, z, -x, -y, -z"),
+    (5, "one of x, y, z, -x, -y, -z"),
+    ((True, False, False), "non-zero finite 3-vector"),
+    (("a", "b", "c"), "non-zero finite 3-vector"),
+]
+
+
+@pytest.mark.parametrize("key, what", [("axes", "a joint axis"), ("directions", "a link direction")])
+@pytest.mark.parametrize("bad, match", BAD_VECTORS)
+def test_bad_axes_and_directions_name_index_value_and_what_is_allowed(key, what, bad, match):
+    err = raises_spec_error(rf"{key}\[1\] = {re.escape(repr(bad))}", **{key: ["z" if key == "axes" else "x", bad, "y"]})
+    assert match in str(err) and what in str(err)
+    # one bad value for all joints is named without an index (a tuple of non-numbers is a list
+    # of per-joint values: its first one is named)
+    if bad in (("a", "b", "c"), (True, False, False)):
+        raises_spec_error(rf"{key}\[0\] = {re.escape(repr(bad[0]))}: {what} must be", **{key: bad})
+    else:
+        raises_spec_error(rf"{key} = {re.escape(repr(bad))}.*: {what} must be one of x, y, z, -x, -y, -z", **{key: bad})
+
+
+@pytest.mark.parametrize("key, per", [("axes", "joint"), ("directions", "link")])
+def test_wrong_number_of_axes_or_directions(key, per):
+    raises_spec_error(rf"{key} must be one value or 3 values \(one per {per}\), got 2", **{key: ["z", "y"]})
+    raises_spec_error(rf"{key} must be one value or 3 values \(one per {per}\), got 0", **{key: []})
+    raises_spec_error(rf"{key} must be one value or 3 values \(one per {per}\), got 4", **{key: ["x"] * 4})

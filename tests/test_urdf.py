@@ -3,6 +3,9 @@ second parser (xml.etree), Pinocchio's view of the generated arm, and malformed 
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import io
 import json
 import math
 import subprocess
@@ -19,7 +22,7 @@ import yourdfpy
 from underactuated import Arm, ArmSpec, URDFError, generate_urdf
 from underactuated.urdf import parse_urdf
 
-SPEC = ArmSpec(
+SPEC_KWARGS = dict(
     lengths=(0.5, 0.4, 0.3, 0.25),
     masses=(2.0, 1.5, 1.0, 0.5),
     coms=(0.2, 0.25, 0.1, 0.125),
@@ -34,6 +37,12 @@ SPEC = ArmSpec(
     radius=(0.03, 0.02, 0.02, 0.01),
     name="test_arm",
 )
+SPEC = ArmSpec(**SPEC_KWARGS)
+#: SPEC as a spatial chain: every kind of axis and direction (letters, negative, oblique).
+#: (from the keywords, not dataclasses.replace(SPEC, ...): SPEC's inertias are resolved tensors
+#: of links along x, which a replaced spec would keep as given)
+SPATIAL = ArmSpec(**{**SPEC_KWARGS, "axes": ["z", "-y", (1.0, 1.0, 0.0), "x"],
+                     "directions": ["x", "z", (0.0, -3.0, 4.0), "-y"], "name": "spatial_arm"})
 ACTIVE_NAMES = {"joint1", "joint3"}
 PASSIVE_NAMES = {"joint2", "joint4"}
 
@@ -396,10 +405,11 @@ def test_nasty_urdfs_never_crash_the_interpreter(tmp_path):
     assert "passwd" not in proc.stdout and "root:" not in proc.stdout
 
 
-def test_generated_urdf_loads_without_warnings_or_stderr(tmp_path):
+@pytest.mark.parametrize("spatial", [False, True])
+def test_generated_urdf_loads_without_warnings_or_stderr(tmp_path, spatial):
     """A good URDF must not make Pinocchio's parser complain (it drops what it cannot read)."""
     path = tmp_path / "arm.urdf"
-    generate_urdf(SPEC, path)
+    generate_urdf(SPATIAL if spatial else SPEC, path)
     proc = subprocess.run(
         [
             sys.executable,
@@ -479,3 +489,94 @@ def test_a_urdf_mass_outside_the_physical_bounds_is_refused(mass):
     xml = robots.path("paper-3r").read_text().replace('<mass value="0.3"/>', f'<mass value="{mass}"/>', 1)
     with pytest.raises(URDFError, match="kg is outside 1e-12..1e\\+06 kg"):
         Arm.from_urdf(xml)
+
+
+# ---------------------------------------------------------------- spatial arms (axes, directions)
+#: sha256 of GOOD's text, recorded by running the generator as it was before axes and directions
+#: existed: with the defaults, the URDF must stay byte for byte what it was.
+GOOD_SHA256 = "ed347ae3ff969df0a5a8afd9e2b205904f1ffc716f123a8ee6991f4b5727f619"
+
+
+def test_default_axes_and_directions_leave_the_urdf_unchanged():
+    assert hashlib.sha256(GOOD.encode()).hexdigest() == GOOD_SHA256
+    explicit = ArmSpec.uniform(3, passive=[2], axes="z", directions=[(1, 0, 0)] * 3)
+    assert generate_urdf(explicit) == GOOD
+    for plane in ("horizontal", "vertical"):  # SPEC's values, both planes, explicit defaults
+        plain = dataclasses.replace(SPEC, plane=plane)
+        assert generate_urdf(dataclasses.replace(plain, axes=(0, 0, 1), directions="x")) == generate_urdf(plain)
+    assert "axis" in GOOD and "-0.0 0.0 1.0" not in GOOD
+
+
+def test_spatial_joints_links_and_inertias_follow_axes_and_directions():
+    xml = io.BytesIO(generate_urdf(SPATIAL).encode())
+    robot = yourdfpy.URDF.load(xml, load_meshes=False, build_scene_graph=False).robot
+    joints = {j.name: j for j in robot.joints}
+    links = {link.name: link for link in robot.links}
+    # written out by hand from SPATIAL's axes and directions
+    axes = [(0, 0, 1), (0, -1, 0), (0.5**0.5, 0.5**0.5, 0), (1, 0, 0)]
+    directions = [(1, 0, 0), (0, 0, 1), (0, -0.6, 0.8), (0, -1, 0)]
+    lengths, coms = [0.5, 0.4, 0.3, 0.25], [0.2, 0.25, 0.1, 0.125]
+    for i in range(4):
+        np.testing.assert_allclose(joints[f"joint{i + 1}"].axis, axes[i], rtol=0, atol=1e-15)
+        nxt = joints[f"joint{i + 2}"] if i < 3 else joints["tip_joint"]
+        np.testing.assert_allclose(nxt.origin[:3, 3], np.multiply(lengths[i], directions[i]), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(nxt.origin[:3, :3], np.eye(3), atol=1e-15)
+        link = links[f"link{i + 1}"]
+        np.testing.assert_allclose(link.inertial.origin[:3, 3], np.multiply(coms[i], directions[i]), atol=1e-15)
+        body, marker = link.visuals
+        np.testing.assert_allclose(body.origin[:3, 2], directions[i], atol=1e-15)  # cylinder along the link
+        np.testing.assert_allclose(body.origin[:3, 3], np.multiply(lengths[i] / 2, directions[i]), atol=1e-15)
+        np.testing.assert_allclose(marker.origin[:3, 2], axes[i], atol=1e-15)  # joint marker along the axis
+        cylinder, cap0, cap1 = link.collisions
+        np.testing.assert_allclose(cylinder.origin[:3, 2], directions[i], atol=1e-15)
+        np.testing.assert_allclose(cap0.origin[:3, 3], 0.0, atol=0)
+        np.testing.assert_allclose(cap1.origin[:3, 3], np.multiply(lengths[i], directions[i]), atol=1e-15)
+    # link 2 is a rod along z: m r²/2 about z, given izz (0.03 for the full tensor: unchanged) elsewhere
+    np.testing.assert_array_equal(links["link2"].inertial.inertia, [[0.01, 0.001, 0.0], [0.001, 0.02, 0.0],
+                                                                    [0.0, 0.0, 0.03]])
+    rod4 = links["link4"].inertial.inertia  # izz = 0.002 given, along -y: axial about y
+    np.testing.assert_allclose(rod4, np.diag([0.002, 0.5 * 0.01**2 / 2, 0.002]), rtol=0, atol=1e-18)
+
+
+def test_spatial_capsules_are_recognised_along_the_links():
+    from underactuated.collision import Scene
+
+    arm = Arm.from_spec(SPATIAL)
+    scene = Scene.build(arm, [])
+    for i, capsule in enumerate(scene.capsules):
+        assert capsule is not None, f"link {i + 1} is not one capsule"
+        radius, start, end = capsule
+        assert radius == SPATIAL.radius[i]
+        ends = sorted([start, end], key=np.linalg.norm)
+        np.testing.assert_allclose(ends[0], 0.0, atol=1e-15)
+        np.testing.assert_allclose(ends[1], np.multiply(SPATIAL.lengths[i], SPATIAL.directions[i]), atol=1e-15)
+
+
+def test_pinocchio_sees_the_spatial_inertias_and_axes():
+    model = pin.buildModelFromXML(generate_urdf(SPATIAL))
+    for i in range(4):
+        inertia = model.inertias[i + 1]
+        assert inertia.mass == pytest.approx(SPATIAL.masses[i], rel=1e-15)
+        np.testing.assert_allclose(inertia.lever, np.multiply(SPATIAL.coms[i], SPATIAL.directions[i]), atol=1e-15)
+        ixx, ixy, ixz, iyy, iyz, izz = SPATIAL.inertias[i]
+        np.testing.assert_allclose(inertia.inertia, [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], atol=1e-15)
+    from underactuated.model import joint_axis
+
+    for j, axis in enumerate(SPATIAL.axes, start=1):
+        np.testing.assert_allclose(joint_axis(model, j), axis, atol=1e-15)
+
+
+@pytest.mark.parametrize("plane, normal", [("horizontal", (0, 1, 0)), ("vertical", (0, 0, 1))])
+def test_parallel_axes_not_along_z_are_detected_planar(plane, normal):
+    """All axes y (some −y): a planar arm, its plane normal the base's y axis (world y, or z
+    for the turned base); mixed axes: spatial."""
+    planar = Arm.from_spec(ArmSpec.uniform(4, passive=[1], axes=["y", "-y", "y", "y"], plane=plane))
+    assert planar.planar
+    np.testing.assert_allclose(np.abs(planar.plane_frame.rotation[:, 2]), normal, atol=1e-15)
+    assert planar.gravity_in_plane == (plane == "horizontal")  # the arm swings in the world xz plane
+    assert planar.tip_position(np.zeros(4)).shape == (2,)
+    for axes in (["z", "y", "y", "y"], ["y", "y", "y", (0.0, 1.0, 1e-6)]):
+        spatial = Arm.from_spec(ArmSpec.uniform(4, passive=[1], axes=axes, plane=plane))
+        assert not spatial.planar and spatial.tip_position(np.zeros(4)).shape == (3,)
+    # links along the axes (axial offsets) keep it planar
+    assert Arm.from_spec(ArmSpec.uniform(3, passive=[1], axes="x", directions=["y", "x", "y"])).planar

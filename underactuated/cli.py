@@ -9,7 +9,7 @@ import shlex
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from .exceptions import EngineMismatch, RunInterrupted, UnderactuatedError
 
@@ -19,6 +19,30 @@ def _floats(text: str) -> list[float]:
         return [float(x) for x in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number or a comma list of numbers") from None
+
+
+def _vectors(text: str) -> str | list[Any]:
+    """``--axes``/``--directions``: comma-separated letters (``z,y,y,x``), one triple (``0,0,1``)
+    or semicolon-separated triples (``0,0,1;0,1,0``); the spec checks the values."""
+    def number(part: str) -> bool:
+        try:
+            float(part)
+        except ValueError:
+            return False
+        return True
+
+    def triple(part: str) -> list[float]:
+        if not all(number(x) for x in part.split(",")):
+            raise argparse.ArgumentTypeError(f"{part.strip()!r} in {text!r} is not a comma list of numbers "
+                                             "(give letters as z,y,x or triples as \"0,0,1;0,1,0\")")
+        return [float(x) for x in part.split(",")]
+
+    if ";" in text:
+        return [triple(p) if "," in p else p.strip() for p in text.split(";")]
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) == 1:
+        return parts[0]
+    return triple(text) if any(number(p) for p in parts) else parts  # numbers: one triple for all
 
 
 def _joints(text: str) -> list[str | int]:
@@ -54,6 +78,8 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         plane=args.plane,
         gravity=args.gravity,
         name=args.name,
+        axes=args.axes,
+        directions=args.directions,
     )
     xml = generate_urdf(spec)
     if args.spec_out:
@@ -302,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"underactuated {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
-    g = sub.add_parser("generate", help="write the URDF of a planar n-link arm")
+    g = sub.add_parser("generate", help="write the URDF of an n-link arm (planar unless --axes/--directions say)")
     g.add_argument("--links", type=int, required=True, help="number of links n >= 2")
     g.add_argument(
         "--passive",
@@ -324,7 +350,14 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--effort", type=_floats, default=None, help="effort limit of active joints, N m")
     g.add_argument("--radius", type=_floats, default=None, help="link radius (capsule), m")
     g.add_argument("--plane", choices=["horizontal", "vertical"], default="horizontal",
-                   help="horizontal: gravity along the joint axes (no effect); vertical: in the plane of motion")
+                   help="the base orientation. horizontal: the base is the world, gravity -z (along the default "
+                        "z axes: no effect); vertical: the base turned so gravity lies in the default plane of motion")
+    g.add_argument("--axes", type=_vectors, default=None,
+                   help="joint axes, each in its joint's frame: letters x, y, z, -x, -y, -z (z,y,y,x) or triples "
+                        "(\"0,0,1;0,1,0\"); one for all or one per joint; a value starting with '-' needs '=' "
+                        "(--axes=-y,z) (default: z, the planar arm)")
+    g.add_argument("--directions", type=_vectors, default=None,
+                   help="link directions, each in its link's frame, given like --axes (default: x)")
     g.add_argument("--gravity", type=float, default=9.81, help="gravity magnitude, m/s²")
     g.add_argument("--name", default="arm", help="robot name")
     g.add_argument("-o", "--output", default=None, help="output URDF file (default: stdout)")

@@ -1,7 +1,9 @@
-"""Arm specification: the parameters of a planar n-link revolute arm, validated.
+"""Arm specification: the parameters of a serial n-link revolute arm, validated.
 
 All values are SI: lengths in m, masses in kg, inertias in kg m², damping in N m s/rad,
 Coulomb friction and effort in N m, angles in rad. Per-link/per-joint tuples have length n.
+By default the arm is planar (z joint axes, links along x); ``axes`` and ``directions`` make
+any spatial chain.
 """
 
 from __future__ import annotations
@@ -29,6 +31,14 @@ MASS_BOUNDS = (1e-6, 1e6)
 MAX_LINKS = 100
 #: Largest principal moment of inertia of a link, kg m²: the heaviest and longest link allowed.
 INERTIA_MAX = MASS_BOUNDS[1] * LENGTH_BOUNDS[1] ** 2
+#: The unit vectors a joint axis or a link direction may be named by.
+UNIT_VECTORS: dict[str, tuple[float, float, float]] = {
+    "x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0),
+    "-x": (-1.0, 0.0, 0.0), "-y": (0.0, -1.0, 0.0), "-z": (0.0, 0.0, -1.0),
+}
+#: Default joint axis and link direction (in the joint's / link's own frame): the planar arm.
+DEFAULT_AXIS = UNIT_VECTORS["z"]
+DEFAULT_DIRECTION = UNIT_VECTORS["x"]
 
 
 def _array(name: str, value: Any) -> np.ndarray:
@@ -49,6 +59,51 @@ def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
     return tuple(float(x) for x in np.broadcast_to(arr, (n,)))
 
 
+def _unit_vector(name: str, value: Any, what: str) -> tuple[float, float, float]:
+    """One direction given as a letter of ``UNIT_VECTORS`` or a non-zero finite 3-sequence, normalised."""
+    allowed = f"{what} must be one of {', '.join(UNIT_VECTORS)} or a non-zero finite 3-vector"
+    if isinstance(value, str):
+        if value.strip().lower() not in UNIT_VECTORS:
+            raise SpecError(f"{name} = {value!r}: {allowed}")
+        return UNIT_VECTORS[value.strip().lower()]
+    if not isinstance(value, (Sequence, np.ndarray)) or any(isinstance(x, (bool, np.bool_)) for x in value):
+        raise SpecError(f"{name} = {value!r}: {allowed}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise SpecError(f"{name} = {value!r}: {allowed}") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise SpecError(f"{name} = {value!r}: {allowed}")
+    scale = float(np.abs(arr).max())
+    if scale == 0.0:
+        raise SpecError(f"{name} = {value!r} is the zero vector: {allowed}")
+    if abs(float(np.linalg.norm(arr)) - 1.0) > 1e-15:  # a unit vector stays as given: exact round trips
+        arr = arr / scale  # (first to max |x| = 1: no overflow in the norm)
+        arr = arr / np.linalg.norm(arr)
+    return (float(arr[0]) + 0.0, float(arr[1]) + 0.0, float(arr[2]) + 0.0)  # + 0.0: no -0.0 in files
+
+
+def _unit_vectors(name: str, value: Any, n: int, default: tuple[float, float, float],
+                  what: str) -> tuple[tuple[float, float, float], ...]:
+    """Per-joint/per-link unit vectors: one value (a letter or a 3-sequence) for all, or n of them."""
+    if value is None:
+        return (default,) * n
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    per = "joint" if name == "axes" else "link"
+    numeric = isinstance(value, Sequence) and not isinstance(value, str) and len(value) > 0 and all(
+        isinstance(x, numbers.Real) and not isinstance(x, bool) for x in value)
+    if isinstance(value, str) or numeric:  # one value for all
+        return (_unit_vector(name, value, what),) * n
+    if not isinstance(value, Sequence):
+        raise SpecError(f"{name} = {value!r}: {what} must be one of {', '.join(UNIT_VECTORS)} or a non-zero "
+                        f"finite 3-vector, or a list of {n} of them (one per {per})")
+    if len(value) not in (1, n):
+        raise SpecError(f"{name} must be one value or {n} values (one per {per}), got {len(value)}: {value!r}")
+    out = tuple(_unit_vector(f"{name}[{i}]", item, what) for i, item in enumerate(value))
+    return out * n if len(out) == 1 else out
+
+
 def _inertia_tensor(name: str, value: Any) -> tuple[float, ...]:
     """An inertia given as izz alone or as (ixx, ixy, ixz, iyy, iyz, izz)."""
     arr = _array(name, value)
@@ -61,28 +116,42 @@ def _inertia_tensor(name: str, value: Any) -> tuple[float, ...]:
 
 @dataclass(frozen=True)
 class ArmSpec:
-    """A planar serial arm of n ≥ 2 revolute joints with z axes, links along x.
+    """A serial arm of n ≥ 2 revolute joints; by default planar (z axes, links along x).
+
+    Frames: joint 1's frame is the base (turned by ``plane``); link i's frame is joint i's frame
+    turned by q_i about ``axes[i]``; joint i+1's frame is link i's frame moved to the end of
+    link i, ``lengths[i] * directions[i]`` (no turn), where the tip sits after the last link.
 
     Attributes:
         lengths: link lengths (n,), m, > 0.
         masses: link masses (n,), kg, > 0.
         coms: distance of each link's centre of mass from its joint along the link (n,), m,
-            within [0, length].
-        inertias: per link, izz about the COM (kg m²) or the full tensor
-            (ixx, ixy, ixz, iyy, iyz, izz) about the COM; ``None`` means a uniform rod,
-            izz = iyy = m l²/12 and ixx = m r²/2 with r the link radius (at most 2 izz).
-            Principal moments must be > 0, at most ``INERTIA_MAX`` and meet the triangle inequality.
+            within [0, length]: the COM lies at ``coms[i] * directions[i]`` in link i's frame.
+        inertias: per link, izz (kg m²) or the full tensor (ixx, ixy, ixz, iyy, iyz, izz) about
+            the COM in the link's frame; ``None`` means a uniform rod. izz alone (or the rod's
+            m l²/12) is the moment about the two axes normal to the link, and the moment about
+            the link is m r²/2 with r the link radius (at most 2 izz); for links along x that is
+            ixx = m r²/2, iyy = izz; other ``directions`` turn the tensor with the link. After
+            construction each entry is the full tensor in the link's frame. Principal moments
+            must be > 0, at most ``INERTIA_MAX`` and meet the triangle inequality.
         passive: 0-based indices of the passive (unactuated) joints; at least one joint active.
         damping: viscous joint damping (n,), N m s/rad, ≥ 0.
         friction: Coulomb joint friction (n,), N m, ≥ 0.
         lower, upper: joint position limits (n,), rad (metadata: simulation does not enforce).
         effort: torque limit of each active joint (n,), N m, > 0 (passive joints get 0).
         velocity: joint velocity limit (n,), rad/s (metadata).
-        plane: ``"horizontal"`` (gravity normal to the plane, no effect: the paper's case) or
-            ``"vertical"`` (gravity −g along the plane's y axis; q = 0 is horizontal).
+        plane: the base orientation. ``"horizontal"``: the base frame is the world frame,
+            gravity along −z (for the default z axes normal to the plane of motion, no effect:
+            the paper's case). ``"vertical"``: the base is turned +90° about x, so gravity is −g
+            along the base's y axis (for the default arm: in the plane; q = 0 is horizontal).
         gravity: magnitude of gravity, m/s².
         radius: link radius for the capsule collision shape and the visuals (n,), m, > 0.
         name: robot name written into the URDF.
+        axes: the axis of each joint in its own frame: per joint a 3-vector or one of
+            ``"x", "y", "z", "-x", "-y", "-z"``; one value for all. Normalised to unit tuples
+            (n, 3); ``None`` means all z (0, 0, 1), the planar arm.
+        directions: the direction of each link in its own frame, given like ``axes``;
+            ``None`` means all x (1, 0, 0). Unit tuples (n, 3) after construction.
     """
 
     # what the constructor takes (sequences or one value for all links); each is a tuple after it
@@ -101,6 +170,8 @@ class ArmSpec:
     gravity: float = 9.81
     radius: Sequence[float] | float | None = None
     name: str = "arm"
+    axes: Any = None  # letters or 3-vectors; a tuple of n unit 3-tuples after construction
+    directions: Any = None  # as axes
 
     def __post_init__(self) -> None:
         n = max(_array(key, getattr(self, key)).size for key in ("lengths", "masses", "coms"))
@@ -154,6 +225,9 @@ class ArmSpec:
                 f"effort[{bad[0]}] = {effort[bad[0]]} N m for active joint{bad[0] + 1}: "
                 "active joints need an effort limit > 0"
             )
+        s(self, "axes", _unit_vectors("axes", self.axes, n, DEFAULT_AXIS, "a joint axis"))
+        s(self, "directions", _unit_vectors("directions", self.directions, n, DEFAULT_DIRECTION,
+                                            "a link direction"))
         s(self, "inertias", self._resolve_inertias(n))
         if self.plane not in PLANES:
             raise SpecError(f"plane = {self.plane!r}; allowed: {', '.join(PLANES)}")
@@ -185,7 +259,8 @@ class ArmSpec:
             if given is None or len(given) == 1:
                 izz = rod if given is None else given[0]
                 # axial moment m r²/2, capped at 2 izz where a squat link would break the triangle inequality
-                full: tuple[float, ...] = (min(m * r**2 / 2.0, 2.0 * izz), 0.0, 0.0, izz, 0.0, izz)
+                axial = min(m * r**2 / 2.0, 2.0 * izz)
+                full: tuple[float, ...] = _rod_tensor(izz, axial, self.directions[i])
             else:
                 full = given
             tensor = np.array([[full[0], full[1], full[2]], [full[1], full[3], full[4]], [full[2], full[4], full[5]]])
@@ -244,9 +319,15 @@ class ArmSpec:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict that ``from_dict`` turns back into an equal spec."""
+        """A JSON-ready dict that ``from_dict`` turns back into an equal spec (``axes`` and
+        ``directions`` only when they differ from the defaults: old spec files stay as they were)."""
         d = dataclasses.asdict(self)
         d["inertias"] = [list(x) for x in self.inertias]  # type: ignore[union-attr]
+        for key, default in (("axes", DEFAULT_AXIS), ("directions", DEFAULT_DIRECTION)):
+            if all(v == default for v in getattr(self, key)):
+                del d[key]
+            else:
+                d[key] = [list(v) for v in getattr(self, key)]
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
     @classmethod
@@ -273,6 +354,16 @@ class ArmSpec:
         if not isinstance(data, Mapping):
             raise SpecError(f"spec file {str(path)!r} must hold a JSON object, got {type(data).__name__}")
         return cls.from_dict(data)
+
+
+def _rod_tensor(transverse: float, axial: float, direction: Sequence[float]) -> tuple[float, ...]:
+    """(ixx, ixy, ixz, iyy, iyz, izz) of a body with ``axial`` about the unit ``direction`` and
+    ``transverse`` about every axis normal to it: transverse (1 − d dᵀ) + axial d dᵀ.
+    (Written so that a direction along x gives exactly (axial, 0, 0, transverse, 0, transverse).)"""
+    d = np.asarray(direction, dtype=float)
+    dd = np.outer(d, d)
+    t = transverse * (np.eye(3) - dd) + axial * dd
+    return tuple(float(x) + 0.0 for x in (t[0, 0], t[0, 1], t[0, 2], t[1, 1], t[1, 2], t[2, 2]))
 
 
 def resolve_joints(passive: Any, names: Sequence[str]) -> tuple[int, ...]:

@@ -1,7 +1,8 @@
 """URDF generation (from an ``ArmSpec``) and reading (any URDF), through yourdfpy's object model.
 
-Conventions of generated arms: joints ``joint1..jointN`` (revolute, z axis), links
-``link1..linkN`` along x, a massless end-effector link ``tip`` on a fixed joint ``tip_joint``.
+Conventions of generated arms: joints ``joint1..jointN`` (revolute, about ``spec.axes``: z by
+default), links ``link1..linkN`` along ``spec.directions`` (x by default), a massless
+end-effector link ``tip`` on a fixed joint ``tip_joint``.
 Passive joints carry ``effort="0"`` and no ``<transmission>``; active joints get a
 ``SimpleTransmission``, so any URDF consumer sees which joints are actuated.
 Each link's collision shape is a capsule written as a cylinder plus two end spheres (URDF has
@@ -20,7 +21,7 @@ import yourdfpy as yd
 from lxml import etree
 
 from .exceptions import URDFError
-from .spec import INERTIA_MAX, LENGTH_BOUNDS, MASS_BOUNDS, MAX_LINKS, ArmSpec
+from .spec import DEFAULT_AXIS, INERTIA_MAX, LENGTH_BOUNDS, MASS_BOUNDS, MAX_LINKS, ArmSpec
 
 #: Non-zero link masses a URDF may give, kg (real robots ship 1e-9 kg virtual links).
 URDF_MASS_BOUNDS = (1e-12, MASS_BOUNDS[1])
@@ -60,26 +61,41 @@ def _translation(xyz) -> np.ndarray:
     return T
 
 
+def _z_along(direction, xyz=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """A frame at ``xyz`` whose z axis is the unit ``direction`` (for cylinders, which URDF lays
+    along z): roll 0, pitch from z, yaw about z. Along x this is rpy (0, π/2, 0) exactly."""
+    dx, dy, dz = (float(c) for c in direction)
+    return _origin(xyz, (0.0, math.atan2(math.hypot(dx, dy), dz), math.atan2(dy, dx)))
+
+
+def _scaled(length: float, direction) -> tuple[float, float, float]:
+    """``length * direction`` as floats (+ 0.0: no -0.0 in the file)."""
+    return tuple(length * float(c) + 0.0 for c in direction)  # type: ignore[return-value]
+
+
 def _link(spec: ArmSpec, i: int) -> yd.Link:
     length, radius = spec.lengths[i], spec.per_link("radius")[i]
     ixx, ixy, ixz, iyy, iyz, izz = spec.inertias[i]  # type: ignore[index]
+    direction, axis = spec.directions[i], spec.axes[i]
     inertial = yd.Inertial(
-        origin=_translation((spec.coms[i], 0.0, 0.0)),
+        origin=_translation(_scaled(spec.coms[i], direction)),
         mass=spec.masses[i],
         inertia=np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]),
     )
-    along_x = _origin((length / 2.0, 0.0, 0.0), (0.0, math.pi / 2.0, 0.0))
+    along_link = _z_along(direction, _scaled(length / 2.0, direction))
+    # the joint's marker cylinder lies along its axis (z: the identity, as the planar arm has it)
+    along_axis = np.eye(4) if tuple(axis) == DEFAULT_AXIS else _z_along(axis)
     passive = i in spec.passive
     visuals = [
         yd.Visual(
             name=f"link{i + 1}_body",
-            origin=along_x,
+            origin=along_link,
             geometry=yd.Geometry(cylinder=yd.Cylinder(radius=radius, length=length)),
             material=yd.Material(name="link"),
         ),
         yd.Visual(
             name=f"joint{i + 1}_{'passive' if passive else 'active'}",
-            origin=np.eye(4),
+            origin=along_axis,
             geometry=yd.Geometry(cylinder=yd.Cylinder(radius=2.0 * radius, length=3.0 * radius)),
             material=yd.Material(name="passive" if passive else "active"),
         ),
@@ -87,7 +103,7 @@ def _link(spec: ArmSpec, i: int) -> yd.Link:
     collisions = [
         yd.Collision(
             name=f"link{i + 1}_capsule_body",
-            origin=along_x,
+            origin=along_link,
             geometry=yd.Geometry(cylinder=yd.Cylinder(radius=radius, length=length)),
         ),
         yd.Collision(
@@ -97,7 +113,7 @@ def _link(spec: ArmSpec, i: int) -> yd.Link:
         ),
         yd.Collision(
             name=f"link{i + 1}_capsule_cap1",
-            origin=_translation((length, 0.0, 0.0)),
+            origin=_translation(_scaled(length, direction)),
             geometry=yd.Geometry(sphere=yd.Sphere(radius=radius)),
         ),
     ]
@@ -108,8 +124,9 @@ def build_robot(spec: ArmSpec) -> yd.Robot:
     """The yourdfpy object model of the arm described by ``spec``."""
     links = [yd.Link(name="base_link")]
     joints = []
-    # Vertical plane: turn the arm's xy plane into the world xz plane so that URDF gravity
-    # (−z in the world) acts along the arm's −y axis. Horizontal: gravity is normal to the plane.
+    # Vertical plane: turn the base's xy plane into the world xz plane so that URDF gravity
+    # (−z in the world) acts along the base's −y axis. Horizontal: the base is the world frame
+    # (gravity normal to the plane of the default z-axis arm).
     base_rpy = (math.pi / 2.0, 0.0, 0.0) if spec.plane == "vertical" else (0.0, 0.0, 0.0)
     for i in range(spec.n):
         links.append(_link(spec, i))
@@ -120,8 +137,9 @@ def build_robot(spec: ArmSpec) -> yd.Robot:
                 type="revolute",
                 parent="base_link" if i == 0 else f"link{i}",
                 child=f"link{i + 1}",
-                origin=_origin(rpy=base_rpy) if i == 0 else _translation((spec.lengths[i - 1], 0, 0)),
-                axis=np.array([0.0, 0.0, 1.0]),
+                origin=(_origin(rpy=base_rpy) if i == 0
+                        else _translation(_scaled(spec.lengths[i - 1], spec.directions[i - 1]))),
+                axis=np.array(spec.axes[i], dtype=float),
                 dynamics=yd.Dynamics(damping=spec.damping[i], friction=spec.friction[i]),  # type: ignore[index]
                 limit=yd.Limit(
                     effort=0.0 if passive else spec.effort[i],  # type: ignore[index]
@@ -138,7 +156,7 @@ def build_robot(spec: ArmSpec) -> yd.Robot:
             type="fixed",
             parent=f"link{spec.n}",
             child="tip",
-            origin=_translation((spec.lengths[-1], 0.0, 0.0)),
+            origin=_translation(_scaled(spec.lengths[-1], spec.directions[-1])),
         )
     )
     transmissions = [
