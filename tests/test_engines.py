@@ -15,6 +15,7 @@ from functools import cache
 
 import numpy as np
 import pytest
+from test_spatial_kernel import spatial_urdf
 
 from underactuated import (
     Arm,
@@ -39,7 +40,7 @@ ENGINES = {
     "compiled": lambda task: CompiledEngine(task),
 }
 CASES = ("paper-4.1-free", "paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "5r", "acrobot", "pendubot",
-         "random-vertical", "collocated-policy", "torque-limit")
+         "random-vertical", "collocated-policy", "torque-limit", "ur5", "random-spatial")
 T = 2.0
 K = 10
 ROWS = 8
@@ -49,10 +50,10 @@ def _scenario_task(name: str, **overrides) -> Task:
     return load_scenario(name, T=T, segments=K, **overrides).task
 
 
-def _arm_task(arm: Arm, obstacles=(), path=None) -> Task:
+def _arm_task(arm: Arm, obstacles=(), path=None, policy: str = "infeasible", x0=None) -> Task:
     n = arm.n
-    family = partly_stable_controllers(arm)
-    x0 = np.zeros(2 * n)
+    family = partly_stable_controllers(arm, singular_policy=policy)
+    x0 = np.zeros(2 * n) if x0 is None else np.asarray(x0, dtype=float)
     goal = np.concatenate([np.full(n, 0.5), np.zeros(n)])
     scene = Scene.build(arm, list(obstacles)) if obstacles else None
     return Task(arm, family, x0, goal, np.ones(2 * n), T, 0.01, scene, path)
@@ -73,6 +74,19 @@ def _random_vertical() -> Task:
     return _arm_task(arm, obstacles, path)
 
 
+def _random_spatial() -> Task:
+    """A spatial 5-link chain with random axes, gravity, friction, sphere, box and capsule
+    obstacles and a 3-D path."""
+    arm = Arm.from_urdf(spatial_urdf(np.random.default_rng(11), 5))
+    rng = np.random.default_rng(12)
+    reach = arm.frame_positions(rng.uniform(-1.0, 1.0, (3, arm.n)))[:, 3]  # points the arm can meet
+    obstacles = [Obstacle("sphere", tuple(reach[0]), radius=0.08),
+                 Obstacle("box", tuple(reach[1]), size=(0.1, 0.2, 0.15), angle=0.3),
+                 Obstacle("capsule", tuple(reach[2]), radius=0.05, length=0.3, angle=-0.5)]
+    path = arm.frame_positions(np.zeros((3, arm.n)) + np.linspace(0, 0.5, 3)[:, None])[:, -1]
+    return _arm_task(arm, obstacles, path, policy="collocated", x0=np.r_[np.full(arm.n, 0.2), np.zeros(arm.n)])
+
+
 @cache
 def task(case: str) -> Task:
     if case == "paper-full-horizon":  # the paper's 10 s and K = 50
@@ -85,6 +99,11 @@ def task(case: str) -> Task:
         return _scenario_task("paper-4.1-obstacle", torque_limit=(0.05, 0.05, 0.0))
     if case == "random-vertical":
         return _random_vertical()
+    if case == "ur5":  # example-robot-data's meshes, no obstacles; rows fall back and go on
+        ur5 = Arm.from_example_robot_data("ur5", passive=["elbow_joint"])
+        return _arm_task(ur5, policy="collocated", x0=np.r_[0.1, -1.0, 1.2, 0.3, 0.5, 0.2, np.zeros(6)])
+    if case == "random-spatial":
+        return _random_spatial()
     return _arm_task(robots.load(case))
 
 
@@ -119,6 +138,10 @@ def test_the_cases_exercise_what_they_are_for():
     assert engine("pinocchio", "4r-2passive").score(genes("4r-2passive")).singular.any()
     random_arm = engine("pinocchio", "random-vertical").score(genes("random-vertical"))
     assert np.isfinite(random_arm.clearance).all() and (random_arm.deviation > 0).all()
+    spatial = engine("pinocchio", "random-spatial").score(genes("random-spatial"))
+    assert not task("random-spatial").arm.planar and task("random-spatial").path_points.shape[1] == 3
+    assert (spatial.clearance < 0.05).any() and (spatial.deviation > 0).all() and (spatial.stop == T / 0.01).sum() >= 2
+    assert (engine("pinocchio", "ur5").score(genes("ur5")).stop == T / 0.01).sum() >= 2
 
 
 FLAGS = ("diverged", "singular", "stop", "singular_events", "saturated_events")
@@ -149,7 +172,7 @@ def test_raw_scores_match_the_reference(name, case):
 
 
 @pytest.mark.parametrize("case", ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical",
-                                  "collocated-policy", "paper-full-horizon"])
+                                  "collocated-policy", "paper-full-horizon", "ur5", "random-spatial"])
 @pytest.mark.parametrize("name", ENGINES)
 def test_trajectory_matches_the_reference(name, case):
     g = genes(case)
@@ -202,7 +225,7 @@ def test_the_contract(name):
 
 # ------------------------------------------------------------------ schedules: real genes
 SCHEDULED = ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical", "collocated-policy",
-             "torque-limit"]
+             "torque-limit", "random-spatial"]
 
 
 def random_schedule(t: Task, B: int, k: int, seed: int = 0) -> Schedule:

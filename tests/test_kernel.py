@@ -1,4 +1,5 @@
-"""The compiled planar-chain kernel (``underactuated.kernel``) against Pinocchio and coal.
+"""The compiled kernel (``underactuated.kernel``) on planar chains against Pinocchio and coal
+(spatial chains: tests/test_spatial_kernel.py).
 
 Tolerances (measured, then set with a margin; see the package doc):
 - M(q), h(q, v): 1e-10 relative to max(1, |·|) (measured ~1e-16 for n = 2..10);
@@ -24,7 +25,7 @@ import pytest
 
 from underactuated import Arm, ArmSpec, kernel, partly_stable_controllers, robots
 from underactuated.collision import Obstacle, Scene
-from underactuated.exceptions import FastPathUnavailable, SimulationError, UnderactuatedError
+from underactuated.exceptions import FastPathUnavailable, SimulationError
 from underactuated.kernel import CompiledEngine
 from underactuated.kernel import engine as kernel_engine
 from underactuated.objectives import RawScores
@@ -111,27 +112,16 @@ def test_engine_pieces_equal_pinocchio_and_coal(paper):
     np.testing.assert_allclose(eng.clearance(q), paper.scene.distances(q).min(axis=(1, 2)), rtol=0, atol=1e-9)
 
 
-def test_spatial_arm_is_refused_with_a_reason():
-    ur5 = Arm.from_example_robot_data("ur5", passive=[2])
-    ok, reason = kernel.compiled_available(ur5, None)
-    assert not ok and "not parallel" in reason
-    task = Task(ur5, partly_stable_controllers(ur5), np.zeros(12), np.zeros(12), np.ones(12))
-    with pytest.raises(FastPathUnavailable, match="not parallel") as info:
-        CompiledEngine(task)
-    assert isinstance(info.value, UnderactuatedError) and info.value.reason
-    assert kernel.FastPathUnavailable is FastPathUnavailable
-
-
 def test_bad_kernel_is_refused(paper, monkeypatch):
     """The construction check compares with Pinocchio and refuses beyond 1e-10."""
-    real = kernel.planar_chain
+    real = kernel.chain_params
 
     def wrong(arm):
         c = real(arm)
         return kernel.ChainParams(c.sign, c.offset, c.mass * (1 + 1e-8), c.com, c.izz, c.gravity, c.damping,
                                   c.friction, c.tip_link, c.tip, c.axial)
 
-    monkeypatch.setattr(kernel_engine, "planar_chain", wrong)
+    monkeypatch.setattr(kernel_engine, "chain_params", wrong)
     with pytest.raises(FastPathUnavailable, match="differs from Pinocchio"):
         CompiledEngine(task_of(paper))
 

@@ -51,7 +51,10 @@ def test_load_gives_the_spec_split(name):
     assert arm.n_psc == math.comb(spec.n, spec.n - len(spec.passive))
     assert robots.path(name).name == f"{name}.urdf"
     assert robots.path(name).read_text() == (ROBOTS / f"{name}.urdf").read_text()
-    assert arm.planar and arm.gravity_in_plane == (spec.plane == "vertical")
+    default_axes = all(a == (0.0, 0.0, 1.0) for a in spec.axes) and all(d == (1.0, 0.0, 0.0) for d in spec.directions)
+    assert arm.planar == default_axes  # the spatial arms are the ones with other axes
+    if arm.planar:
+        assert arm.gravity_in_plane == (spec.plane == "vertical")
 
 
 def test_load_with_passive_override():

@@ -10,8 +10,8 @@ by the engine, with ``Task.check_genes``.
 - ``PinocchioEngine(task, pooled=False)`` (``"pinocchio-serial"``): one rollout at a time with
   per-state CRBA, RNEA and ABA (``simulate.SerialDynamics``): the naive loop, kept as a
   second reference and a benchmark baseline.
-- ``kernel.CompiledEngine(task)`` (``"compiled"``): the numba planar-chain kernel, a fast path
-  that checks itself against Pinocchio and coal when it is built.
+- ``kernel.CompiledEngine(task)`` (``"compiled"``): the numba kernel for serial revolute chains
+  (planar and spatial), a fast path that checks itself against Pinocchio and coal when it is built.
 
 ``make_engine(task, backend)`` picks one: ``"pinocchio"``, ``"compiled"`` (or an error saying
 why not) or ``"auto"`` (the kernel where it models the task, else the reference, with the reason).

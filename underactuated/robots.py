@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ._resources import robot_names, robot_spec_path, robot_urdf_path
 from .model import Arm
-from .spec import ArmSpec
+from .spec import UNIT_VECTORS, ArmSpec
 
 #: The specs the shipped robots are generated from (``scripts``: ``underactuated generate``).
 SPECS: dict[str, ArmSpec] = {
@@ -31,7 +31,19 @@ SPECS: dict[str, ArmSpec] = {
         4, passive=["joint2", "joint4"], length=0.25, mass=0.25, name="arm_4r_2passive"
     ),
     "5r": ArmSpec.uniform(5, passive=["joint5"], length=0.2, mass=0.2, name="arm_5r"),
+    # A spatial arm with the paper's links: base yaw (z), a passive roll about link 1 (x), a pitch
+    # (y) and a yaw (z) in the frame of the link before; zero gravity (a space manipulator: as in
+    # the paper's horizontal plane, no gravity load, so every rest state is an equilibrium). With
+    # this split every PSC is regular almost everywhere (none is singular at q = 0).
+    "spatial-4r": ArmSpec(lengths=(0.3,) * 4, masses=(0.3,) * 4, coms=(0.15,) * 4, passive=["joint2"],
+                          axes=("z", "x", "y", "z"), gravity=0.0, name="spatial_4r"),
 }
+
+
+def _spatial_label(s: ArmSpec) -> str:
+    letters = {v: k for k, v in UNIT_VECTORS.items()}
+    axes = ", ".join(letters.get(tuple(a), str(list(a))) for a in s.axes)  # type: ignore[union-attr]
+    return f"spatial (axes {axes}; gravity {s.gravity:g} m/s²)"
 
 
 def names() -> list[str]:
@@ -77,7 +89,7 @@ def build(folder: str | Path) -> list[Path]:
         rows.append(
             f"| `{name}` | {s.n} | {', '.join(f'joint{i + 1}' for i in s.passive)} | "
             f"{', '.join(f'{x:g}' for x in s.lengths)} | {', '.join(f'{x:g}' for x in s.masses)} | "
-            f"{s.plane} | {arm.n_psc} |"
+            f"{s.plane if arm.planar else _spatial_label(s)} | {arm.n_psc} |"
         )
     readme = folder / "README.md"
     readme.write_text(

@@ -646,7 +646,7 @@ class Scenario:
     @property
     def backend_used(self) -> str:
         """The engine ``score`` runs: ``"compiled"`` or ``"pinocchio"`` (``backend="auto"`` picks
-        the compiled kernel for planar revolute chains with primitive obstacles)."""
+        the compiled kernel for revolute serial chains with capsule links and primitive obstacles)."""
         return self.runtime.engine.name
 
     @property

@@ -1,14 +1,23 @@
-"""Compiled rollouts for planar revolute chains: a numba kernel proven equal to Pinocchio and coal.
+"""Compiled rollouts for serial revolute chains: a numba kernel proven equal to Pinocchio and coal.
 
-This is a fast path, not a second truth. ``planar_chain(arm)`` reads the chain's parameters from
-the ``Arm``'s Pinocchio model (joint placements, link inertias, gravity, joint friction) and
+This is a fast path, not a second truth. ``chain_params(arm)`` reads the chain's parameters from
+the ``Arm``'s Pinocchio model: ``planar_chain`` for arms whose joint axes are parallel (joint
+placements, link inertias, gravity, joint friction in the plane frame), ``spatial_chain`` for any
+other revolute serial chain (joint placements and axes, link inertias, gravity in the world).
 ``CompiledEngine`` checks, when it is built, that the kernel's M(q), h(q, v) and tip position
 equal Pinocchio's at random states (and the link–obstacle distances equal coal's); it refuses
-with ``FastPathUnavailable(reason)`` otherwise, and for anything it does not model (a spatial
-arm, non-capsule links near obstacles, unknown obstacle shapes). ``compiled_available(arm,
-scene)`` answers the structural part of that question without building an engine.
+with ``FastPathUnavailable(reason)`` otherwise, and for anything it does not model (joints that
+are not revolute with a fixed axis, non-capsule links near obstacles, unknown obstacle shapes).
+``compiled_available(arm, scene)`` answers the structural part of that question without building
+an engine. One compiled rollout serves both kinds of chain (a run-time branch per stage).
 
-The model (all in the plane frame ``arm.plane_frame``, z along the joint axes). With s_i = ±1 the
+Spatial chains (``spatial``): spatial algebra in the world frame; M(q) by the composite-rigid-
+body algorithm, h(q, v) by recursive Newton–Euler (O(n²) and O(n)); link capsules in their joint
+frames and obstacles in the world (spheres, capsules and boxes turned about z, as
+``collision.Obstacle`` places them for spatial arms); the tip and a tip path in world
+coordinates (P, 3). Everything below the dynamics (the PSC law, τ, RK4, objectives) is shared.
+
+Planar chains: the model (all in the plane frame ``arm.plane_frame``, z along the joint axes). With s_i = ±1 the
 orientation of joint i's axis along z, body i turns by θ_i = Σ_{k≤i} s_k q_k. At q = 0, d_i is
 the in-plane offset of joint i's origin from joint i−1's (d_1 from the plane origin), c_i the
 in-plane COM offset of link i from its joint, m_i its mass and I_i its inertia about the axis
@@ -42,20 +51,22 @@ sequences already scored come from a cache, and a new sequence resumes from the 
 segment-boundary state of its longest already simulated prefix. Results are bit-identical with
 ``reuse=False`` (each rollout is independent; a resumed rollout continues the exact partial sums).
 
-Measured agreement (tests/test_kernel.py): M and h within ~1e-16 relative of Pinocchio for random
-planar arms n = 2..10; distances within ~5e-16 m of coal for circles, spheres and capsules
+Measured agreement (tests/test_kernel.py, tests/test_spatial_kernel.py): M and h within ~1e-16
+relative of Pinocchio for random planar arms n = 2..10, within ~1e-15 for ur5 and random spatial
+chains n = 2..8; distances within ~5e-16 m of coal for circles, spheres and capsules
 (inside and outside), boxes within 4e-7 m (coal's GJK) apart and ~1e-16 m overlapping; whole
 rollouts (q, v, τ) within ~1e-14 of ``simulate`` for non-diverging sequences.
 
 The files, one job each: ``params`` (the chain and geometry read from the model, the packed
 tables and the named tuples the compiled functions take), ``dynamics`` and ``geometry`` (the
-compiled pieces of a stage, inlined into their callers), ``rollout`` (the compiled rollout,
+compiled pieces of a planar stage, inlined into their callers), ``spatial`` (those of a spatial
+stage), ``rollout`` (the compiled rollout,
 batch scorer, recorded trajectory and probe), ``checks`` (the comparisons with Pinocchio, the
 PSC family and coal), ``cache`` (the reuse machinery) and ``engine`` (``CompiledEngine``).
 
 The first call compiles; ``cache=True`` keeps the machine code (``__pycache__`` or
 ``NUMBA_CACHE_DIR``) for later runs (``CompiledEngine.warmup`` loads it). numba keys each cached
-function on its own source file only: after editing ``params``, ``dynamics`` or ``geometry``
+function on its own source file only: after editing ``params``, ``dynamics``, ``geometry`` or ``spatial``
 (whose code and constants are compiled into ``rollout``'s functions), delete the kernel's
 ``__pycache__`` (or touch ``rollout.py``) so that stale machine code is not loaded.
 """
@@ -70,7 +81,15 @@ from .checks import (
     compiled_available,
 )
 from .engine import CompiledEngine
-from .params import ChainParams, GeometryParams, geometry_params, planar_chain
+from .params import (
+    ChainParams,
+    GeometryParams,
+    SpatialParams,
+    chain_params,
+    geometry_params,
+    planar_chain,
+    spatial_chain,
+)
 
 __all__ = [
     "BOX_TOLERANCE",
@@ -80,9 +99,12 @@ __all__ = [
     "CompiledEngine",
     "FastPathUnavailable",
     "GeometryParams",
+    "SpatialParams",
     "chain_dynamics",
     "chain_geometry",
+    "chain_params",
     "compiled_available",
     "geometry_params",
     "planar_chain",
+    "spatial_chain",
 ]

@@ -22,10 +22,11 @@ from .params import (
     KIND_BOX,
     ChainParams,
     GeometryParams,
+    SpatialParams,
+    chain_params,
     geometry_params,
     kernel_chain,
     kernel_scene,
-    planar_chain,
     probe_chain,
 )
 from .rollout import probe
@@ -50,7 +51,7 @@ PSC_TOLERANCE = 1e-9
 
 
 # ---------------------------------------------------------------------------------- the kernel's pieces
-def _probe(chain: ChainParams, geometry: GeometryParams | None, q: np.ndarray,
+def _probe(chain: ChainParams | SpatialParams, geometry: GeometryParams | None, q: np.ndarray,
            v: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """``rollout.probe`` with a dummy collocated controller (last joint passive, zero gains)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
@@ -58,13 +59,13 @@ def _probe(chain: ChainParams, geometry: GeometryParams | None, q: np.ndarray,
     return probe(q, v, np.zeros(q.shape[0], dtype=np.int64), probe_chain(chain), kernel_scene(geometry, chain.n))
 
 
-def chain_dynamics(chain: ChainParams, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def chain_dynamics(chain: ChainParams | SpatialParams, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's M (B, n, n) and h (B, n) at states q, v (B, n) (kg m², N m)."""
     M, h, *_ = _probe(chain, None, q, v)
     return M, h
 
 
-def chain_geometry(chain: ChainParams, geometry: GeometryParams | None,
+def chain_geometry(chain: ChainParams | SpatialParams, geometry: GeometryParams | None,
                    q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's min signed link–obstacle distance (B,) (inf without obstacles) and tip
     position (B, 2) in plane coordinates at states q (B, n), m."""
@@ -73,9 +74,10 @@ def chain_geometry(chain: ChainParams, geometry: GeometryParams | None,
 
 
 # ---------------------------------------------------------------------------------- the checks
-def check_dynamics(arm: Arm, chain: ChainParams, rng: np.random.Generator, states: int = 8) -> None:
+def check_dynamics(arm: Arm, chain: ChainParams | SpatialParams, rng: np.random.Generator, states: int = 8) -> None:
     """The kernel's M, h and tip against Pinocchio's at random states (``DYNAMICS_TOLERANCE``)."""
     n = arm.n
+    kind = "spatial" if isinstance(chain, SpatialParams) else "planar"
     q = rng.uniform(-math.pi, math.pi, (states, n))
     v = rng.normal(0.0, 2.0, (states, n))
     M, h = chain_dynamics(chain, q, v)
@@ -86,11 +88,11 @@ def check_dynamics(arm: Arm, chain: ChainParams, rng: np.random.Generator, state
         scale = max(1.0, float(np.max(np.abs(ref))))
         if not err <= DYNAMICS_TOLERANCE * scale:
             raise FastPathUnavailable(
-                f"{arm.name}: the planar kernel's {name} differs from Pinocchio's by {err:.3g} "
+                f"{arm.name}: the {kind} kernel's {name} differs from Pinocchio's by {err:.3g} "
                 f"(allowed {DYNAMICS_TOLERANCE:g} x {scale:.3g})")
 
 
-def check_psc(arm: Arm, family: PSCFamily, J: np.ndarray, chain: ChainParams, ctrl: np.ndarray,
+def check_psc(arm: Arm, family: PSCFamily, J: np.ndarray, chain: ChainParams | SpatialParams, ctrl: np.ndarray,
               rng: np.random.Generator, states: int = 24) -> None:
     """The kernel's PSC law and singular test (joint table ``J``, PSC table ``ctrl``) against
     ``PSCFamily.accelerations`` at random states, for several ``singular_tol``."""
@@ -116,7 +118,7 @@ def check_psc(arm: Arm, family: PSCFamily, J: np.ndarray, chain: ChainParams, ct
                                       f"by {err:.3g} (relative)")
 
 
-def check_distances(arm: Arm, chain: ChainParams, geo: GeometryParams, scene: Scene,
+def check_distances(arm: Arm, chain: ChainParams | SpatialParams, geo: GeometryParams, scene: Scene,
                     rng: np.random.Generator, states: int = 8) -> None:
     """The kernel's distance to each obstacle against coal's at random states
     (``DISTANCE_TOLERANCE``; boxes ``BOX_TOLERANCE``)."""
@@ -135,8 +137,8 @@ def check_distances(arm: Arm, chain: ChainParams, geo: GeometryParams, scene: Sc
                 f"by {err:.3g} m (allowed {tol:g} m)")
 
 
-def self_check(arm: Arm, family: PSCFamily, scene: Scene | None, chain: ChainParams, geometry: GeometryParams,
-               J: np.ndarray, ctrl: np.ndarray, seed: int) -> None:
+def self_check(arm: Arm, family: PSCFamily, scene: Scene | None, chain: ChainParams | SpatialParams,
+               geometry: GeometryParams, J: np.ndarray, ctrl: np.ndarray, seed: int) -> None:
     """Every check above, in order, with random states drawn from ``seed``.
 
     Raises:
@@ -152,14 +154,14 @@ def self_check(arm: Arm, family: PSCFamily, scene: Scene | None, chain: ChainPar
 def compiled_available(arm: Arm, scene: Scene | None = None) -> tuple[bool, str]:
     """Whether the compiled kernel models ``arm`` (and the obstacles of ``scene``).
 
-    Structural checks only (planar revolute chain, capsule links, primitive obstacles);
+    Structural checks only (serial revolute chain, capsule links, primitive obstacles);
     ``CompiledEngine`` also checks the numbers against Pinocchio and coal.
 
     Returns:
         ``(True, "")`` or ``(False, reason)``.
     """
     try:
-        planar_chain(arm)
+        chain_params(arm)
         geometry_params(arm, scene)
     except FastPathUnavailable as exc:
         return False, exc.reason

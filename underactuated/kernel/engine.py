@@ -1,4 +1,4 @@
-"""``CompiledEngine``: a ``Task`` scored by the compiled planar-chain kernel (package doc)."""
+"""``CompiledEngine``: a ``Task`` scored by the compiled chain kernel (package doc)."""
 
 from __future__ import annotations
 
@@ -33,13 +33,13 @@ from .params import (
     RES_STOP,
     RES_TERM,
     KernelGrid,
+    chain_params,
     controller_table,
     gain_tables,
     geometry_params,
     joint_table,
     kernel_chain,
     kernel_scene,
-    planar_chain,
     segment_boundaries,
 )
 from .rollout import record_trajectory, score_batch
@@ -56,7 +56,7 @@ class CompiledEngine:
 
     Args:
         task: the arm, its PSCs, x0, goal, W, T, dt, the scene (or None) and the tip path (or
-            None; plane points ``(P, 2)``).
+            None; plane points ``(P, 2)`` for planar arms, world points ``(P, 3)`` otherwise).
         reuse: skip duplicate rows, cache scored sequences and resume new ones from the
             segment-boundary state of their longest cached prefix (bit-identical to
             ``reuse=False``).
@@ -79,11 +79,12 @@ class CompiledEngine:
         arm, family = task.arm, task.controllers
         self.task, self.arm, self.n = task, arm, arm.n
         self.N = task.N
-        self.chain = planar_chain(arm)
+        self.chain = chain_params(arm)
         self.geometry = geometry_params(arm, task.scene)
-        if task.path_points is not None and task.path_points.shape[1] != 2:
-            raise FastPathUnavailable(f"the path must be (P >= 2, 2) plane points, got shape "
-                                      f"{task.path_points.shape}")
+        d = 2 if arm.planar else 3
+        if task.path_points is not None and task.path_points.shape[1] != d:
+            raise FastPathUnavailable(f"the path must be (P >= 2, {d}) {'plane' if d == 2 else 'world'} points, "
+                                      f"got shape {task.path_points.shape}")
         self.has_obstacles = self.geometry.obstacles.shape[0] > 0
         self.has_path = task.path_points is not None
         if not family[0].collocated:
@@ -242,7 +243,8 @@ class CompiledEngine:
         return chain_geometry(self.chain, self.geometry, q)[0]
 
     def tip_position(self, q: np.ndarray) -> np.ndarray:
-        """The kernel's tip position per state q (B, n), plane coordinates (B, 2), m."""
+        """The kernel's tip position per state q (B, n), plane coordinates (B, 2) (world (B, 3) for
+        a spatial arm), m."""
         return chain_geometry(self.chain, self.geometry, q)[1]
 
 

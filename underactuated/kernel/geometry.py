@@ -16,7 +16,8 @@ from numba import njit
 
 from .params import KIND_CAPSULE, KIND_SPHERE, S_CS, S_PX, S_PY, S_SN
 
-__all__ = ["min_clearance", "path_distance", "point_seg_distance", "seg_seg_distance", "tip_point"]
+__all__ = ["min_clearance", "path_distance", "point_seg_distance", "seg_seg_distance", "segment_clearance",
+           "tip_point"]
 
 
 @njit(cache=True, inline="always")
@@ -161,6 +162,38 @@ def _seg_box_signed(ax, ay, az, bx, by, bz, hx, hy, hz):
 
 
 @njit(cache=True, inline="always")
+def segment_clearance(ax, ay, az, bx, by, bz, r, obs, best):
+    """min(best, the signed distance of the capsule [a, b] of radius r to each obstacle)
+    (obstacles turned about the z axis by their angle, as in the link's frame of a, b)."""
+    for k in range(obs.shape[0]):
+        kind = int(obs[k, 0])
+        ox = obs[k, 1]
+        oy = obs[k, 2]
+        oz = obs[k, 3]
+        if kind == KIND_SPHERE:
+            dist = point_seg_distance(ox, oy, oz, ax, ay, az, bx, by, bz) - r - obs[k, 4]
+        elif kind == KIND_CAPSULE:
+            hl = obs[k, 5]
+            ca = obs[k, 8]
+            sa = obs[k, 9]
+            dist = seg_seg_distance(ax, ay, az, bx, by, bz, ox - hl * ca, oy - hl * sa, oz,
+                                    ox + hl * ca, oy + hl * sa, oz) - r - obs[k, 4]
+        else:  # box: the segment in box coordinates (a rotation about z)
+            ca = obs[k, 8]
+            sa = obs[k, 9]
+            ux = ax - ox
+            uy = ay - oy
+            wx = bx - ox
+            wy = by - oy
+            dist = _seg_box_signed(ca * ux + sa * uy, -sa * ux + ca * uy, az - oz,
+                                   ca * wx + sa * wy, -sa * wx + ca * wy, bz - oz,
+                                   obs[k, 5], obs[k, 6], obs[k, 7]) - r
+        if dist < best:
+            best = dist
+    return best
+
+
+@njit(cache=True, inline="always")
 def min_clearance(S, links, obs):
     """Minimum signed link–obstacle distance at the configuration whose kinematics are in S."""
     n = links.shape[0]
@@ -179,31 +212,7 @@ def min_clearance(S, links, obs):
         bx = px + (c * links[i, 4] - s * links[i, 5])
         by = py + (s * links[i, 4] + c * links[i, 5])
         bz = links[i, 6]
-        for k in range(obs.shape[0]):
-            kind = int(obs[k, 0])
-            ox = obs[k, 1]
-            oy = obs[k, 2]
-            oz = obs[k, 3]
-            if kind == KIND_SPHERE:
-                dist = point_seg_distance(ox, oy, oz, ax, ay, az, bx, by, bz) - r - obs[k, 4]
-            elif kind == KIND_CAPSULE:
-                hl = obs[k, 5]
-                ca = obs[k, 8]
-                sa = obs[k, 9]
-                dist = seg_seg_distance(ax, ay, az, bx, by, bz, ox - hl * ca, oy - hl * sa, oz,
-                                     ox + hl * ca, oy + hl * sa, oz) - r - obs[k, 4]
-            else:  # box: the segment in box coordinates (a rotation about the plane normal)
-                ca = obs[k, 8]
-                sa = obs[k, 9]
-                ux = ax - ox
-                uy = ay - oy
-                wx = bx - ox
-                wy = by - oy
-                dist = _seg_box_signed(ca * ux + sa * uy, -sa * ux + ca * uy, az - oz,
-                                       ca * wx + sa * wy, -sa * wx + ca * wy, bz - oz,
-                                       obs[k, 5], obs[k, 6], obs[k, 7]) - r
-            if dist < best:
-                best = dist
+        best = segment_clearance(ax, ay, az, bx, by, bz, r, obs, best)
     return best
 
 

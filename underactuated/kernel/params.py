@@ -23,12 +23,15 @@ from ..model import Arm, joint_axis
 __all__ = [
     "ChainParams",
     "GeometryParams",
+    "SpatialParams",
     "KernelChain",
     "KernelGrid",
     "KernelScene",
     "Recording",
+    "chain_params",
     "geometry_params",
     "planar_chain",
+    "spatial_chain",
 ]
 
 # ---------------------------------------------------------------------------------- layouts
@@ -48,7 +51,17 @@ KIND_SPHERE, KIND_CAPSULE, KIND_BOX = 0, 1, 2
 #: Rows of the per-rollout state array X (NX, n).
 (X_Q, X_V, X_QS, X_VS, X_V2, X_V3, X_V4, X_QN, X_VN, X_A1, X_A2, X_A3, X_A4, X_T1,
  NX) = range(15)
-#: Columns of the link table (n, NL): radius (< 0: no geometry), segment ends a, b (x, y, z).
+#: Columns of the spatial joint table T3 (n, NT): the joint frame's fixed rotation (9, row-major)
+#: and translation (3) in its parent's frame, the unit axis in its own frame (3), the link's mass,
+#: COM in the joint frame (3) and inertia about the COM in the joint frame (xx, xy, xz, yy, yz, zz).
+T_R, T_P, T_A, T_M, T_C, T_I, NT = 0, 9, 12, 15, 16, 19, 25
+#: Rows of the spatial scratch W (NW, n), world frame: each body's rotation (9, row-major), joint
+#: origin P (3), joint axis Z (3), U = P × Z (3), first mass moment H = m c (3), rotational inertia
+#: about the world origin (6: xx, xy, xz, yy, yz, zz) and its RNEA force (6: moment, force).
+W_R, W_P, W_Z, W_U, W_H, W_IO, W_F, NW = 0, 9, 12, 15, 18, 21, 27, 33
+#: Columns of the link table (n, NL): radius (< 0: no geometry), segment ends a, b (x, y, z):
+#: planar chains: in-plane offsets from the joint and the absolute plane-normal coordinate;
+#: spatial chains: in the joint frame.
 NL = 7
 #: Columns of the obstacle table (O, NO): kind, centre (3), radius, half extents (3), cos, sin.
 NO = 10
@@ -59,16 +72,21 @@ NO = 10
 #: collocated flag, regulated joints, free joints), the ``passive`` joints (p,) int64, the
 #: singular test's ``tol``, ``stop_on_singular`` (policy "infeasible"), ``has_limit`` (torque
 #: limits in J[:, J_LIM]) and the tip: ``tip_link`` (0-based joint) and its in-plane offset
-#: ``tipx, tipy`` (m).
+#: ``tipx, tipy`` (m). A spatial chain (``spatial``) has its joint table ``T3`` (n, NT), gravity
+#: ``gx, gy, gz`` and tip offset ``tipx, tipy, tipz`` in the world and joint frames; J then holds
+#: only the joint-level columns (friction, gains, limits, goal, weights). Planar: ``T3`` (n, NT)
+#: zeros, ``gz = tipz = 0``.
 KernelChain = namedtuple(
-    "KernelChain", "J gx gy ctrl passive tol stop_on_singular has_limit tip_link tipx tipy")
+    "KernelChain", "J gx gy ctrl passive tol stop_on_singular has_limit tip_link tipx tipy spatial T3 gz tipz")
 #: What is measured besides E: the link table ``links`` (n, NL), the obstacle table ``obs``
-#: (O, NO) and the desired tip path ``path`` (P, 2) (P = 0: none), plane coordinates, m.
+#: (O, NO) and the desired tip path ``path`` (P, d) (P = 0: none), plane coordinates (d = 2) for
+#: planar chains, world (d = 3) for spatial ones, m.
 KernelScene = namedtuple("KernelScene", "links obs path")
 #: The time grid: ``N`` RK4 steps of ``dt`` s; ``boundaries`` (K,) int64: the first step of each
 #: gene's segment (boundaries[0] = 0).
 KernelGrid = namedtuple("KernelGrid", "N dt boundaries")
-#: A recorded rollout's buffers: ``q, v, tau`` (N+1, n), ``active`` (N+1,) int64, ``tip`` (N+1, 2).
+#: A recorded rollout's buffers: ``q, v, tau`` (N+1, n), ``active`` (N+1,) int64, ``tip`` (N+1, d)
+#: (d = 2 planar, 3 spatial).
 Recording = namedtuple("Recording", "q v tau active tip")
 
 
@@ -130,6 +148,41 @@ class GeometryParams:
         return self.obstacles[:, 0].astype(np.int64)
 
 
+@dataclass(frozen=True, eq=False)
+class SpatialParams:
+    """A serial chain of revolute joints with any placements and axes; SI units, world frame.
+
+    Attributes:
+        rotation: fixed rotation of joint i's frame in its parent's frame at q = 0 (n, 3, 3).
+        offset: translation of joint i's frame in its parent's frame (n, 3), m (row 0: in the world).
+        axis: unit joint axis in the joint's own frame (n, 3).
+        mass: link masses (n,), kg.
+        com: COM of each link in its joint frame (n, 3), m.
+        inertia: inertia of each link about its COM in the joint frame (n, 3, 3), kg m².
+        gravity: gravity in the world (3,), m/s².
+        damping: viscous joint damping (n,), N m s/rad.
+        friction: Coulomb joint friction (n,), N m.
+        tip_link: 0-based joint index the tip frame is attached to.
+        tip: tip offset in that joint's frame (3,), m.
+    """
+
+    rotation: np.ndarray
+    offset: np.ndarray
+    axis: np.ndarray
+    mass: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray
+    damping: np.ndarray
+    friction: np.ndarray
+    tip_link: int
+    tip: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.mass.shape[0])
+
+
 def _neutral_placements(model: Any) -> list[Any]:
     """World placements of the joint frames at q = 0 from ``model.jointPlacements``."""
     import pinocchio as pin
@@ -150,13 +203,7 @@ def planar_chain(arm: Arm) -> ChainParams:
     n = arm.n
     if not arm.planar or arm.plane_frame is None:
         raise FastPathUnavailable(f"{arm.name}: the joint axes are not parallel (a spatial arm)")
-    if model.nq != n or model.nv != n or model.njoints != n + 1:
-        raise FastPathUnavailable(f"{arm.name}: not a chain of n 1-DoF joints (nq {model.nq}, nv {model.nv})")
-    for j in range(1, n + 1):
-        if model.parents[j] != j - 1:
-            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} is not the child of the previous one")
-        if model.nqs[j] != 1 or model.nvs[j] != 1:
-            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} is not a 1-DoF revolute joint")
+    _check_serial(arm)
     R_F = np.asarray(arm.plane_frame.rotation)
     z = R_F[:, 2]
     oMi = _neutral_placements(model)
@@ -200,12 +247,72 @@ def planar_chain(arm: Arm) -> ChainParams:
     )
 
 
-def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
-    """Link capsules and obstacles of ``scene`` in the plane frame.
+def _check_serial(arm: Arm) -> None:
+    model, n = arm.model, arm.n
+    if model.nq != n or model.nv != n or model.njoints != n + 1:
+        raise FastPathUnavailable(f"{arm.name}: not a chain of n 1-DoF joints (nq {model.nq}, nv {model.nv})")
+    for j in range(1, n + 1):
+        if model.parents[j] != j - 1:
+            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} is not the child of the previous one")
+        if model.nqs[j] != 1 or model.nvs[j] != 1:
+            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} is not a 1-DoF revolute joint")
+
+
+def spatial_chain(arm: Arm) -> SpatialParams:
+    """The spatial-chain parameters of ``arm`` (any revolute serial chain), read from its
+    Pinocchio model.
 
     Raises:
-        FastPathUnavailable: the arm is not planar, a link with collision geometry is not one
-            capsule, or an obstacle shape is not a circle, sphere, capsule or box.
+        FastPathUnavailable: the arm is not a serial chain of revolute joints with fixed axes.
+    """
+    model, n = arm.model, arm.n
+    _check_serial(arm)
+    rotation = np.empty((n, 3, 3))
+    offset = np.empty((n, 3))
+    axis = np.empty((n, 3))
+    mass = np.empty(n)
+    com = np.empty((n, 3))
+    inertia = np.empty((n, 3, 3))
+    for i in range(n):
+        j = i + 1
+        local = joint_axis(model, j)
+        if local is None:
+            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} ({model.joints[j].shortname()}) is not "
+                                      "a revolute joint with a fixed axis")
+        place = model.jointPlacements[j]
+        rotation[i] = np.asarray(place.rotation)
+        offset[i] = np.asarray(place.translation)
+        axis[i] = local
+        inert = model.inertias[j]
+        mass[i] = float(inert.mass)
+        com[i] = np.asarray(inert.lever)
+        inertia[i] = np.asarray(inert.inertia)
+    fid = model.getFrameId(arm.tip_frame)
+    frame = model.frames[fid]
+    parent = int(getattr(frame, "parentJoint", getattr(frame, "parent", 0)))
+    if parent < 1:
+        raise FastPathUnavailable(f"{arm.name}: the tip frame {arm.tip_frame!r} is not on a moving link")
+    return SpatialParams(
+        rotation=rotation, offset=offset, axis=axis, mass=mass, com=com, inertia=inertia,
+        gravity=np.asarray(model.gravity.linear, dtype=float).copy(),
+        damping=np.array(arm.damping, dtype=float), friction=np.array(arm.friction, dtype=float),
+        tip_link=parent - 1, tip=np.asarray(frame.placement.translation, dtype=float).copy(),
+    )
+
+
+def chain_params(arm: Arm) -> ChainParams | SpatialParams:
+    """The kernel's chain of ``arm``: ``planar_chain`` for planar arms, else ``spatial_chain``."""
+    return planar_chain(arm) if arm.planar and arm.plane_frame is not None else spatial_chain(arm)
+
+
+def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
+    """Link capsules and obstacles of ``scene``: in the plane frame for planar arms; for spatial
+    arms the links in their joint frames and the obstacles in the world (their angle turns them
+    about the world z axis, as ``Obstacle.placement`` does).
+
+    Raises:
+        FastPathUnavailable: a link with collision geometry is not one capsule, or an obstacle
+            shape is not a circle, sphere, capsule or box.
     """
     n = arm.n
     obstacles = () if scene is None else tuple(scene.obstacles)
@@ -214,12 +321,11 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
     obs = np.zeros((len(obstacles), NO))
     if not obstacles:
         return GeometryParams(links, obs)
-    if arm.plane_frame is None:
-        raise FastPathUnavailable(f"{arm.name}: the joint axes are not parallel (a spatial arm)")
     assert scene is not None  # obstacles come with their scene
     if scene.arm is not arm:
         raise FastPathUnavailable("the scene was built for another Arm object")
-    to_plane = arm.plane_coordinates
+    planar = arm.plane_frame is not None
+    to_plane = arm.plane_coordinates if planar else (lambda x: np.asarray(x, dtype=float))
     oMi = _neutral_placements(arm.model)
     for i in range(n):
         cap = scene.capsules[i]
@@ -230,6 +336,9 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
                     "two end spheres of its radius); the kernel models capsule links only")
             continue  # no geometry: the link has no collision pair in the Scene either
         r, a, b = cap
+        if not planar:
+            links[i] = (float(r), *np.asarray(a, dtype=float), *np.asarray(b, dtype=float))
+            continue
         origin = to_plane(np.asarray(oMi[i + 1].translation))
         links[i, 0] = float(r)
         for col, end in ((1, a), (4, b)):
@@ -254,17 +363,18 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
 
 
 # ---------------------------------------------------------------------------------- packing
-def joint_table(chain: ChainParams, family: PSCFamily | None = None, goal: np.ndarray | None = None,
+def joint_table(chain: ChainParams | SpatialParams, family: PSCFamily | None = None, goal: np.ndarray | None = None,
                 weights: np.ndarray | None = None) -> np.ndarray:
-    """The kernel's joint table J (n, NJ): the chain, the PSC gains and torque limits, the goal
-    and the weights W (zero where not given)."""
+    """The kernel's joint table J (n, NJ): the chain (planar columns zero for a spatial chain),
+    the PSC gains and torque limits, the goal and the weights W (zero where not given)."""
     n = chain.n
     J = np.zeros((n, NJ))
-    J[:, J_SIGN] = chain.sign
-    J[:, J_OX:J_OY + 1] = chain.offset
-    J[:, J_MASS] = chain.mass
-    J[:, J_CX:J_CY + 1] = chain.com
-    J[:, J_IZZ] = chain.izz
+    if isinstance(chain, ChainParams):
+        J[:, J_SIGN] = chain.sign
+        J[:, J_OX:J_OY + 1] = chain.offset
+        J[:, J_MASS] = chain.mass
+        J[:, J_CX:J_CY + 1] = chain.com
+        J[:, J_IZZ] = chain.izz
     J[:, J_DAMP] = chain.damping
     J[:, J_FRIC] = chain.friction
     if family is not None:
@@ -295,16 +405,35 @@ def controller_table(family: PSCFamily) -> np.ndarray:
     return np.array([[int(c.collocated), *c.regulated, *c.free] for c in family], dtype=np.int64)
 
 
-def kernel_chain(chain: ChainParams, J: np.ndarray, ctrl: np.ndarray, passive: np.ndarray, tol: float,
-                 stop_on_singular: bool = False, has_limit: bool = False) -> KernelChain:
+def spatial_table(chain: SpatialParams) -> np.ndarray:
+    """The spatial joint table T3 (n, NT) of ``chain``."""
+    T = np.zeros((chain.n, NT))
+    T[:, T_R:T_R + 9] = chain.rotation.reshape(chain.n, 9)
+    T[:, T_P:T_P + 3] = chain.offset
+    T[:, T_A:T_A + 3] = chain.axis
+    T[:, T_M] = chain.mass
+    T[:, T_C:T_C + 3] = chain.com
+    I3 = chain.inertia
+    T[:, T_I:T_I + 6] = np.stack([I3[:, 0, 0], I3[:, 0, 1], I3[:, 0, 2], I3[:, 1, 1], I3[:, 1, 2], I3[:, 2, 2]], axis=1)
+    return T
+
+
+def kernel_chain(chain: ChainParams | SpatialParams, J: np.ndarray, ctrl: np.ndarray, passive: np.ndarray,
+                 tol: float, stop_on_singular: bool = False, has_limit: bool = False) -> KernelChain:
     """The ``KernelChain`` of ``chain`` with the joint table ``J`` and the PSC table ``ctrl``."""
-    return KernelChain(np.ascontiguousarray(J, dtype=float), float(chain.gravity[0]), float(chain.gravity[1]),
+    spatial = isinstance(chain, SpatialParams)
+    T3 = spatial_table(chain) if isinstance(chain, SpatialParams) else np.zeros((chain.n, NT))
+    g = np.zeros(3)
+    g[:chain.gravity.shape[0]] = chain.gravity
+    tip = np.zeros(3)
+    tip[:chain.tip.shape[0]] = chain.tip
+    return KernelChain(np.ascontiguousarray(J, dtype=float), float(g[0]), float(g[1]),
                        np.ascontiguousarray(ctrl, dtype=np.int64), np.ascontiguousarray(passive, dtype=np.int64),
                        float(tol), bool(stop_on_singular), bool(has_limit), int(chain.tip_link),
-                       float(chain.tip[0]), float(chain.tip[1]))
+                       float(tip[0]), float(tip[1]), spatial, np.ascontiguousarray(T3), float(g[2]), float(tip[2]))
 
 
-def probe_chain(chain: ChainParams) -> KernelChain:
+def probe_chain(chain: ChainParams | SpatialParams) -> KernelChain:
     """A ``KernelChain`` of ``chain`` with a dummy collocated controller (last joint passive, zero
     gains): enough to evaluate M, h, distances and the tip."""
     n = chain.n
@@ -313,11 +442,12 @@ def probe_chain(chain: ChainParams) -> KernelChain:
 
 
 def kernel_scene(geometry: GeometryParams | None, n: int, path: np.ndarray | None = None) -> KernelScene:
-    """The ``KernelScene`` of ``geometry`` (None: no obstacles) and the tip ``path`` (P, 2) or None.
+    """The ``KernelScene`` of ``geometry`` (None: no obstacles) and the tip ``path`` (P, d) or None
+    (d = 2 plane points for planar chains, 3 world points for spatial ones).
     Arrays are private writable C-contiguous copies (one compiled signature for every caller)."""
     links = np.zeros((n, NL)) if geometry is None else np.array(geometry.links, dtype=float, order="C")
     obs = np.zeros((0, NO)) if geometry is None else np.array(geometry.obstacles, dtype=float, order="C")
-    pts = np.zeros((0, 2)) if path is None else np.array(path, dtype=float, order="C")
+    pts = np.zeros((0, 3)) if path is None else np.array(path, dtype=float, order="C")
     return KernelScene(links, obs, pts)
 
 

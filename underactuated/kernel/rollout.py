@@ -25,6 +25,7 @@ from .params import (
     J_WV,
     NRES,
     NS,
+    NW,
     NX,
     REC_ALIVE,
     REC_CLR,
@@ -66,6 +67,7 @@ from .params import (
     KernelScene,
     Recording,
 )
+from .spatial import bias3, clearance3, kinematics3, mass_matrix3, path_distance3, tip3
 
 __all__ = ["probe", "record_trajectory", "rollout_row", "score_batch"]
 
@@ -76,13 +78,15 @@ def probe(q, v, index, chain, scene):
     (``KernelChain``; its ``stop_on_singular`` is not used) and the obstacles of ``scene``
     (``KernelScene``; its path is not used), for the checks and tests: M (B, n, n), h (B, n),
     the PSC's q̈ (B, n), singular flags (B,), τ (B, n), the physics' q̈ (B, n), the minimum
-    signed distance (B,) (inf without obstacles), tip (B, 2)."""
+    signed distance (B,) (inf without obstacles), tip (B, d) (d = 3 for a spatial chain, else 2)."""
     J, gx, gy, ctrl, passive, tol = chain.J, chain.gx, chain.gy, chain.ctrl, chain.passive, chain.tol
     has_limit, tip_link, tipx, tipy = chain.has_limit, chain.tip_link, chain.tipx, chain.tipy
+    spatial, T3, gz, tipz = chain.spatial, chain.T3, chain.gz, chain.tipz
     links, obs = scene.links, scene.obs
     B, n = q.shape
     p = passive.shape[0]
     S = np.empty((NS, n))
+    W = np.empty((NW, n))
     L = np.empty((n, n))
     A = np.empty((p, p))
     G = np.empty((p, p))
@@ -93,7 +97,7 @@ def probe(q, v, index, chain, scene):
     tau = np.empty((B, n))
     acc = np.empty((B, n))
     clr = np.full(B, math.inf)
-    tip = np.empty((B, 2))
+    tip = np.empty((B, 3 if spatial else 2))
     C = ctrl.shape[0]
     KP = np.empty((C, n))
     KV = np.empty((C, n))
@@ -103,13 +107,21 @@ def probe(q, v, index, chain, scene):
             KV[c, j] = J[j, J_KV]
     for b in range(B):
         Mb = M[b]
-        kinematics(q[b], J, S)
-        mass_matrix(J, S, Mb)
-        bias(J, gx, gy, v[b], S)
+        if spatial:
+            kinematics3(q[b], T3, W)
+            mass_matrix3(T3, W, Mb)
+            bias3(J, T3, gx, gy, gz, v[b], W, S)
+            if obs.shape[0] > 0:
+                clr[b] = clearance3(W, links, obs)
+            tip[b, 0], tip[b, 1], tip[b, 2] = tip3(W, tip_link, tipx, tipy, tipz)
+        else:
+            kinematics(q[b], J, S)
+            mass_matrix(J, S, Mb)
+            bias(J, gx, gy, v[b], S)
+            if obs.shape[0] > 0:
+                clr[b] = min_clearance(S, links, obs)
+            tip[b, 0], tip[b, 1] = tip_point(S, tip_link, tipx, tipy)
         h[b] = S[S_H]
-        if obs.shape[0] > 0:
-            clr[b] = min_clearance(S, links, obs)
-        tip[b, 0], tip[b, 1] = tip_point(S, tip_link, tipx, tipy)
         c = index[b]
         if ctrl[c, 0] == 0 and is_singular(c, Mb, passive, ctrl, tol, A, G):
             c = 0
@@ -154,6 +166,7 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
     J, gx, gy, ctrl, passive, tol = chain.J, chain.gx, chain.gy, chain.ctrl, chain.passive, chain.tol
     stop_on_singular, has_limit = chain.stop_on_singular, chain.has_limit
     tip_link, tipx, tipy = chain.tip_link, chain.tipx, chain.tipy
+    spatial, T3, gz, tipz = chain.spatial, chain.T3, chain.gz, chain.tipz
     links, obs, path = scene.links, scene.obs, scene.path
     rq, rv, rtau, ract, rtip = out.q, out.v, out.tau, out.active, out.tip
     n = J.shape[0]
@@ -163,6 +176,7 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
     has_path = path.shape[0] >= 2
     o = 2 * n
     S = np.empty((NS, n))
+    W = np.empty((NW, n))
     X = np.empty((NX, n))
     M = np.empty((n, n))
     L = np.empty((n, n))
@@ -199,21 +213,30 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
     for i in range(i0, N + 1):
         # ---- sample i: the kinematics for stage 1, clearance, tip, deviation
         if alive:
-            kinematics(q, J, S)
+            if spatial:
+                kinematics3(q, T3, W)
+            else:
+                kinematics(q, J, S)
             if new_sample:
                 if has_obstacles:
-                    d = min_clearance(S, links, obs)
+                    d = clearance3(W, links, obs) if spatial else min_clearance(S, links, obs)
                     if d < clr:
                         clr = d
                 if has_path or record:
-                    tx, ty = tip_point(S, tip_link, tipx, tipy)
+                    if spatial:
+                        tx, ty, tz = tip3(W, tip_link, tipx, tipy, tipz)
+                    else:
+                        tx, ty = tip_point(S, tip_link, tipx, tipy)
+                        tz = 0.0
                     if has_path:
-                        d = path_distance(tx, ty, path)
+                        d = path_distance3(tx, ty, tz, path) if spatial else path_distance(tx, ty, path)
                         if d > dev:
                             dev = d
                     if record:
                         rtip[i, 0] = tx
                         rtip[i, 1] = ty
+                        if spatial:
+                            rtip[i, 2] = tz
         if record:
             rq[i, :] = q
             rv[i, :] = v
@@ -261,10 +284,16 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
                     for j in range(n):
                         qs[j] = q[j]
                         vs[j] = v[j]
-                if st > 0:  # stage 1 uses the kinematics of sample i
-                    kinematics(qs, J, S)
-                mass_matrix(J, S, M)
-                bias(J, gx, gy, vs, S)
+                if spatial:
+                    if st > 0:  # stage 1 uses the kinematics of sample i
+                        kinematics3(qs, T3, W)
+                    mass_matrix3(T3, W, M)
+                    bias3(J, T3, gx, gy, gz, vs, W, S)
+                else:
+                    if st > 0:
+                        kinematics(qs, J, S)
+                    mass_matrix(J, S, M)
+                    bias(J, gx, gy, vs, S)
                 c = gene
                 if ctrl[c, 0] == 0 and is_singular(c, M, passive, ctrl, tol, A, G):
                     c = 0  # fall back to the collocated PSC for this stage
@@ -350,7 +379,7 @@ def score_batch(genes, segs, KPs, KVs, starts, i0s, grid, chain, scene, res, rec
         # into them) would bounce between the cores at every step
         grid_t = KernelGrid(N, dt, boundaries.copy())
         chain_t = KernelChain(J.copy(), gx, gy, ctrl.copy(), passive.copy(), tol, stop_on_singular, has_limit,
-                              tip_link, tipx, tipy)
+                              tip_link, tipx, tipy, chain.spatial, chain.T3.copy(), chain.gz, chain.tipz)
         scene_t = KernelScene(links.copy(), obs.copy(), path.copy())
         res_b = np.empty(res.shape[1])
         recs_b = np.empty((recs.shape[1], recs.shape[2]))
@@ -380,7 +409,7 @@ def record_trajectory(genes, seg, KP, KV, start, grid, chain, scene):
     res = np.empty(NRES + 2 * n)
     rec = np.empty((1, 1))
     out = Recording(np.empty((N + 1, n)), np.empty((N + 1, n)), np.zeros((N + 1, n)), np.zeros(N + 1, dtype=np.int64),
-                    np.empty((N + 1, 2)))
+                    np.empty((N + 1, 3 if chain.spatial else 2)))
     record = N >= 0  # True and store False, as run-time bools (see score_batch)
     rollout_row(genes, seg, KP, KV, start, N - N, grid, chain, scene, res, rec, not record, record, out)
     return res, out.q, out.v, out.tau, out.active, out.tip
