@@ -1,5 +1,8 @@
 """Benchmark: the naive per-individual Pinocchio loop, the batched Pinocchio path and the compiled
-kernel, side by side in one process for the paper arm (``paper-4.1-obstacle``).
+kernel, side by side in one process for the paper arm (``paper-4.1-obstacle``); the kernel against
+a closed-form peer of the same rollout (``bench_peer``); a spatial arm (example-robot-data's ur5,
+elbow passive) compiled against batched Pinocchio; and the kernel's cost growth with n for planar
+and spatial chains.
 
 The machine is shared and noisy: compare the ratios, which are measured in the same process a
 few seconds apart, rather than the absolute rates. Rates count *full-length-equivalent*
@@ -28,8 +31,9 @@ from typing import Any
 
 import numpy as np
 
+from .bench_peer import full_length_population, side_by_side
 from .engines import Engine, PinocchioEngine
-from .kernel import CompiledEngine
+from .kernel import CompiledEngine, chain_dynamics, chain_params
 from .scenario import Scenario, load_scenario
 from .search import optimize
 from .task import Task
@@ -65,21 +69,6 @@ def paper_run_wall(
     return time.perf_counter() - start
 
 
-def _full_length_population(engine: CompiledEngine, B: int, K: int, n_psc: int,
-                            rng: np.random.Generator) -> np.ndarray:
-    """B random sequences whose rollouts run to T (screened with the compiled kernel)."""
-    keep: list[np.ndarray] = []
-    for _ in range(20):
-        g = rng.integers(0, n_psc, (4 * B, K))
-        raw = engine.score(g)
-        keep.append(g[raw.stop == engine.N])
-        if sum(len(k) for k in keep) >= B:
-            break
-    else:  # rarely: pad with the always-defined collocated sequence
-        keep.append(np.zeros((B, K), dtype=np.int64))
-    return np.concatenate(keep)[:B]
-
-
 def _best_time(fn: Callable[[], Any], repeat: int) -> float:
     best = math.inf
     for _ in range(repeat):
@@ -106,22 +95,74 @@ def _cold_compile_seconds() -> float | None:
         return None
 
 
-def _scaling_rate(n: int, T: float, B: int, repeat: int, rng: np.random.Generator) -> float:
-    """Compiled full-length rollouts/s for a uniform n-link arm, last joint passive."""
+def _spatial_spec(n: int) -> Any:
+    """A uniform spatial n-link arm (axes cycling z, y, x; last joint passive; zero gravity)."""
+    from .spec import ArmSpec
+
+    axes = [("z", "y", "x")[i % 3] for i in range(n)]
+    return ArmSpec(lengths=(0.3,) * n, masses=(0.3,) * n, coms=(0.15,) * n, passive=[n - 1], axes=axes,
+                   gravity=0.0, name=f"spatial{n}")
+
+
+def _uniform_task(n: int, T: float, spatial: bool) -> Task:
     from .collision import Obstacle, Scene
     from .controllers import partly_stable_controllers
     from .model import Arm
     from .spec import ArmSpec
 
-    arm = Arm.from_spec(ArmSpec.uniform(n, passive=[n - 1]))
-    family = partly_stable_controllers(arm)
-    scene = Scene.build(arm, [Obstacle("circle", (0.5, 0.5), radius=0.06)])
-    goal = np.concatenate([np.ones(n), np.zeros(n)])
+    arm = Arm.from_spec(_spatial_spec(n) if spatial else ArmSpec.uniform(n, passive=[n - 1]))
+    family = partly_stable_controllers(arm, singular_policy="collocated" if spatial else "infeasible")
+    center = (0.5, 0.5, 0.0) if spatial else (0.5, 0.5)
+    scene = Scene.build(arm, [Obstacle("sphere" if spatial else "circle", center, radius=0.06)])
+    goal = np.concatenate([np.full(n, 0.5 if spatial else 1.0), np.zeros(n)])
     weights = np.concatenate([np.full(n, 1e4), np.full(n, 100.0)])
-    engine = CompiledEngine(Task(arm, family, np.zeros(2 * n), goal, weights, T, 0.01, scene), reuse=False)
-    genes = _full_length_population(engine, B, 50, len(family), rng)
+    return Task(arm, family, np.zeros(2 * n), goal, weights, T, 0.01, scene)
+
+
+def _scaling_rate(n: int, T: float, B: int, repeat: int, rng: np.random.Generator, spatial: bool = False) -> float:
+    """Compiled full-length rollouts/s for a uniform n-link arm, last joint passive, one obstacle."""
+    engine = CompiledEngine(_uniform_task(n, T, spatial), reuse=False)
+    genes = full_length_population(engine, B, 50, len(engine.task.controllers), rng)
     engine.score(genes[:2])
     return len(genes) / _best_time(lambda: engine.score(genes), repeat)
+
+
+def _dynamics_ns(n: int, spatial: bool, states: int = 2000, repeat: int = 3) -> float:
+    """ns per state of the kernel's stage pieces (kinematics, M, h, PSC law, τ, LDLᵀ solve, tip) for
+    a uniform n-link arm, one thread (``kernel.chain_dynamics``, which runs them all)."""
+    from .model import Arm
+    from .spec import ArmSpec
+
+    arm = Arm.from_spec(_spatial_spec(n) if spatial else ArmSpec.uniform(n, passive=[n - 1]))
+    chain = chain_params(arm)
+    rng = np.random.default_rng(n)
+    q, v = rng.uniform(-3, 3, (states, n)), rng.normal(0, 1, (states, n))
+    chain_dynamics(chain, q[:2], v[:2])
+    return 1e9 * _best_time(lambda: chain_dynamics(chain, q, v), repeat) / states
+
+
+def _ur5(T: float, B_comp: int, B_pin: int, repeat: int, rng: np.random.Generator) -> dict[str, Any]:
+    """ur5 (example-robot-data), elbow passive, no obstacles, collocated singular policy: compiled
+    and batched Pinocchio full-length rollouts/s of T s at dt = 0.01 on the same sequences."""
+    from .controllers import partly_stable_controllers
+    from .model import Arm
+
+    arm = Arm.from_example_robot_data("ur5", passive=["elbow_joint"])
+    n = arm.n
+    x0 = np.r_[0.1, -1.0, 1.2, 0.3, 0.5, 0.2, np.zeros(n)]
+    goal = np.r_[0.6, -0.6, 1.0, 0.0, 0.8, 0.5, np.zeros(n)]
+    task = Task(arm, partly_stable_controllers(arm, singular_policy="collocated"), x0, goal,
+                np.r_[np.full(n, 1e4), np.full(n, 100.0)], T, 0.01)
+    engine = CompiledEngine(task, reuse=False)
+    genes = full_length_population(engine, B_comp, 20, len(task.controllers), rng)
+    engine.score(genes[:2])
+    t_comp = _best_time(lambda: engine.score(genes), repeat)
+    pin = PinocchioEngine(task)
+    t_pin = _best_time(lambda: pin.score(genes[:B_pin]), 1)
+    rates = {"compiled": len(genes) / t_comp, "pinocchio": B_pin / t_pin}
+    return {"rollouts_per_s": rates, "ratio": rates["compiled"] / rates["pinocchio"], "steps": task.N,
+            "samples": {"compiled": len(genes), "pinocchio": B_pin},
+            "paper_run_s": 30_000 / rates["compiled"] * (10.0 / T)}
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -140,7 +181,11 @@ def run(quick: bool = False) -> dict[str, Any]:
         ``scoring_wall_s`` (300 generations' worth of ``CompiledEngine.score`` on B = 100, no reuse),
         ``compile_s`` (first call in a fresh process with an empty numba cache; None if quick),
         ``first_call_s`` (this process's first call: compile or numba-cache load), ``scaling``
-        {3, 6, 12: compiled rollouts/s}, ``T``, ``samples`` and ``machine``.
+        {3, 6, 12: compiled rollouts/s}, ``scaling_spatial`` (the same for a spatial chain),
+        ``dynamics_ns`` {"planar", "spatial": {3, 6, 12, 24: ns per state of a stage's pieces}},
+        ``closed_form`` (``bench_peer.side_by_side``: kernel and peer rollouts/s, ratio),
+        ``ur5`` (compiled and batched Pinocchio rollouts/s, ratio, the time of a paper-sized run),
+        ``T``, ``samples`` and ``machine``.
     """
     T = 1.0 if quick else 10.0
     rng = np.random.default_rng(SEED)
@@ -152,7 +197,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     engine = CompiledEngine(scenario.task, reuse=False)
     out["backend_setup_s"] = time.perf_counter() - start
     out["first_call_s"] = engine.warmup()
-    genes = _full_length_population(engine, 100, K, len(family), rng)
+    genes = full_length_population(engine, 100, K, len(family), rng)
 
     # naive: one rollout at a time with per-state Pinocchio calls and coal clearance
     n_naive = 2 if quick else 3
@@ -193,6 +238,12 @@ def run(quick: bool = False) -> dict[str, Any]:
 
     out["compile_s"] = None if quick else _cold_compile_seconds()
     out["scaling"] = {n: _scaling_rate(n, T, 20 if quick else 50, 2 if quick else 3, rng) for n in (3, 6, 12)}
+    out["scaling_spatial"] = {n: _scaling_rate(n, T, 20 if quick else 50, 2 if quick else 3, rng, spatial=True)
+                              for n in (3, 6, 12)}
+    out["dynamics_ns"] = {kind: {n: _dynamics_ns(n, kind == "spatial", 200 if quick else 2000) for n in (3, 6, 12, 24)}
+                          for kind in ("planar", "spatial")}
+    out["closed_form"] = side_by_side(50 if quick else 400, 2 if quick else 5)
+    out["ur5"] = _ur5(T, 20 if quick else 100, 4 if quick else 10, 2 if quick else 3, rng)
     out["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count(),
                       "processor": platform.processor() or platform.machine()}
     return out
@@ -233,11 +284,29 @@ def format_report(d: dict[str, Any]) -> str:
     lines.append(f"numba first compile (empty cache, fresh process): "
                  f"{'not measured' if compile_s is None else f'{compile_s:.1f} s'}; "
                  f"first call in this process: {d.get('first_call_s', float('nan')):.2f} s")
-    sc = d.get("scaling", {})
-    if sc:
-        base = sc.get(3) or next(iter(sc.values()))
-        lines.append("compiled scaling (uniform arm, last joint passive): " + ", ".join(
-            f"n = {n}: {v:.4g}/s ({base / v:.2f}x the time of n = 3)" for n, v in sc.items()))
+    cf = d.get("closed_form")
+    if cf:
+        lines.append(f"closed-form 3R peer (bench_peer, B = {cf['B']}): kernel {cf['kernel']:.4g}/s, peer "
+                     f"{cf['peer']:.4g}/s: kernel / peer = {cf['ratio']:.2f}")
+    ur5 = d.get("ur5")
+    if ur5:
+        r5 = ur5["rollouts_per_s"]
+        lines.append(f"spatial ur5 (elbow passive, {ur5['steps']}-step rollouts): compiled {r5['compiled']:.4g}/s, "
+                     f"batched pinocchio {r5['pinocchio']:.3g}/s: {ur5['ratio']:.0f}x; a 30,000-rollout run of "
+                     f"10-s rollouts: ~{ur5['paper_run_s']:.0f} s of scoring")
+    for key, label in (("scaling", "planar"), ("scaling_spatial", "spatial")):
+        sc = d.get(key, {})
+        if sc:
+            base = sc.get(3) or next(iter(sc.values()))
+            lines.append(f"compiled scaling, {label} uniform arm, last joint passive, one obstacle: " + ", ".join(
+                f"n = {n}: {v:.4g}/s ({base / v:.2f}x the time of n = 3)" for n, v in sc.items()))
+    dyn = d.get("dynamics_ns", {})
+    for kind, per in dyn.items():
+        ns = {int(k): v for k, v in per.items()}
+        if 6 in ns and 24 in ns:
+            slope = math.log(ns[24] / ns[6]) / math.log(4.0)
+            lines.append(f"stage pieces per state, {kind} (kinematics, M, h, PSC, τ, LDLᵀ, tip): " + ", ".join(
+                f"n = {n}: {v:.0f} ns" for n, v in ns.items()) + f"; growth n = 6 -> 24 ~ n^{slope:.2f}")
     return "\n".join(lines)
 
 
