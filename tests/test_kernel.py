@@ -287,3 +287,38 @@ def test_numba_cache_is_used_across_processes():
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=True)
     hits, misses = (int(x) for x in out.stdout.split())
     assert hits == 3 and misses == 0, out.stdout + out.stderr
+
+
+# ------------------------------------------------------------------------------------ unrolled pieces
+def test_the_unrolled_pieces_are_the_generators_and_equal_the_loops_bit_for_bit():
+    """kernel/unrolled.py is what kernel/unroll.py writes, and its n = 3 copies of mass_matrix, bias
+    and torque_and_forward give the loops' results bit for bit (the rollout uses them for n = 3)."""
+    from underactuated.kernel import dynamics, unroll, unrolled
+    from underactuated.kernel.params import J_LIM, NS, S_H, S_QDD, S_TAU, joint_table
+
+    assert unroll.main(["--check"]) == 0, "run python -m underactuated.kernel.unroll"
+    rng = np.random.default_rng(21)
+    for trial in range(20):
+        arm = random_arm(rng, 3, "vertical" if trial % 2 else "horizontal")
+        chain = kernel.planar_chain(arm)
+        J = joint_table(chain)
+        J[:, J_LIM] = rng.uniform(0.1, 2.0, 3)  # torque limits for the saturation branch
+        passive = np.array(arm.passive, dtype=np.int64)
+        for _ in range(20):
+            q, v = rng.uniform(-3, 3, 3), rng.normal(0, 3, 3)
+            S1, S2 = np.zeros((NS, 3)), np.zeros((NS, 3))
+            dynamics.kinematics(q, J, S1)
+            dynamics.kinematics(q, J, S2)
+            M1, M2 = np.empty((3, 3)), np.empty((3, 3))
+            dynamics.mass_matrix(J, S1, M1)
+            unrolled.mass_matrix_3(J, S2, M2)
+            assert np.array_equal(M1, M2)
+            dynamics.bias(J, chain.gravity[0], chain.gravity[1], v, S1)
+            unrolled.bias_3(J, chain.gravity[0], chain.gravity[1], v, S2)
+            assert np.array_equal(S1[S_H], S2[S_H])
+            S1[S_QDD] = S2[S_QDD] = rng.normal(0, 5, 3)
+            limit = bool(rng.integers(2))
+            sat1 = dynamics.torque_and_forward(J, M1, np.empty((3, 3)), passive, limit, S1)
+            sat2 = unrolled.torque_and_forward_3(J, M2, passive, limit, S2)
+            assert sat1 == sat2
+            assert np.array_equal(S1[S_TAU], S2[S_TAU]) and np.array_equal(S1[S_QDD], S2[S_QDD])

@@ -68,6 +68,7 @@ from .params import (
     Recording,
 )
 from .spatial import bias3, clearance3, kinematics3, mass_matrix3, path_distance3, tip3
+from .unrolled import bias_3, mass_matrix_3, torque_and_forward_3
 
 __all__ = ["probe", "record_trajectory", "rollout_row", "score_batch"]
 
@@ -292,15 +293,23 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
                 else:
                     if st > 0:
                         kinematics(qs, J, S)
-                    mass_matrix(J, S, M)
-                    bias(J, gx, gy, vs, S)
+                    if n == 3:  # the unrolled copies (unroll.py): the same operations, bit-identical
+                        mass_matrix_3(J, S, M)
+                        bias_3(J, gx, gy, vs, S)
+                    else:
+                        mass_matrix(J, S, M)
+                        bias(J, gx, gy, vs, S)
                 c = gene
                 if ctrl[c, 0] == 0 and is_singular(c, M, passive, ctrl, tol, A, G):
                     c = 0  # fall back to the collocated PSC for this stage
                     nsing += 1.0
                     any_singular = True
                 psc_accelerations(c, qs, vs, J, KP, KV, M, passive, ctrl, A, S)
-                if torque_and_forward(J, M, L, passive, has_limit, S):
+                if n == 3:
+                    saturated = torque_and_forward_3(J, M, passive, has_limit, S)
+                else:
+                    saturated = torque_and_forward(J, M, L, passive, has_limit, S)
+                if saturated:
                     nsat += 1.0
                 for j in range(n):
                     X[X_A1 + st, j] = S[S_QDD, j]

@@ -1,0 +1,129 @@
+"""Writes ``kernel/unrolled.py``: copies of ``dynamics.mass_matrix``, ``dynamics.bias`` and
+``dynamics.torque_and_forward`` (with its LDLᵀ solve) unrolled for a fixed n, their values in
+local variables instead of scratch rows, with the same floating-point operations in the same order
+(so the results are bit-identical; tests/test_kernel.py checks the file is this generator's).
+
+``rollout.rollout_row`` uses them for planar chains of ``SIZES`` links (the paper arm: n = 3 runs
+about 25 % faster); everything else uses the loops. Regenerate after changing those pieces:
+
+    python -m underactuated.kernel.unroll            # rewrites underactuated/kernel/unrolled.py
+
+and delete the kernel's ``__pycache__`` (numba caches by source file).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+#: The chain sizes unrolled (each adds a few seconds to the kernel's first compilation).
+SIZES = (3,)
+PATH = Path(__file__).with_name("unrolled.py")
+
+def gen_mass(n: int) -> list[str]:
+    L = ["@njit(cache=True, inline=\"always\")", f"def mass_matrix_{n}(J, S, M):"]
+    for j in range(n):
+        L += [f"    px{j} = S[S_PX, {j}]", f"    py{j} = S[S_PY, {j}]", f"    sg{j} = J[{j}, J_SIGN]"]
+    L += ["    mc = 0.0", "    hx = 0.0", "    hy = 0.0", "    jc = 0.0"]
+    for j in range(n - 1, -1, -1):
+        if j < n - 1:
+            L += [f"    rx = px{j + 1} - px{j}", f"    ry = py{j + 1} - py{j}",
+                  "    jc = jc + 2.0 * (rx * hx + ry * hy) + mc * (rx * rx + ry * ry)",
+                  "    hx = hx + mc * rx", "    hy = hy + mc * ry"]
+        L += [f"    m = J[{j}, J_MASS]", f"    wx = S[S_WX, {j}]", f"    wy = S[S_WY, {j}]",
+              f"    jc = jc + (J[{j}, J_IZZ] + m * (wx * wx + wy * wy))",
+              "    hx = hx + m * wx", "    hy = hy + m * wy", "    mc = mc + m",
+              f"    jc{j} = jc", f"    hx{j} = hx", f"    hy{j} = hy"]
+    for j in range(n):
+        for i in range(j + 1):
+            L += [f"    val = sg{i} * sg{j} * (jc{j} + (px{j} - px{i}) * hx{j} + (py{j} - py{i}) * hy{j})",
+                  f"    M[{i}, {j}] = val", f"    M[{j}, {i}] = val"]
+    return L
+
+def gen_bias(n: int) -> list[str]:
+    L = ["@njit(cache=True, inline=\"always\")", f"def bias_{n}(J, gx, gy, v, S):"]
+    for j in range(n):
+        L += [f"    px{j} = S[S_PX, {j}]", f"    py{j} = S[S_PY, {j}]", f"    wx{j} = S[S_WX, {j}]",
+              f"    wy{j} = S[S_WY, {j}]", f"    sg{j} = J[{j}, J_SIGN]", f"    v{j} = v[{j}]"]
+    L += ["    w = 0.0", "    ax = -gx", "    ay = -gy"]
+    for i in range(n):
+        L += [f"    w = w + sg{i} * v{i}", "    w2 = w * w", f"    ax{i} = ax - w2 * wx{i}",
+              f"    ay{i} = ay - w2 * wy{i}"]
+        if i < n - 1:
+            L += [f"    ax = ax - w2 * (px{i + 1} - px{i})", f"    ay = ay - w2 * (py{i + 1} - py{i})"]
+    L += ["    fx = 0.0", "    fy = 0.0", "    nz = 0.0"]
+    for i in range(n - 1, -1, -1):
+        L += [f"    m = J[{i}, J_MASS]", f"    gxi = m * ax{i}", f"    gyi = m * ay{i}"]
+        if i < n - 1:
+            L += [f"    nz = nz + ((px{i + 1} - px{i}) * fy - (py{i + 1} - py{i}) * fx)"]
+        L += [f"    nz = nz + (wx{i} * gyi - wy{i} * gxi)", "    fx = fx + gxi", "    fy = fy + gyi",
+              f"    vi = v{i}", "    sg = 1.0 if vi > 0.0 else (-1.0 if vi < 0.0 else (0.0 if vi == 0.0 else vi))",
+              f"    S[S_H, {i}] = sg{i} * nz + (J[{i}, J_DAMP] * vi + J[{i}, J_FRIC] * sg)"]
+    return L
+
+def gen_tau(n: int) -> list[str]:
+    L = ["@njit(cache=True, inline=\"always\")", f"def torque_and_forward_{n}(J, M, passive, has_limit, S):"]
+    for i in range(n):
+        for j in range(n):
+            L += [f"    m{i}{j} = M[{i}, {j}]"]
+    for j in range(n):
+        L += [f"    x{j} = S[S_QDD, {j}]", f"    h{j} = S[S_H, {j}]"]
+    for i in range(n):
+        L += ["    s2 = 0.0"] + [f"    s2 = s2 + m{i}{j} * x{j}" for j in range(n)] + [f"    S[S_TAU, {i}] = s2 + h{i}"]
+    L += ["    for a in range(passive.shape[0]):", "        S[S_TAU, passive[a]] = 0.0",
+          "    saturated = False", "    if has_limit:", f"        for i in range({n}):", "            t = S[S_TAU, i]",
+          "            lim = J[i, J_LIM]", "            t2 = min(max(t, -lim), lim)", "            if t2 != t:",
+          "                saturated = True", "            S[S_TAU, i] = t2"]
+    for i in range(n):
+        L += [f"    b{i} = S[S_TAU, {i}] - h{i}"]
+    # ldl_solve, same order: d_j, inv_j, L[i][j], W (= L[j+1,k] D[k]) for the next pivot
+    for j in range(n):
+        L += [f"    d = m{j}{j}"]
+        for k in range(j):
+            L += [f"    d = d - l{j}{k} * w{k}"]
+        L += ([f"    d{j} = d"] if j < n - 1 else []) + [f"    inv{j} = 1.0 / d if d > 0.0 else math.nan"]
+        for i in range(j + 1, n):
+            L += ([f"    s = m{i}{j}"] + [f"    s = s - l{i}{k} * (l{j}{k} * d{k})" for k in range(j)]
+                  + [f"    l{i}{j} = s * inv{j}"])
+        if j + 1 < n:
+            L += [f"    w{k} = l{j + 1}{k} * d{k}" for k in range(j + 1)]
+    for i in range(n):
+        L += [f"    s = b{i}"] + [f"    s = s - l{i}{k} * y{k}" for k in range(i)] + [f"    y{i} = s"]
+    for i in range(n - 1, -1, -1):
+        L += [f"    s = y{i} * inv{i}"] + [f"    s = s - l{k}{i} * y{k}" for k in range(i + 1, n)] + [f"    y{i} = s"]
+    L += [f"    S[S_QDD, {i}] = y{i}" for i in range(n)]
+    L += ["    return saturated"]
+    return L
+
+HEAD = '''"""Generated by ``python -m underactuated.kernel.unroll`` (do not edit): n-unrolled scalar copies of
+``dynamics.mass_matrix``, ``bias`` and ``torque_and_forward``, the same operations in the same order."""
+
+import math
+
+from numba import njit
+
+from .params import J_DAMP, J_FRIC, J_IZZ, J_LIM, J_MASS, J_SIGN, S_H, S_PX, S_PY, S_QDD, S_TAU, S_WX, S_WY
+'''
+
+
+def source(sizes: tuple[int, ...] = SIZES) -> str:
+    """The text of ``unrolled.py`` for chains of ``sizes`` links."""
+    parts = [HEAD.rstrip("\n")]
+    for n in sizes:
+        for gen in (gen_mass, gen_bias, gen_tau):
+            parts += ["", ""] + gen(n)
+    return "\n".join(parts) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write ``unrolled.py`` (``--check``: exit 1 if it differs from what would be written)."""
+    args = sys.argv[1:] if argv is None else argv
+    text = source()
+    if "--check" in args:
+        return 0 if PATH.read_text() == text else 1
+    PATH.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
