@@ -292,11 +292,12 @@ def test_numba_cache_is_used_across_processes():
 # ------------------------------------------------------------------------------------ unrolled pieces
 def test_the_unrolled_pieces_are_the_generators_and_equal_the_loops_bit_for_bit():
     """kernel/unrolled.py is what kernel/unroll.py writes, and its n = 3 copies of mass_matrix, bias
-    and torque_and_forward give the loops' results bit for bit (the rollout uses them for n = 3)."""
+    and torque_and_forward (and kinematics) give the loops' results bit for bit (the rollout uses
+    them for n = 3)."""
     from underactuated.kernel import dynamics, unroll, unrolled
     from underactuated.kernel.params import J_LIM, NS, S_H, S_QDD, S_TAU, joint_table
 
-    assert unroll.main(["--check"]) == 0, "run python -m underactuated.kernel.unroll"
+    assert unroll.main(["--check"]) == 0, "run python underactuated/kernel/unroll.py"
     rng = np.random.default_rng(21)
     for trial in range(20):
         arm = random_arm(rng, 3, "vertical" if trial % 2 else "horizontal")
@@ -308,7 +309,8 @@ def test_the_unrolled_pieces_are_the_generators_and_equal_the_loops_bit_for_bit(
             q, v = rng.uniform(-3, 3, 3), rng.normal(0, 3, 3)
             S1, S2 = np.zeros((NS, 3)), np.zeros((NS, 3))
             dynamics.kinematics(q, J, S1)
-            dynamics.kinematics(q, J, S2)
+            unrolled.kinematics_3(q, J, S2)
+            assert np.array_equal(S1, S2)
             M1, M2 = np.empty((3, 3)), np.empty((3, 3))
             dynamics.mass_matrix(J, S1, M1)
             unrolled.mass_matrix_3(J, S2, M2)

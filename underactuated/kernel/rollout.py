@@ -68,7 +68,7 @@ from .params import (
     Recording,
 )
 from .spatial import bias3, clearance3, kinematics3, mass_matrix3, path_distance3, tip3
-from .unrolled import bias_3, mass_matrix_3, torque_and_forward_3
+from .unrolled import bias_3, kinematics_3, mass_matrix_3, torque_and_forward_3
 
 __all__ = ["probe", "record_trajectory", "rollout_row", "score_batch"]
 
@@ -216,6 +216,8 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
         if alive:
             if spatial:
                 kinematics3(q, T3, W)
+            elif n == 3:
+                kinematics_3(q, J, S)
             else:
                 kinematics(q, J, S)
             if new_sample:
@@ -292,7 +294,10 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
                     bias3(J, T3, gx, gy, gz, vs, W, S)
                 else:
                     if st > 0:
-                        kinematics(qs, J, S)
+                        if n == 3:
+                            kinematics_3(qs, J, S)
+                        else:
+                            kinematics(qs, J, S)
                     if n == 3:  # the unrolled copies (unroll.py): the same operations, bit-identical
                         mass_matrix_3(J, S, M)
                         bias_3(J, gx, gy, vs, S)
