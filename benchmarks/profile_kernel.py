@@ -24,7 +24,9 @@ Prints, for ``paper-4.1-obstacle`` (``path_distance`` on ``paper-4.2-tracking``)
    figures), beside the wall time of the CLI command itself.
 
 The machine may be shared: every figure is the best of ``--repeat`` interleaved timings, and the
-report gives ratios and shares beside the seconds.
+report gives ratios and shares beside the seconds. Part 1 profiles the loop versions of the
+pieces (``dynamics``); for the paper arm (n = 3) ``rollout_row`` runs the unrolled copies
+(``unrolled``), so its stage costs less than the sum of the pieces listed.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ from functools import cache
 
 import numpy as np
 import pytest
-from test_spatial_kernel import spatial_urdf
+from arms import spatial_urdf
 
 from underactuated import (
     Arm,
@@ -40,7 +40,7 @@ ENGINES = {
     "compiled": lambda task: CompiledEngine(task),
 }
 CASES = ("paper-4.1-free", "paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "5r", "acrobot", "pendubot",
-         "random-vertical", "collocated-policy", "torque-limit", "ur5", "random-spatial")
+         "random-vertical", "collocated-policy", "torque-limit", "ur5", "random-spatial", "random-spatial-3")
 T = 2.0
 K = 10
 ROWS = 8
@@ -50,9 +50,9 @@ def _scenario_task(name: str, **overrides) -> Task:
     return load_scenario(name, T=T, segments=K, **overrides).task
 
 
-def _arm_task(arm: Arm, obstacles=(), path=None, policy: str = "infeasible", x0=None) -> Task:
+def _arm_task(arm: Arm, obstacles=(), path=None, policy: str = "infeasible", x0=None, torque_limit=None) -> Task:
     n = arm.n
-    family = partly_stable_controllers(arm, singular_policy=policy)
+    family = partly_stable_controllers(arm, singular_policy=policy, torque_limit=torque_limit)
     x0 = np.zeros(2 * n) if x0 is None else np.asarray(x0, dtype=float)
     goal = np.concatenate([np.full(n, 0.5), np.zeros(n)])
     scene = Scene.build(arm, list(obstacles)) if obstacles else None
@@ -104,6 +104,11 @@ def task(case: str) -> Task:
         return _arm_task(ur5, policy="collocated", x0=np.r_[0.1, -1.0, 1.2, 0.3, 0.5, 0.2, np.zeros(6)])
     if case == "random-spatial":
         return _random_spatial()
+    if case == "random-spatial-3":  # n = 3 (the unrolled torque/LDL pieces), singular stops, torque limits
+        arm = Arm.from_urdf(spatial_urdf(np.random.default_rng(13), 3))
+        limit = tuple(0.0 if i in arm.passive else 2.0 for i in range(3))
+        return _arm_task(arm, [Obstacle("sphere", tuple(arm.frame_positions(np.full((1, 3), 0.4))[0, 2]), radius=0.05)],
+                         torque_limit=limit, x0=np.r_[np.full(3, 0.1), np.zeros(3)])
     return _arm_task(robots.load(case))
 
 
@@ -142,6 +147,8 @@ def test_the_cases_exercise_what_they_are_for():
     assert not task("random-spatial").arm.planar and task("random-spatial").path_points.shape[1] == 3
     assert (spatial.clearance < 0.05).any() and (spatial.deviation > 0).all() and (spatial.stop == T / 0.01).sum() >= 2
     assert (engine("pinocchio", "ur5").score(genes("ur5")).stop == T / 0.01).sum() >= 2
+    three = engine("pinocchio", "random-spatial-3").score(genes("random-spatial-3"))
+    assert three.saturated_events.max() > 0 and three.singular.any() and np.isfinite(three.clearance).all()
 
 
 FLAGS = ("diverged", "singular", "stop", "singular_events", "saturated_events")
@@ -172,7 +179,8 @@ def test_raw_scores_match_the_reference(name, case):
 
 
 @pytest.mark.parametrize("case", ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical",
-                                  "collocated-policy", "paper-full-horizon", "ur5", "random-spatial"])
+                                  "collocated-policy", "paper-full-horizon", "ur5", "random-spatial",
+                                  "random-spatial-3"])
 @pytest.mark.parametrize("name", ENGINES)
 def test_trajectory_matches_the_reference(name, case):
     g = genes(case)
@@ -225,7 +233,7 @@ def test_the_contract(name):
 
 # ------------------------------------------------------------------ schedules: real genes
 SCHEDULED = ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical", "collocated-policy",
-             "torque-limit", "random-spatial"]
+             "torque-limit", "random-spatial", "random-spatial-3"]
 
 
 def random_schedule(t: Task, B: int, k: int, seed: int = 0) -> Schedule:

@@ -128,10 +128,8 @@ def test_bad_kernel_is_refused(paper, monkeypatch):
 
 def test_a_path_off_the_plane_is_refused():
     arm = robots.load("paper-3r")
-    task = Task(arm, partly_stable_controllers(arm), np.zeros(6), np.zeros(6), np.ones(6),
-                path_points=np.zeros((2, 3)))
-    with pytest.raises(FastPathUnavailable, match="plane points"):
-        CompiledEngine(task)
+    with pytest.raises(SimulationError, match=r"shape \(2, 3\).*a plane point .* must be \(P >= 2, 2\)"):
+        Task(arm, partly_stable_controllers(arm), np.zeros(6), np.zeros(6), np.ones(6), path_points=np.zeros((2, 3)))
 
 
 # ------------------------------------------------------------------------------------ distances

@@ -10,43 +10,15 @@ M, h, tip 1e-10 relative to max(1, |·|); sphere and capsule distances 1e-9 m, b
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from arms import spatial_urdf
 
-from underactuated import Arm, ArmSpec, Obstacle, Task, kernel, make_engine, partly_stable_controllers
+from underactuated import Arm, Obstacle, Task, kernel, make_engine, partly_stable_controllers
 from underactuated.collision import Scene
-from underactuated.exceptions import FastPathUnavailable, UnderactuatedError
+from underactuated.exceptions import FastPathUnavailable, SimulationError, UnderactuatedError
 from underactuated.kernel import CompiledEngine
-
-
-def random_unit(rng: np.random.Generator) -> np.ndarray:
-    a = rng.normal(size=3)
-    return a / np.linalg.norm(a)
-
-
-def spatial_urdf(rng: np.random.Generator, n: int, plane: str = "vertical", turn_frames: bool = True) -> str:
-    """A generated n-link spatial arm (capsule links, random masses, COMs, inertias, friction, random
-    joint axes and link directions); with ``turn_frames`` the joint frames are also turned by
-    random rotations in the URDF (placements the generator does not make)."""
-    lengths = rng.uniform(0.1, 0.8, n)
-    passive = sorted(rng.choice(n, size=int(rng.integers(1, max(2, n // 2 + 1))), replace=False).tolist())
-    spec = ArmSpec(lengths=tuple(lengths), masses=tuple(rng.uniform(0.1, 3.0, n)),
-                   coms=tuple(lengths * rng.uniform(0.05, 0.95, n)),
-                   inertias=tuple(tuple(float(x) for x in (rng.uniform(0.02, 0.04), rng.uniform(-1e-3, 1e-3),
-                                                             rng.uniform(-1e-3, 1e-3), rng.uniform(0.02, 0.04),
-                                                             rng.uniform(-1e-3, 1e-3), rng.uniform(0.02, 0.04)))
-                                  for _ in range(n)),
-                   passive=tuple(passive), damping=tuple(rng.uniform(0.0, 0.5, n)),
-                   friction=tuple(rng.uniform(0.0, 0.3, n)), plane=plane, radius=0.02,
-                   axes=[tuple(random_unit(rng)) for _ in range(n)],
-                   directions=[tuple(random_unit(rng)) for _ in range(n)])
-    root = ET.fromstring(Arm.from_spec(spec).urdf)
-    for joint in root.findall("joint"):
-        if turn_frames and joint.get("type") == "revolute":
-            joint.find("origin").set("rpy", " ".join(repr(float(x)) for x in rng.uniform(-math.pi, math.pi, 3)))
-    return ET.tostring(root, encoding="unicode")
 
 
 def spatial_arm(seed: int, n: int, turn_frames: bool = True) -> Arm:
@@ -152,10 +124,8 @@ def test_mesh_links_near_obstacles_are_refused_with_a_reason(ur5):
 def test_auto_picks_the_kernel_for_a_spatial_arm(ur5):
     task = Task(ur5, partly_stable_controllers(ur5), np.zeros(12), np.zeros(12), np.ones(12))
     assert make_engine(task, "auto")[0].name == "compiled"
-    bad = Task(ur5, partly_stable_controllers(ur5), np.zeros(12), np.zeros(12), np.ones(12),
-               path_points=np.zeros((2, 2)))
-    with pytest.raises(FastPathUnavailable, match=r"\(P >= 2, 3\) world points"):
-        CompiledEngine(bad)
+    with pytest.raises(SimulationError, match=r"a world point \(x, y, z\), so the path must be \(P >= 2, 3\)"):
+        Task(ur5, partly_stable_controllers(ur5), np.zeros(12), np.zeros(12), np.ones(12), path_points=np.zeros((2, 2)))
 
 
 def test_the_builtin_spatial_scenario_plans_with_the_kernel(tmp_path):
@@ -174,3 +144,23 @@ def test_the_builtin_spatial_scenario_plans_with_the_kernel(tmp_path):
     assert m["final_error"] == pytest.approx(float(raw.final_error[0]), abs=1e-9)
     res.save(tmp_path / "run")
     assert Result.load(tmp_path / "run").metrics["min_clearance"] == m["min_clearance"]
+
+
+def test_planar_and_spatial_tables_do_not_mix():
+    """A planar arm's geometry (plane frame) with its spatial chain (world frames), or a path of the
+    other width, is refused before the compiled code reads the wrong frames or columns."""
+    from underactuated import robots
+    from underactuated.kernel.params import kernel_scene
+
+    arm = robots.load("paper-3r")
+    scene = Scene.build(arm, [Obstacle("circle", (0.5, 0.5), radius=0.06)])
+    planar_geo = kernel.geometry_params(arm, scene)
+    assert not planar_geo.spatial
+    q = np.zeros((2, 3))
+    # the spatial chain of a planar arm is a valid chain: its dynamics equal the planar chain's
+    M_s, _ = kernel.chain_dynamics(kernel.spatial_chain(arm), q, q)
+    np.testing.assert_allclose(M_s, kernel.chain_dynamics(kernel.planar_chain(arm), q, q)[0], atol=1e-14)
+    with pytest.raises(ValueError, match="the geometry is a planar chain's; the chain is spatial"):
+        kernel.chain_geometry(kernel.spatial_chain(arm), planar_geo, q)
+    with pytest.raises(ValueError, match=r"a spatial chain's path is \(P, 3\), got shape \(2, 2\)"):
+        kernel_scene(None, 3, np.zeros((2, 2)), spatial=True)

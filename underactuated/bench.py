@@ -143,7 +143,10 @@ def _dynamics_ns(n: int, spatial: bool, states: int = 2000, repeat: int = 3) -> 
 
 def _ur5(T: float, B_comp: int, B_pin: int, repeat: int, rng: np.random.Generator) -> dict[str, Any]:
     """ur5 (example-robot-data), elbow passive, no obstacles, collocated singular policy: compiled
-    and batched Pinocchio full-length rollouts/s of T s at dt = 0.01 on the same sequences."""
+    and batched Pinocchio full-length rollouts/s of T s at dt = 0.01 on the same sequences, both
+    on numba's thread count (Pinocchio's pool gets as many OpenMP threads)."""
+    from numba import get_num_threads
+
     from .controllers import partly_stable_controllers
     from .model import Arm
 
@@ -157,10 +160,12 @@ def _ur5(T: float, B_comp: int, B_pin: int, repeat: int, rng: np.random.Generato
     genes = full_length_population(engine, B_comp, 20, len(task.controllers), rng)
     engine.score(genes[:2])
     t_comp = _best_time(lambda: engine.score(genes), repeat)
-    pin = PinocchioEngine(task)
+    threads = int(get_num_threads())
+    pin = PinocchioEngine(task, threads=threads)
     t_pin = _best_time(lambda: pin.score(genes[:B_pin]), 1)
     rates = {"compiled": len(genes) / t_comp, "pinocchio": B_pin / t_pin}
-    return {"rollouts_per_s": rates, "ratio": rates["compiled"] / rates["pinocchio"], "steps": task.N,
+    return {"rollouts_per_s": rates, "threads": threads, "ratio": rates["compiled"] / rates["pinocchio"],
+            "steps": task.N,
             "samples": {"compiled": len(genes), "pinocchio": B_pin},
             "paper_run_s": 30_000 / rates["compiled"] * (10.0 / T)}
 
@@ -291,9 +296,10 @@ def format_report(d: dict[str, Any]) -> str:
     ur5 = d.get("ur5")
     if ur5:
         r5 = ur5["rollouts_per_s"]
-        lines.append(f"spatial ur5 (elbow passive, {ur5['steps']}-step rollouts): compiled {r5['compiled']:.4g}/s, "
-                     f"batched pinocchio {r5['pinocchio']:.3g}/s: {ur5['ratio']:.0f}x; a 30,000-rollout run of "
-                     f"10-s rollouts: ~{ur5['paper_run_s']:.0f} s of scoring")
+        lines.append(f"spatial ur5 (elbow passive, {ur5['steps']}-step rollouts, {ur5.get('threads', '?')} threads "
+                     f"each): compiled {r5['compiled']:.4g}/s, batched pinocchio {r5['pinocchio']:.3g}/s: "
+                     f"{ur5['ratio']:.0f}x; a 30,000-rollout run of 10-s rollouts: ~{ur5['paper_run_s']:.0f} s "
+                     "of scoring")
     for key, label in (("scaling", "planar"), ("scaling_spatial", "spatial")):
         sc = d.get(key, {})
         if sc:

@@ -1,7 +1,7 @@
 """A closed-form peer for the benchmark: the paper arm's scenario ``paper-4.1-obstacle`` written out
 by hand, to put the compiled kernel's rate in perspective (a benchmark, not a second engine).
 
-The kernel (``underactuated.kernel``) is generic: any planar chain, CRBA and RNEA loops, LDLᵀ,
+The kernel (``underactuated.kernel``) is generic: any revolute serial chain, CRBA and RNEA loops, LDLᵀ,
 any number of passive joints, boxes and capsules, paths, limits, resumable prefixes. This peer
 does only what ``paper-4.1-obstacle`` needs, with scalars instead of arrays:
 
@@ -431,6 +431,7 @@ def peer_model(task: Task | None = None, chain: ChainParams | None = None) -> Pe
     if task is None:
         task = load_scenario(SCENARIO).task
     arm, family = task.arm, task.controllers
+    _require(arm.planar, "the arm is spatial")
     _require(arm.n == 3, f"the arm has {arm.n} joints, not 3")
     _require(tuple(arm.passive) == (2,), f"the passive joints are {arm.passive}, not joint 3 alone")
     laws = tuple((c.regulated, c.free) for c in family)
@@ -505,7 +506,9 @@ def full_length_population(engine: CompiledEngine, B: int, K: int, n_psc: int,
     return np.concatenate(keep)[:B]
 
 
-def _setup(B: int, seed: int) -> tuple[CompiledEngine, PeerModel, np.ndarray]:
+def _setup(B: int, seed: int, repeat: int = 1) -> tuple[CompiledEngine, PeerModel, np.ndarray]:
+    if int(B) < 1 or int(repeat) < 1:
+        raise ScenarioError(f"B = {B}, repeat = {repeat}: both must be >= 1")
     scenario = load_scenario(SCENARIO)
     engine = CompiledEngine(scenario.task, reuse=False)
     model = peer_model(scenario.task)
@@ -526,7 +529,7 @@ def peer_rate(B: int = 400, repeat: int = 3, seed: int = SEED) -> float:
     """The peer's full-length rollouts/s on ``B`` random full-length sequences of
     ``paper-4.1-obstacle`` (best of ``repeat`` calls of ``PeerModel.score``), as ``bench`` times
     ``CompiledEngine(task, reuse=False).score``."""
-    _, model, genes = _setup(B, seed)
+    _, model, genes = _setup(B, seed, repeat)
     best = min(_timed(lambda: model.score(genes)) for _ in range(max(1, repeat)))
     return len(genes) / best
 
@@ -540,7 +543,7 @@ def side_by_side(B: int = 400, repeat: int = 3, seed: int = SEED) -> dict[str, A
         faster), ``B``, ``repeat``, ``threads``, and ``max_abs_dE_rel``, ``max_abs_dq`` (the two
         engines' disagreement on that population, relative E and rad).
     """
-    engine, model, genes = _setup(B, seed)
+    engine, model, genes = _setup(B, seed, repeat)
     t_kernel, t_peer = math.inf, math.inf
     for _ in range(max(1, repeat)):
         t_kernel = min(t_kernel, _timed(lambda: engine.score(genes)))

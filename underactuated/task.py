@@ -92,6 +92,12 @@ class Task:
             pts = np.array(self.path_points, dtype=float)
             if pts.ndim != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
                 raise SimulationError(f"path_points must be (P >= 2, d) finite points, got shape {pts.shape}")
+            d = 2 if self.arm.planar else 3
+            if pts.shape[1] != d:
+                raise SimulationError(
+                    f"path_points of shape {pts.shape}: the tip of {self.arm.name} is "
+                    f"{'a plane point (x, y)' if d == 2 else 'a world point (x, y, z)'}, "
+                    f"so the path must be (P >= 2, {d})")
             pts.setflags(write=False)
             object.__setattr__(self, "path_points", pts)
 

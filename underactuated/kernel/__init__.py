@@ -67,7 +67,8 @@ PSC family and coal), ``cache`` (the reuse machinery) and ``engine`` (``Compiled
 
 The first call compiles; ``cache=True`` keeps the machine code (``__pycache__`` or
 ``NUMBA_CACHE_DIR``) for later runs (``CompiledEngine.warmup`` loads it). numba keys each cached
-function on its own source file only: after editing ``params``, ``dynamics``, ``geometry`` or ``spatial``
+function on its own source file only: after editing ``params``, ``dynamics``, ``geometry``, ``spatial``
+or ``unrolled``
 (whose code and constants are compiled into ``rollout``'s functions), delete the kernel's
 ``__pycache__`` (or touch ``rollout.py``) so that stale machine code is not loaded.
 """

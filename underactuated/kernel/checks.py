@@ -56,7 +56,8 @@ def _probe(chain: ChainParams | SpatialParams, geometry: GeometryParams | None, 
     """``rollout.probe`` with a dummy collocated controller (last joint passive, zero gains)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     v = np.zeros_like(q) if v is None else np.ascontiguousarray(np.atleast_2d(v), dtype=float)
-    return probe(q, v, np.zeros(q.shape[0], dtype=np.int64), probe_chain(chain), kernel_scene(geometry, chain.n))
+    return probe(q, v, np.zeros(q.shape[0], dtype=np.int64), probe_chain(chain),
+                 kernel_scene(geometry, chain.n, spatial=isinstance(chain, SpatialParams)))
 
 
 def chain_dynamics(chain: ChainParams | SpatialParams, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -68,7 +69,8 @@ def chain_dynamics(chain: ChainParams | SpatialParams, q: np.ndarray, v: np.ndar
 def chain_geometry(chain: ChainParams | SpatialParams, geometry: GeometryParams | None,
                    q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's min signed link–obstacle distance (B,) (inf without obstacles) and tip
-    position (B, 2) in plane coordinates at states q (B, n), m."""
+    position at states q (B, n): (B, 2) plane coordinates for a planar chain, (B, 3) world
+    coordinates for a spatial one, m."""
     out = _probe(chain, geometry, q)
     return out[6], out[7]
 
@@ -103,7 +105,7 @@ def check_psc(arm: Arm, family: PSCFamily, J: np.ndarray, chain: ChainParams | S
     M, h = arm.mass_matrix(q), arm.bias(q, v)
     passive = np.array(P, dtype=np.int64)
     goal = J[:, J_GQ].copy()
-    scene = kernel_scene(None, n)
+    scene = kernel_scene(None, n, spatial=isinstance(chain, SpatialParams))
     for tol in sorted({family.singular_tol, 1e-3, 1e-2, 0.1, 0.3, 1.0, 3.0}):
         fam = dataclasses.replace(family, singular_tol=tol)
         ref_qdd, ref_sing = fam.accelerations(index, q, v, M[:, P, :], h[:, P], goal)
@@ -127,7 +129,7 @@ def check_distances(arm: Arm, chain: ChainParams | SpatialParams, geo: GeometryP
     q = rng.uniform(-math.pi, math.pi, (states, arm.n))
     dist = scene.distances(q)  # (S, links, obstacles)
     for k in range(geo.obstacles.shape[0]):
-        ours, _ = chain_geometry(chain, GeometryParams(geo.links, geo.obstacles[k:k + 1]), q)
+        ours, _ = chain_geometry(chain, GeometryParams(geo.links, geo.obstacles[k:k + 1], geo.spatial), q)
         ref = dist[:, :, k].min(axis=1)
         tol = BOX_TOLERANCE if geo.kinds[k] == KIND_BOX else DISTANCE_TOLERANCE
         err = float(np.max(np.abs(ours - ref)))

@@ -33,6 +33,7 @@ from .params import (
     RES_STOP,
     RES_TERM,
     KernelGrid,
+    SpatialParams,
     chain_params,
     controller_table,
     gain_tables,
@@ -81,10 +82,6 @@ class CompiledEngine:
         self.N = task.N
         self.chain = chain_params(arm)
         self.geometry = geometry_params(arm, task.scene)
-        d = 2 if arm.planar else 3
-        if task.path_points is not None and task.path_points.shape[1] != d:
-            raise FastPathUnavailable(f"the path must be (P >= 2, {d}) {'plane' if d == 2 else 'world'} points, "
-                                      f"got shape {task.path_points.shape}")
         self.has_obstacles = self.geometry.obstacles.shape[0] > 0
         self.has_path = task.path_points is not None
         if not family[0].collocated:
@@ -96,7 +93,7 @@ class CompiledEngine:
         self._kchain = kernel_chain(self.chain, J, ctrl, np.array(arm.passive, dtype=np.int64),
                                     family.singular_tol, family.singular_policy == "infeasible",
                                     family.torque_limit is not None)
-        self._kscene = kernel_scene(self.geometry, self.n, task.path_points)
+        self._kscene = kernel_scene(self.geometry, self.n, task.path_points, isinstance(self.chain, SpatialParams))
         self._gains = gain_tables(family)
         self.reuse = bool(reuse)
         self._K: int | None = None
@@ -199,7 +196,8 @@ class CompiledEngine:
     def trajectory(self, genes: Any, schedule: Schedule | None = None) -> Trajectory:
         """The full rollout of one sequence ``genes (K,)`` (with ``schedule`` of one row, or the
         family's gains and equal segments), computed by the kernel, as a ``simulate.Trajectory``
-        (t, q, v, tau, active, tip in plane coordinates, flags).
+        (t, q, v, tau, active, tip (plane coordinates for a planar arm, world for a spatial one),
+        flags).
 
         Raises:
             SimulationError: ``genes`` is not one valid sequence, or a bad ``schedule``.

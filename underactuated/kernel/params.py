@@ -1,5 +1,5 @@
-"""The kernel's parameters: the planar chain and the geometry read from an ``Arm`` and a ``Scene``,
-their packed tables and the named tuples the compiled functions take.
+"""The kernel's parameters: the chain (planar or spatial) and the geometry read from an ``Arm`` and a
+``Scene``, their packed tables and the named tuples the compiled functions take.
 
 Every table layout below is a compile-time constant of the kernel (numba freezes module globals
 into the machine code): the columns of the joint table, the rows of the scratch arrays, the
@@ -129,19 +129,22 @@ class ChainParams:
 
 @dataclass(frozen=True, eq=False)
 class GeometryParams:
-    """Link capsules and obstacles in the plane frame, packed for the kernel.
+    """Link capsules and obstacles packed for the kernel: in the plane frame for a planar chain,
+    links in their joint frames and obstacles in the world for a spatial one (``spatial``).
 
     Attributes:
         links: per link (n, 7): capsule radius (< 0 for a link without collision geometry),
-            segment ends a and b as (x, y) in-plane offsets from the joint at q = 0 and the
-            absolute plane-normal coordinate z, m.
+            segment ends a and b: planar, (x, y) in-plane offsets from the joint at q = 0 and the
+            absolute plane-normal coordinate z; spatial, (x, y, z) in the joint frame; m.
         obstacles: per obstacle (O, 10): kind (0 circle/sphere, 1 capsule, 2 box), centre in
-            plane coordinates (3), radius, half extents (capsule: half-length first) (3), and
-            cos, sin of the angle about the plane normal; m, rad.
+            plane (or world) coordinates (3), radius, half extents (capsule: half-length first)
+            (3), and cos, sin of the angle about the plane normal (or the world z); m, rad.
+        spatial: the frames of a spatial chain (``spatial_chain``), else of a planar one.
     """
 
     links: np.ndarray
     obstacles: np.ndarray
+    spatial: bool = False
 
     @property
     def kinds(self) -> np.ndarray:
@@ -234,17 +237,26 @@ def planar_chain(arm: Arm) -> ChainParams:
     offset[0] = origin[0, :2]
     offset[1:] = origin[1:, :2] - origin[:-1, :2]
     gravity = (R_F.T @ np.asarray(model.gravity.linear, dtype=float))[:2]
-    fid = model.getFrameId(arm.tip_frame)
-    frame = model.frames[fid]
-    parent = int(getattr(frame, "parentJoint", getattr(frame, "parent", 0)))
-    if parent < 1:
-        raise FastPathUnavailable(f"{arm.name}: the tip frame {arm.tip_frame!r} is not on a moving link")
+    parent, frame = _tip_frame(arm)
     tip = to_plane(oMi[parent].act(np.asarray(frame.placement.translation)))[:2] - origin[parent - 1, :2]
     return ChainParams(
         sign=sign, offset=offset, mass=mass, com=com, izz=izz, gravity=gravity,
         damping=np.array(arm.damping, dtype=float), friction=np.array(arm.friction, dtype=float),
         tip_link=parent - 1, tip=tip, axial=origin[:, 2].copy(),
     )
+
+
+def _tip_frame(arm: Arm) -> tuple[int, Any]:
+    """The tip frame's parent joint (1-based) and the frame.
+
+    Raises:
+        FastPathUnavailable: the tip is not on a moving link.
+    """
+    frame = arm.model.frames[arm.model.getFrameId(arm.tip_frame)]
+    parent = int(getattr(frame, "parentJoint", getattr(frame, "parent", 0)))
+    if parent < 1:
+        raise FastPathUnavailable(f"{arm.name}: the tip frame {arm.tip_frame!r} is not on a moving link")
+    return parent, frame
 
 
 def _check_serial(arm: Arm) -> None:
@@ -287,11 +299,7 @@ def spatial_chain(arm: Arm) -> SpatialParams:
         mass[i] = float(inert.mass)
         com[i] = np.asarray(inert.lever)
         inertia[i] = np.asarray(inert.inertia)
-    fid = model.getFrameId(arm.tip_frame)
-    frame = model.frames[fid]
-    parent = int(getattr(frame, "parentJoint", getattr(frame, "parent", 0)))
-    if parent < 1:
-        raise FastPathUnavailable(f"{arm.name}: the tip frame {arm.tip_frame!r} is not on a moving link")
+    parent, frame = _tip_frame(arm)
     return SpatialParams(
         rotation=rotation, offset=offset, axis=axis, mass=mass, com=com, inertia=inertia,
         gravity=np.asarray(model.gravity.linear, dtype=float).copy(),
@@ -319,14 +327,15 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
     links = np.zeros((n, NL))
     links[:, 0] = -1.0
     obs = np.zeros((len(obstacles), NO))
+    spatial = arm.plane_frame is None
     if not obstacles:
-        return GeometryParams(links, obs)
+        return GeometryParams(links, obs, spatial)
     assert scene is not None  # obstacles come with their scene
     if scene.arm is not arm:
         raise FastPathUnavailable("the scene was built for another Arm object")
-    planar = arm.plane_frame is not None
+    planar = not spatial
     to_plane = arm.plane_coordinates if planar else (lambda x: np.asarray(x, dtype=float))
-    oMi = _neutral_placements(arm.model)
+    oMi = _neutral_placements(arm.model) if planar else []
     for i in range(n):
         cap = scene.capsules[i]
         if cap is None:
@@ -359,7 +368,7 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
             obs[k, 5:8] = (0.5 * sx, 0.5 * sy, 0.5 * (rest[0] if rest else PRISM_DEPTH))
         else:
             raise FastPathUnavailable(f"obstacle shape {ob.shape!r} is not modelled by the kernel")
-    return GeometryParams(links, obs)
+    return GeometryParams(links, obs, spatial)
 
 
 # ---------------------------------------------------------------------------------- packing
@@ -421,8 +430,10 @@ def spatial_table(chain: SpatialParams) -> np.ndarray:
 def kernel_chain(chain: ChainParams | SpatialParams, J: np.ndarray, ctrl: np.ndarray, passive: np.ndarray,
                  tol: float, stop_on_singular: bool = False, has_limit: bool = False) -> KernelChain:
     """The ``KernelChain`` of ``chain`` with the joint table ``J`` and the PSC table ``ctrl``."""
-    spatial = isinstance(chain, SpatialParams)
-    T3 = spatial_table(chain) if isinstance(chain, SpatialParams) else np.zeros((chain.n, NT))
+    if isinstance(chain, SpatialParams):
+        spatial, T3 = True, spatial_table(chain)
+    else:
+        spatial, T3 = False, np.zeros((chain.n, NT))
     g = np.zeros(3)
     g[:chain.gravity.shape[0]] = chain.gravity
     tip = np.zeros(3)
@@ -441,10 +452,21 @@ def probe_chain(chain: ChainParams | SpatialParams) -> KernelChain:
     return kernel_chain(chain, joint_table(chain), ctrl, np.array([n - 1], dtype=np.int64), 1e-2)
 
 
-def kernel_scene(geometry: GeometryParams | None, n: int, path: np.ndarray | None = None) -> KernelScene:
+def kernel_scene(geometry: GeometryParams | None, n: int, path: np.ndarray | None = None,
+                 spatial: bool = False) -> KernelScene:
     """The ``KernelScene`` of ``geometry`` (None: no obstacles) and the tip ``path`` (P, d) or None
-    (d = 2 plane points for planar chains, 3 world points for spatial ones).
+    (d = 2 plane points for a planar chain, 3 world points for a spatial one: ``spatial``).
+
+    Raises:
+        ValueError: ``geometry`` or ``path`` is of the other kind of chain (the compiled code
+            would read the wrong frames or past the path's columns).
     Arrays are private writable C-contiguous copies (one compiled signature for every caller)."""
+    if geometry is not None and geometry.spatial != spatial:
+        raise ValueError(f"the geometry is a {'spatial' if geometry.spatial else 'planar'} chain's; the chain is "
+                         f"{'spatial' if spatial else 'planar'}")
+    if path is not None and np.shape(path)[-1] != (3 if spatial else 2):
+        raise ValueError(f"a {'spatial' if spatial else 'planar'} chain's path is (P, {3 if spatial else 2}), "
+                         f"got shape {np.shape(path)}")
     links = np.zeros((n, NL)) if geometry is None else np.array(geometry.links, dtype=float, order="C")
     obs = np.zeros((0, NO)) if geometry is None else np.array(geometry.obstacles, dtype=float, order="C")
     pts = np.zeros((0, 3)) if path is None else np.array(path, dtype=float, order="C")

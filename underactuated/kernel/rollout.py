@@ -3,7 +3,9 @@ trajectory and the probe of a stage's pieces (package doc).
 
 The compiled functions take the chain, the scene and the time grid as named tuples of arrays and
 scalars (``params.KernelChain``, ``KernelScene``, ``KernelGrid``); inside, they are unpacked
-into locals once, so the inlined stage is the same code as with positional arguments.
+into locals once, so the inlined stage is the same code as with positional arguments. Chains
+of 3 joints run the unrolled pieces of ``unrolled`` (bit-identical to the loops) in the rollout
+and in the probe alike, so the construction-time checks see the code that scores.
 """
 
 from __future__ import annotations
@@ -115,6 +117,13 @@ def probe(q, v, index, chain, scene):
             if obs.shape[0] > 0:
                 clr[b] = clearance3(W, links, obs)
             tip[b, 0], tip[b, 1], tip[b, 2] = tip3(W, tip_link, tipx, tipy, tipz)
+        elif n == 3:  # the pieces rollout_row runs (the checks see them)
+            kinematics_3(q[b], J, S)
+            mass_matrix_3(J, S, Mb)
+            bias_3(J, gx, gy, v[b], S)
+            if obs.shape[0] > 0:
+                clr[b] = min_clearance(S, links, obs)
+            tip[b, 0], tip[b, 1] = tip_point(S, tip_link, tipx, tipy)
         else:
             kinematics(q[b], J, S)
             mass_matrix(J, S, Mb)
@@ -129,7 +138,10 @@ def probe(q, v, index, chain, scene):
             singular[b] = True
         psc_accelerations(c, q[b], v[b], J, KP, KV, Mb, passive, ctrl, A, S)
         qdd[b] = S[S_QDD]
-        torque_and_forward(J, Mb, L, passive, has_limit, S)
+        if n == 3:
+            torque_and_forward_3(J, Mb, passive, has_limit, S)
+        else:
+            torque_and_forward(J, Mb, L, passive, has_limit, S)
         acc[b] = S[S_QDD]
         tau[b] = S[S_TAU]
     return M, h, qdd, singular, tau, acc, clr, tip
@@ -161,7 +173,8 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
     Writes the result row ``res`` and, if ``store``, the record of every later segment boundary
     into ``rec (K, R)`` (row k: the state at the first step of segment k and the partial sums
     including that sample); if ``record``, the trajectory into ``out`` (``Recording``: q, v,
-    tau (N+1, n), active (N+1,), tip (N+1, 2)). Each piece is inlined once (compile time).
+    tau (N+1, n), active (N+1,), tip (N+1, d), d = 3 spatial, else 2). Each piece is inlined once
+    (compile time).
     """
     N, dt, boundaries = grid.N, grid.dt, grid.boundaries
     J, gx, gy, ctrl, passive, tol = chain.J, chain.gx, chain.gy, chain.ctrl, chain.passive, chain.tol

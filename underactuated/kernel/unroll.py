@@ -3,8 +3,9 @@
 local variables instead of scratch rows, with the same floating-point operations in the same order
 (so the results are bit-identical; tests/test_kernel.py checks the file is this generator's).
 
-``rollout.rollout_row`` uses them for planar chains of ``SIZES`` links (the paper arm: n = 3 runs
-about 30 % faster); everything else uses the loops. Regenerate after changing those pieces:
+``rollout`` uses them for chains of 3 joints (the n = 3 branches of ``rollout_row`` and ``probe``;
+``torque_and_forward_3`` for spatial chains too): the paper arm runs about 30 % faster;
+everything else uses the loops. Regenerate after changing those pieces:
 
     python underactuated/kernel/unroll.py      # rewrites underactuated/kernel/unrolled.py (no package import)
 
@@ -16,8 +17,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-#: The chain sizes unrolled (each adds a few seconds to the kernel's first compilation).
-SIZES = (3,)
 PATH = Path(__file__).with_name("unrolled.py")
 
 def gen_kinematics(n: int) -> list[str]:
@@ -126,8 +125,9 @@ NAMES = ("J_CX", "J_CY", "J_DAMP", "J_FRIC", "J_IZZ", "J_LIM", "J_MASS", "J_OX",
          "S_PX", "S_PY", "S_QDD", "S_SN", "S_TAU", "S_WX", "S_WY")
 
 
-def source(sizes: tuple[int, ...] = SIZES) -> str:
-    """The text of ``unrolled.py`` for chains of ``sizes`` links."""
+def source(sizes: tuple[int, ...] = (3,)) -> str:
+    """The text of ``unrolled.py`` for chains of ``sizes`` links (``rollout`` imports the n = 3
+    names; each size adds a few seconds to the kernel's first compilation)."""
     imports = "from .params import (\n" + "".join(f"    {name},\n" for name in NAMES) + ")"
     parts = [HEAD.replace("{IMPORTS}", imports).rstrip("\n")]
     for n in sizes:
