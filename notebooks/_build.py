@@ -486,9 +486,10 @@ with it, and the saved run loads again anywhere."""),
 ## A UR5 whose elbow is passive
 
 `example-robot-data:ur5` with `passive=["elbow_joint"]`: six revolute joints, five actuated, so
-C(6, 5) = 6 partly stable controllers. It is a spatial arm, so it runs on the batched Pinocchio
-engine (the compiled kernel covers planar chains). Its budget here is small whatever the
-setting above: a spatial rollout costs about fifty times a planar one."""),
+C(6, 5) = 6 partly stable controllers. It is a spatial arm; the compiled kernel runs spatial
+chains too (`backend_used` says which engine scores), about 80 times the batched Pinocchio
+path. With obstacles, its mesh links would go to Pinocchio and coal (the kernel models capsule
+links), and the log would say why."""),
     code("""\
 from underactuated import Result, Scenario, optimize
 
@@ -496,9 +497,10 @@ ur5 = Scenario(
     robot="example-robot-data:ur5", passive=["elbow_joint"], name="ur5-passive-elbow",
     x0=[0.0] * 12, goal=[0.6, -0.6, 0.5, 0.0, 0.0, 0.0] + [0.0] * 6,
     weights=[1e3] * 6 + [10.0] * 6, kp=[8.0] * 6, kv=[4.0] * 6,
-    T=2.0, segments=8, backend="pinocchio",
-    **({"population": 12, "generations": 6} | {k: v for k, v in overrides.items() if k in ("population", "generations")}))
+    T=2.0, segments=8,
+    **({"population": 30, "generations": 20} | {k: v for k, v in overrides.items() if k in ("population", "generations")}))
 print(ur5.arm.describe())
+print("scored by:", ur5.backend_used)
 for psc in ur5.controllers:
     print(psc)"""),
     code("""\
@@ -540,6 +542,59 @@ viewer.animate(res)
 viewer.jupyter_cell()"""),
     code("""\
 viz.export_html(res, OUT / "07_ur5.html")"""),
+    md(CLOSE_MD),
+    code("viewer.close()"),
+]
+
+NOTEBOOKS["08_spatial_arms.ipynb"] = [
+    md("""\
+# 8. Spatial arms: generated with joint axes, planned around a sphere
+
+`ArmSpec(axes=..., directions=...)` (or `underactuated generate --axes z,x,y,z`) generates arms
+whose joint axes are not parallel: each joint's axis in its own frame, each link's direction in
+its own. Left out, the arm is the planar one, URDF byte for byte. Spatial arms plan exactly like
+planar ones, on the compiled kernel (checked against Pinocchio and coal when it is built)."""),
+    code(SETUP),
+    code(BUDGET),
+    code("""\
+from underactuated import Arm, ArmSpec, robots
+
+spec = robots.SPECS["spatial-4r"]  # the shipped spatial arm
+print("axes:", spec.axes)
+arm = robots.load("spatial-4r")
+print(arm.describe())
+print("planar?", arm.planar, "| PSCs:", arm.n_psc)
+# parallel axes that are not z still make a planar arm
+print("all-y arm planar?", Arm.from_spec(ArmSpec.uniform(3, passive=[2], axes="y")).planar)"""),
+    md("""\
+## The built-in `spatial-4r-obstacle`
+
+Rest to rest from the straight arm to a pose whose joint-space straight line passes through a
+sphere; the paper's weights, horizon, step and K (`underactuated run spatial-4r-obstacle`)."""),
+    code("""\
+from underactuated import load_scenario, optimize
+
+sc = load_scenario("spatial-4r-obstacle", **overrides)
+print(sc.description)
+print("scored by:", sc.backend_used)
+res = optimize(sc, seed=0)
+m = res.metrics
+print("final error", round(m["final_error"], 4), "rad; min clearance", round(m["min_clearance"], 4), "m;",
+      m["rollouts"], "rollouts")"""),
+    code("""\
+from underactuated import plots
+
+plots.plot_motion(sc.arm, res.trajectory, sc.obstacles)  # 3-D, world axes"""),
+    code("plots.plot_joints(res.trajectory, np.asarray(sc.goal), sc.arm.passive, sc.arm.joint_names)"),
+    md(VIEWER_MD),
+    code("""\
+from underactuated import viz
+
+viewer = viz.Viewer()
+viewer.animate(res)
+viewer.jupyter_cell()"""),
+    code("""\
+viz.export_html(res, OUT / "08_spatial.html")"""),
     md(CLOSE_MD),
     code("viewer.close()"),
 ]

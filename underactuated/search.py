@@ -311,7 +311,7 @@ def optimize(
         from .kernel.engine import compiled_cache_present
 
         if compiled_cache_present() is False:
-            log.warning("compiling the numba kernel: about 40 s on 2 cores, once; later runs load it from the "
+            log.warning("compiling the numba kernel: about a minute on 2 cores, once; later runs load it from the "
                         "cache in about a second")
     engine.warmup()  # compile (or load from numba's cache) before the clock
     setup = time.perf_counter() - setup_start
