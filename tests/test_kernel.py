@@ -322,3 +322,47 @@ def test_the_unrolled_pieces_are_the_generators_and_equal_the_loops_bit_for_bit(
             sat2 = unrolled.torque_and_forward_3(J, M2, passive, limit, S2)
             assert sat1 == sat2
             assert np.array_equal(S1[S_TAU], S2[S_TAU]) and np.array_equal(S1[S_QDD], S2[S_QDD])
+
+
+def test_the_generated_stage_equals_the_loops_bit_for_bit():
+    """unrolled.stage_3p1 (a whole stage for n = 3, one passive joint, in locals) gives the loops'
+    τ, physics q̈, PSC fallback and saturation bit for bit: every PSC, singular states, limits."""
+    from underactuated.kernel import dynamics, unrolled
+    from underactuated.kernel.params import J_LIM, NS, S_QDD, S_TAU, controller_table, joint_table
+
+    rng = np.random.default_rng(22)
+    seen = {"fallback": 0, "saturated": 0}
+    for trial in range(24):
+        arm = random_arm(rng, 3, "vertical" if trial % 2 else "horizontal")
+        if len(arm.passive) != 1:
+            continue
+        family = partly_stable_controllers(arm, kp=rng.uniform(1, 20, 3), kv=rng.uniform(0.5, 8, 3))
+        chain = kernel.planar_chain(arm)
+        J = joint_table(chain, family, np.r_[rng.uniform(-2, 2, 3), np.zeros(3)], np.ones(6))
+        J[:, J_LIM] = rng.uniform(0.05, 3.0, 3)
+        ctrl, passive = controller_table(family), np.array(arm.passive, dtype=np.int64)
+        KP = np.ascontiguousarray(np.broadcast_to(family.kp, (len(family), 3)))
+        KV = np.ascontiguousarray(np.broadcast_to(family.kv, (len(family), 3)))
+        gx, gy = float(chain.gravity[0]), float(chain.gravity[1])
+        for _ in range(40):
+            q, v = rng.uniform(-np.pi, np.pi, 3), rng.normal(0, 3, 3)
+            gene, limit = int(rng.integers(len(family))), bool(rng.integers(2))
+            tol = float(rng.choice([1e-2, 0.3, 1.0]))
+            S1, S2, M = np.zeros((NS, 3)), np.zeros((NS, 3)), np.empty((3, 3))
+            A, G = np.empty((1, 1)), np.empty((1, 1))
+            dynamics.kinematics(q, J, S1)
+            dynamics.kinematics(q, J, S2)
+            dynamics.mass_matrix(J, S1, M)
+            dynamics.bias(J, gx, gy, v, S1)
+            c1, fell1 = gene, False
+            if ctrl[c1, 0] == 0 and dynamics.is_singular(c1, M, passive, ctrl, tol, A, G):
+                c1, fell1 = 0, True
+            dynamics.psc_accelerations(c1, q, v, J, KP, KV, M, passive, ctrl, A, S1)
+            sat1 = dynamics.torque_and_forward(J, M, np.empty((3, 3)), passive, limit, S1)
+            c2, fell2, sat2 = unrolled.stage_3p1(bool(rng.integers(2)), gene, q, v, J, gx, gy, KP, KV, ctrl, passive,
+                                                 tol, limit, S2)
+            assert (c1, fell1, sat1) == (c2, fell2, sat2)
+            assert np.array_equal(S1[S_TAU], S2[S_TAU]) and np.array_equal(S1[S_QDD], S2[S_QDD])
+            seen["fallback"] += fell1
+            seen["saturated"] += sat1
+    assert seen["fallback"] > 10 and seen["saturated"] > 10  # both branches were met

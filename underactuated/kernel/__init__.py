@@ -60,8 +60,9 @@ rollouts (q, v, τ) within ~1e-14 of ``simulate`` for non-diverging sequences.
 The files, one job each: ``params`` (the chain and geometry read from the model, the packed
 tables and the named tuples the compiled functions take), ``dynamics`` and ``geometry`` (the
 compiled pieces of a planar stage, inlined into their callers), ``spatial`` (those of a spatial
-stage), ``unrolled`` (the planar stage pieces unrolled for n = 3, written by ``unroll``: the same
-operations, bit-identical, about 30 % faster for the paper arm), ``rollout`` (the compiled rollout,
+stage), ``unrolled`` (the planar pieces and a whole planar stage with one passive joint unrolled
+for n = 3, written by ``unroll``: the same operations, bit-identical, about 2.5 times the loops'
+rollouts/s for the paper arm), ``rollout`` (the compiled rollout,
 batch scorer, recorded trajectory and probe), ``checks`` (the comparisons with Pinocchio, the
 PSC family and coal), ``cache`` (the reuse machinery) and ``engine`` (``CompiledEngine``).
 

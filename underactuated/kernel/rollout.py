@@ -70,7 +70,7 @@ from .params import (
     Recording,
 )
 from .spatial import bias3, clearance3, kinematics3, mass_matrix3, path_distance3, tip3
-from .unrolled import bias_3, kinematics_3, mass_matrix_3, torque_and_forward_3
+from .unrolled import bias_3, kinematics_3, mass_matrix_3, stage_3p1, torque_and_forward_3
 
 __all__ = ["probe", "record_trajectory", "rollout_row", "score_batch"]
 
@@ -222,6 +222,7 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
     sg = 0  # the segment of step i: the last k with seg[k] <= i
     while sg + 1 < K and seg[sg + 1] <= i0:
         sg += 1
+    fused = (not spatial) and n == 3 and p == 1  # the paper arm's case: one generated stage
     new_sample = i0 == 0  # sample i's clearance and deviation are still to be counted
     need_cost = True  # the frozen state's cost is still to be computed
     for i in range(i0, N + 1):
@@ -300,35 +301,44 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
                     for j in range(n):
                         qs[j] = q[j]
                         vs[j] = v[j]
-                if spatial:
-                    if st > 0:  # stage 1 uses the kinematics of sample i
-                        kinematics3(qs, T3, W)
-                    mass_matrix3(T3, W, M)
-                    bias3(J, T3, gx, gy, gz, vs, W, S)
+                if fused:  # the whole stage in locals (unrolled.stage_3p1: the same operations)
+                    c, fell_back, saturated = stage_3p1(st > 0, gene, qs, vs, J, gx, gy, KP, KV, ctrl, passive, tol,
+                                                        has_limit, S)
+                    if fell_back:
+                        nsing += 1.0
+                        any_singular = True
+                    if saturated:
+                        nsat += 1.0
                 else:
-                    if st > 0:
-                        if n == 3:
-                            kinematics_3(qs, J, S)
-                        else:
-                            kinematics(qs, J, S)
-                    if n == 3:  # the unrolled copies (unroll.py): the same operations, bit-identical
-                        mass_matrix_3(J, S, M)
-                        bias_3(J, gx, gy, vs, S)
+                    if spatial:
+                        if st > 0:  # stage 1 uses the kinematics of sample i
+                            kinematics3(qs, T3, W)
+                        mass_matrix3(T3, W, M)
+                        bias3(J, T3, gx, gy, gz, vs, W, S)
                     else:
-                        mass_matrix(J, S, M)
-                        bias(J, gx, gy, vs, S)
-                c = gene
-                if ctrl[c, 0] == 0 and is_singular(c, M, passive, ctrl, tol, A, G):
-                    c = 0  # fall back to the collocated PSC for this stage
-                    nsing += 1.0
-                    any_singular = True
-                psc_accelerations(c, qs, vs, J, KP, KV, M, passive, ctrl, A, S)
-                if n == 3:
-                    saturated = torque_and_forward_3(J, M, passive, has_limit, S)
-                else:
-                    saturated = torque_and_forward(J, M, L, passive, has_limit, S)
-                if saturated:
-                    nsat += 1.0
+                        if st > 0:
+                            if n == 3:
+                                kinematics_3(qs, J, S)
+                            else:
+                                kinematics(qs, J, S)
+                        if n == 3:  # the unrolled copies (unroll.py): the same operations, bit-identical
+                            mass_matrix_3(J, S, M)
+                            bias_3(J, gx, gy, vs, S)
+                        else:
+                            mass_matrix(J, S, M)
+                            bias(J, gx, gy, vs, S)
+                    c = gene
+                    if ctrl[c, 0] == 0 and is_singular(c, M, passive, ctrl, tol, A, G):
+                        c = 0  # fall back to the collocated PSC for this stage
+                        nsing += 1.0
+                        any_singular = True
+                    psc_accelerations(c, qs, vs, J, KP, KV, M, passive, ctrl, A, S)
+                    if n == 3:
+                        saturated = torque_and_forward_3(J, M, passive, has_limit, S)
+                    else:
+                        saturated = torque_and_forward(J, M, L, passive, has_limit, S)
+                    if saturated:
+                        nsat += 1.0
                 for j in range(n):
                     X[X_A1 + st, j] = S[S_QDD, j]
                 if st == 0 and record:
