@@ -358,10 +358,11 @@ def test_the_generated_stage_equals_the_loops_bit_for_bit():
             if ctrl[c1, 0] == 0 and dynamics.is_singular(c1, M, passive, ctrl, tol, A, G):
                 c1, fell1 = 0, True
             dynamics.psc_accelerations(c1, q, v, J, KP, KV, M, passive, ctrl, A, S1)
+            x1 = S1[S_QDD].copy()  # the PSC's q̈, before the physics' q̈ replaces it
             sat1 = dynamics.torque_and_forward(J, M, np.empty((3, 3)), passive, limit, S1)
-            c2, fell2, sat2 = unrolled.stage_3p1(bool(rng.integers(2)), gene, q, v, J, gx, gy, KP, KV, ctrl, passive,
-                                                 tol, limit, S2)
-            assert (c1, fell1, sat1) == (c2, fell2, sat2)
+            c2, fell2, sat2, *x2 = unrolled.stage_3p1(bool(rng.integers(2)), gene, q, v, J, gx, gy, KP, KV, ctrl,
+                                                      passive, tol, limit, S2)
+            assert (c1, fell1, sat1) == (c2, fell2, sat2) and np.array_equal(x1, x2)
             assert np.array_equal(S1[S_TAU], S2[S_TAU]) and np.array_equal(S1[S_QDD], S2[S_QDD])
             seen["fallback"] += fell1
             seen["saturated"] += sat1

@@ -108,6 +108,7 @@ def probe(q, v, index, chain, scene):
         for j in range(n):
             KP[c, j] = J[j, J_KP]
             KV[c, j] = J[j, J_KV]
+    fused = (not spatial) and n == 3 and p == 1
     for b in range(B):
         Mb = M[b]
         if spatial:
@@ -132,6 +133,12 @@ def probe(q, v, index, chain, scene):
                 clr[b] = min_clearance(S, links, obs)
             tip[b, 0], tip[b, 1] = tip_point(S, tip_link, tipx, tipy)
         h[b] = S[S_H]
+        if fused:  # the generated stage rollout_row runs (the checks see it)
+            _c, singular[b], _sat, qdd[b, 0], qdd[b, 1], qdd[b, 2] = stage_3p1(
+                False, index[b], q[b], v[b], J, gx, gy, KP, KV, ctrl, passive, tol, has_limit, S)
+            acc[b] = S[S_QDD]
+            tau[b] = S[S_TAU]
+            continue
         c = index[b]
         if ctrl[c, 0] == 0 and is_singular(c, Mb, passive, ctrl, tol, A, G):
             c = 0
@@ -302,8 +309,8 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
                         qs[j] = q[j]
                         vs[j] = v[j]
                 if fused:  # the whole stage in locals (unrolled.stage_3p1: the same operations)
-                    c, fell_back, saturated = stage_3p1(st > 0, gene, qs, vs, J, gx, gy, KP, KV, ctrl, passive, tol,
-                                                        has_limit, S)
+                    c, fell_back, saturated, _x0, _x1, _x2 = stage_3p1(st > 0, gene, qs, vs, J, gx, gy, KP, KV, ctrl,
+                                                                       passive, tol, has_limit, S)
                     if fell_back:
                         nsing += 1.0
                         any_singular = True

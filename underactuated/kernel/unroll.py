@@ -107,7 +107,8 @@ def gen_select(n: int) -> list[str]:
 def gen_stage(n: int) -> list[str]:
     """A whole planar stage with one passive joint in locals: ``mass_matrix``, ``bias``,
     ``is_singular`` (p = 1), ``psc_accelerations`` (p = 1) and ``torque_and_forward``, in the
-    loops' order; M and h never touch memory. Returns (the PSC used, singular, saturated)."""
+    loops' order; M and h never touch memory. Returns (the PSC used, singular, saturated, the
+    PSC's q̈ (n values)); the physics' q̈ and τ go into S[S_QDD], S[S_TAU]."""
     sel = f"_select_{n}"
 
     def vec(i: str, name: str) -> str:  # name{i} for a run-time index i
@@ -185,7 +186,7 @@ def gen_stage(n: int) -> list[str]:
     L += [f"    S[S_TAU, {i}] = t{i}" for i in range(n)]
     L += [f"    b{i} = t{i} - h{i}" for i in range(n)]
     L += ldl_lines(n)
-    L += ["    return c, singular, saturated"]
+    L += ["    return c, singular, saturated, " + ", ".join(f"x{j}" for j in range(n))]
     return L
 
 

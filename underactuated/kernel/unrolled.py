@@ -564,4 +564,4 @@ def stage_3p1(kin, c, q, v, J, gx, gy, KP, KV, ctrl, passive, tol, has_limit, S)
     S[S_QDD, 0] = y0
     S[S_QDD, 1] = y1
     S[S_QDD, 2] = y2
-    return c, singular, saturated
+    return c, singular, saturated, x0, x1, x2
