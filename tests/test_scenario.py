@@ -410,3 +410,12 @@ def test_loading_a_run_never_imports_the_cost_terms_it_names(tmp_path, monkeypat
     back = Result.load(tmp_path / "run")
     assert back.scenario.config.cost_terms == ("planted_module:f",)
     assert not (tmp_path / "ran").exists() and "planted_module" not in sys.modules
+
+
+def test_a_bad_singular_policy_is_named_before_the_robot_is_built():
+    from underactuated.scenario import ScenarioConfig
+
+    data = {"name": "x", "robot": "no-such-robot", "x0": [0.0] * 6, "goal": [0.0] * 6, "weights": [1.0] * 6,
+            "singular_policy": "fallback"}
+    with pytest.raises(ScenarioError, match="singular_policy = 'fallback'; allowed: infeasible, collocated"):
+        ScenarioConfig.from_dict(data)

@@ -41,7 +41,7 @@ import numpy as np
 import tomllib
 
 from .collision import Obstacle, Scene
-from .controllers import PSCFamily, partly_stable_controllers
+from .controllers import SINGULAR_POLICIES, PSCFamily, partly_stable_controllers
 from .engines import BACKENDS, Engine, PinocchioEngine, make_engine
 from .exceptions import ScenarioError, SimulationError, UnderactuatedError, UnknownName
 from .model import Arm
@@ -300,6 +300,8 @@ class ScenarioConfig:
             raise ScenarioError(f"constraint = {self.constraint!r}; allowed: {', '.join(CONSTRAINTS)}")
         if self.backend not in BACKENDS:
             raise ScenarioError(f"backend = {self.backend!r}; allowed: {', '.join(BACKENDS)}")
+        if self.singular_policy not in SINGULAR_POLICIES:
+            raise ScenarioError(f"singular_policy = {self.singular_policy!r}; allowed: {', '.join(SINGULAR_POLICIES)}")
         for key in ("terminal_weight", "penalty", "path_penalty", "path_tolerance"):
             if getattr(self, key) < 0:
                 raise ScenarioError(f"{key} = {getattr(self, key)}: must be >= 0")
