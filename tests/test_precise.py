@@ -309,3 +309,18 @@ def test_a_ga_on_the_sequence_alone_is_the_papers_ga_then_the_stages_tune_the_re
     assert b.metrics["stages"][0]["rollouts"] == a.metrics["rollouts"]
     assert b.metrics["stages"][1]["changed"]  # CMA-ES moved the reals away from the neutral start
     assert not np.allclose(b.reals, b.scenario.space.neutral)
+
+
+def test_reflect_keeps_reals_in_the_unit_box_and_inside_it_changes_nothing():
+    from underactuated.stages import reflect
+
+    inside = np.linspace(0.0, 1.0, 11)
+    np.testing.assert_array_equal(reflect(inside), inside)
+    x = np.array([-0.25, 1.25, 2.5, -3.75, 7.0])
+    np.testing.assert_allclose(reflect(x), [0.25, 0.75, 0.5, 0.25, 1.0])
+    wide = np.random.default_rng(3).normal(0.5, 5.0, 10_000)
+    y = reflect(wide)
+    assert y.min() >= 0.0 and y.max() <= 1.0
+    eps = 1e-9  # continuous at the mirrors
+    for b in (0.0, 1.0, 2.0, -1.0):
+        assert abs(reflect(np.array([b - eps]))[0] - reflect(np.array([b + eps]))[0]) < 1e-8

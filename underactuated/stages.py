@@ -167,19 +167,27 @@ def _result(best: _Best, start_fitness: float) -> StageResult:
                        tuple(best.steps), bool(best.fitness < start_fitness))
 
 
+def reflect(x: np.ndarray) -> np.ndarray:
+    """Map any reals into [0, 1] by mirroring at the bounds (the identity inside, continuous,
+    period 2): CMA-ES samples freely and each candidate is scored at its image."""
+    t = np.mod(np.asarray(x, dtype=float), 2.0)
+    return np.where(t > 1.0, 2.0 - t, t)
+
+
 def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation, budget: int, sigma: float,
           seed: int, stop: StopAsked | None = None) -> StageResult:
     """CMA-ES (the ``cma`` package) on the real genes in [0, 1]^D with the sequence ``genes``
     fixed, from ``reals`` (scored ``start``: one row, not counted here), for at most ``budget``
     rollouts in whole generations of the default population size 4 + 3 ln D (a budget below one
-    generation scores nothing); keeps the best row ever scored."""
+    generation scores nothing); keeps the best row ever scored. The bounds are kept by
+    ``reflect`` (vectorised) rather than by ``cma``'s per-coordinate bound transform, which cost
+    more than the rollouts' own bookkeeping at D ~ 50."""
     import cma
     from threadpoolctl import threadpool_limits
 
     rng = np.random.default_rng(seed)
-    opts = {"seed": np.nan, "randn": lambda *shape: rng.standard_normal(shape), "bounds": [0.0, 1.0],
-            "maxfevals": budget, "verbose": -9, "verb_log": 0, "verb_disp": 0, "tolfun": 1e-14, "tolx": 1e-12,
-            "CMA_active": True}
+    opts = {"seed": np.nan, "randn": lambda *shape: rng.standard_normal(shape), "maxfevals": budget,
+            "verbose": -9, "verb_log": 0, "verb_disp": 0, "tolfun": 1e-14, "tolx": 1e-12, "CMA_active": True}
     es = cma.CMAEvolutionStrategy(np.clip(reals, 0.0, 1.0).tolist(), sigma, opts)
     best = _Best(genes, reals, start)
     lam = int(es.popsize)
@@ -187,11 +195,12 @@ def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation
     # cores from the kernel's threads (measured: the stage ran 1.9x slower on 2 cores)
     with threadpool_limits(limits=1, user_api="blas"):
         while not es.stop() and best.used + lam <= budget:
-            X = np.clip(np.asarray(es.ask(), dtype=float), 0.0, 1.0)
+            Y = es.ask()
+            X = reflect(np.asarray(Y))
             G = np.broadcast_to(np.asarray(genes), (len(X), np.size(genes)))
             ev = score(G, X)
             best.update(G, X, ev)
-            es.tell(list(X), np.asarray(ev.fitness, dtype=float).tolist())
+            es.tell(Y, np.asarray(ev.fitness, dtype=float).tolist())
             if stop is not None and stop():
                 raise Stopped
     return _result(best, float(start.fitness[0]))
