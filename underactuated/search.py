@@ -26,6 +26,7 @@ again from its start on ``--resume`` (each is deterministic, so the result is th
 from __future__ import annotations
 
 import logging
+import math
 import signal
 import sys
 import threading
@@ -665,7 +666,8 @@ def result_metrics(
         "search_feasible": bool(ev.feasible[0]),
         "objective": float(ev.objective[0]),
         "terminal_cost": float(ev.terminal[0]),
-        "final_velocity_norm": float(np.linalg.norm(tr.v[-1])),
+        # a correctly rounded sum, not BLAS's dot, whose kernel (and last bit) depends on the CPU
+        "final_velocity_norm": math.sqrt(math.fsum(float(x) * float(x) for x in tr.v[-1])),
         "final_velocity_max": float(np.abs(tr.v[-1]).max()),
         "singular_events": int(tr.singular_events),
         "diverged": bool(tr.diverged),
