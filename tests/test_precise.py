@@ -44,6 +44,8 @@ def small(**extra):
     ("search.gains", "local", r"search.gains = 'local'; allowed: fixed, global, per-psc"),
     ("search.durations", "random", r"search.durations = 'random'; allowed: equal, free"),
     ("search.cmaes_sigma", 2.0, r"cmaes_sigma = 2.0: must be in \(0, 1\]"),
+    ("search.cmaes_sigma", [0.2, 0.0], r"cmaes_sigma = 0.0: must be in \(0, 1\]"),
+    ("search.cmaes_sigma", [0.2, 0.1], r"cmaes_sigma = \[0.2, 0.1\]: one value or one per 'cmaes' stage \(0\)"),
 ])
 def test_bad_search_settings_are_clear_errors_before_any_rollout(key, value, match):
     base = {"search.gains": "global", "search.durations": "free"}
@@ -230,6 +232,13 @@ def test_a_second_cmaes_runs_only_if_a_polish_moved_the_sequence():
                               "search.repeat_if_improved": True}),
                      seed=0, progress=False)
     assert not first.metrics["stages"][2]["skipped"] and first.metrics["stages"][2]["rollouts"] > 0
+    # a finer second round runs on the same sequence, a coarser one does not
+    for sigmas, runs in (([0.2, 0.01], True), ([0.2, 0.3], False)):
+        res = optimize(small(**{"search.repeat_if_improved": True, "search.polish_rounds": 1,
+                                "search.cmaes_sigma": sigmas}), seed=0, progress=False)
+        ga, cma1, pol, cma2 = res.metrics["stages"]
+        assert cma2["skipped"] == (not runs and not pol["changed"])
+        assert runs or pol["changed"] or cma2["rollouts"] == 0
 
 
 @pytest.fixture(scope="module")
@@ -324,3 +333,14 @@ def test_reflect_keeps_reals_in_the_unit_box_and_inside_it_changes_nothing():
     eps = 1e-9  # continuous at the mirrors
     for b in (0.0, 1.0, 2.0, -1.0):
         assert abs(reflect(np.array([b - eps]))[0] - reflect(np.array([b + eps]))[0]) < 1e-8
+
+
+def test_each_cmaes_stage_takes_its_own_step_and_one_value_serves_all():
+    sc = small(**{"search.cmaes_sigma": [0.3, 0.05]})
+    assert [sc.config.search.cmaes_step(k) for k in (0, 1)] == [0.3, 0.05]
+    one = small(**{"search.cmaes_sigma": 0.1}).config.search
+    assert one.cmaes_sigma == (0.1,) and one.cmaes_step(1) == 0.1
+    a = optimize(sc, seed=3, progress=False)
+    b = optimize(small(**{"search.cmaes_sigma": [0.3, 0.3]}), seed=3, progress=False)
+    first = [s for s in a.metrics["stages"] if s["stage"] == "cmaes"][0]
+    assert first == [s for s in b.metrics["stages"] if s["stage"] == "cmaes"][0]  # the first round is the same

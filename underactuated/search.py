@@ -486,9 +486,11 @@ def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, 
         cma_index = names[:index].count("cmaes")
         entry: dict[str, Any] = {"stage": name, "skipped": False}
         tuned = [e for e in state["log"] if e["stage"] == "cmaes" and not e["skipped"]]
-        if name == "cmaes" and search.repeat_if_improved and tuned and not state["log"][-1].get("moved", True):
+        finer = bool(tuned) and search.cmaes_step(cma_index) < search.cmaes_step(cma_index - 1)
+        if (name == "cmaes" and search.repeat_if_improved and tuned and not finer
+                and not state["log"][-1].get("moved", True)):
             entry.update(rollouts=0, skipped=True, fitness=state["log"][-1]["fitness"], moved=False,
-                         why="the sequence has not changed since the last CMA-ES")
+                         why="the sequence has not changed since the last CMA-ES, which had this step")
         else:
             start = problem.score(genes[None, :], None if reals is None else reals[None, :])
             stop = lambda: signals.received is not None  # noqa: E731
@@ -496,7 +498,7 @@ def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, 
                 if name == "cmaes":
                     assert reals is not None  # a "cmaes" stage needs real genes (SearchSettings checks)
                     res = stages.cmaes(problem.score, genes, reals, start, search.cmaes_budget(cma_index),
-                                       search.cmaes_sigma, stage_seed(seed, index), stop)
+                                       search.cmaes_step(cma_index), stage_seed(seed, index), stop)
                 else:
                     res = stages.polish(problem.score, genes, reals, start, scenario.n_psc, search.polish_rounds,
                                         stop)

@@ -60,10 +60,13 @@ class SearchSettings:
             genes with the sequence fixed; needs real genes) and ``"polish"`` (best-improvement
             single-gene flips of the sequence with the real genes fixed).
         cmaes_rollouts: rollout budget of each ``"cmaes"`` stage in order (one value: all).
-        cmaes_sigma: CMA-ES initial step in the normalised coordinates (0, 1].
+        cmaes_sigma: CMA-ES initial step in the normalised coordinates (0, 1], of each
+            ``"cmaes"`` stage in order (one value: all); a later round that refines a polished
+            row wants a smaller step than the first.
         polish_rounds: most rounds of a ``"polish"`` stage (each scores all K·(C−1) flips).
         repeat_if_improved: a ``"cmaes"`` stage after an earlier one runs only if a polish has
-            changed the sequence since that one ran ("if it pays"); else it is recorded as skipped.
+            changed the sequence since that one ran, or if it starts with a smaller step
+            (``cmaes_sigma``) than that one ("if it pays"); else it is recorded as skipped.
         ga_reals: the GA searches the real genes too (mixed-variable); False: the GA searches the
             sequence alone with the scenario's gains and equal segments (the paper's path, with
             the compiled kernel's prefix reuse), and the later stages start from the neutral reals.
@@ -75,7 +78,7 @@ class SearchSettings:
     min_duration: float | None = None
     stages: tuple[str, ...] = ("ga",)
     cmaes_rollouts: tuple[int, ...] = (20_000,)
-    cmaes_sigma: float = 0.2
+    cmaes_sigma: tuple[float, ...] = (0.2,)
     polish_rounds: int = 10
     repeat_if_improved: bool = True
     ga_reals: bool = True
@@ -116,10 +119,16 @@ class SearchSettings:
             raise ScenarioError(f"search.cmaes_rollouts = {list(budgets)}: one value or one per 'cmaes' stage "
                                 f"({n_cma})")
         put("cmaes_rollouts", budgets)
-        sigma = _number("cmaes_sigma", self.cmaes_sigma)
-        if not 0 < sigma <= 1:
-            raise ScenarioError(f"search.cmaes_sigma = {sigma}: must be in (0, 1] (normalised coordinates)")
-        put("cmaes_sigma", sigma)
+        sigmas = self.cmaes_sigma
+        if not isinstance(sigmas, (list, tuple)):
+            sigmas = (sigmas,)
+        sigmas = tuple(_number("cmaes_sigma", x) for x in sigmas)
+        for x in sigmas:
+            if not 0 < x <= 1:
+                raise ScenarioError(f"search.cmaes_sigma = {x}: must be in (0, 1] (normalised coordinates)")
+        if len(sigmas) not in (1, max(n_cma, 1)):
+            raise ScenarioError(f"search.cmaes_sigma = {list(sigmas)}: one value or one per 'cmaes' stage ({n_cma})")
+        put("cmaes_sigma", sigmas)
         put("polish_rounds", _count("polish_rounds", self.polish_rounds))
         for key in ("repeat_if_improved", "ga_reals"):
             if not isinstance(getattr(self, key), bool):
@@ -132,10 +141,14 @@ class SearchSettings:
         """The rollout budget of the k-th (0-based) ``"cmaes"`` stage."""
         return self.cmaes_rollouts[min(k, len(self.cmaes_rollouts) - 1)]
 
+    def cmaes_step(self, k: int) -> float:
+        """The initial step of the k-th (0-based) ``"cmaes"`` stage."""
+        return self.cmaes_sigma[min(k, len(self.cmaes_sigma) - 1)]
+
     def to_dict(self) -> dict[str, Any]:
         return {"gains": self.gains, "gain_range": list(self.gain_range), "durations": self.durations,
                 "min_duration": self.min_duration, "stages": list(self.stages),
-                "cmaes_rollouts": list(self.cmaes_rollouts), "cmaes_sigma": self.cmaes_sigma,
+                "cmaes_rollouts": list(self.cmaes_rollouts), "cmaes_sigma": list(self.cmaes_sigma),
                 "polish_rounds": self.polish_rounds, "repeat_if_improved": self.repeat_if_improved,
                 "ga_reals": self.ga_reals}
 
