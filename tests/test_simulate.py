@@ -242,9 +242,11 @@ def test_batched_and_single_agree_with_gravity_and_friction(spec):
     for b in range(2):
         single = simulate(arm, fam, genes[b], x0, x_goal, T=1.0)
         assert single.stop == batch.stop[b] == 100 and not single.diverged
-        # relative: some of these runs reach |v| ≈ 30 rad/s (measured agreement ≈ 1e-13 relative)
-        np.testing.assert_allclose(single.q, batch.q[b], rtol=1e-11, atol=1e-12)
-        np.testing.assert_allclose(single.v, batch.v[b], rtol=1e-11, atol=1e-12)
+        # relative: some of these runs reach |v| ≈ 30 rad/s (measured agreement ≈ 1e-13 relative);
+        # the absolute floor scales with the run's peak (an entry crossing zero, say −0.0165 rad/s
+        # when |v| reaches 30 rad/s elsewhere, differed by 1.7e-12 rad/s on an AMD EPYC machine)
+        for got, want in ((single.q, batch.q[b]), (single.v, batch.v[b])):
+            np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12 * max(1.0, np.abs(want).max()))
         # τ is formed as M q̈ + h (single) and RNEA(q, v, q̈) (batch): rounding differs by ~1e-12 N m
         np.testing.assert_allclose(single.tau, batch.tau[b], rtol=1e-10, atol=1e-11)  # measured 2.5e-12 rel
         assert np.abs(single.tau[:, list(arm.active)]).max() > 0.1  # gravity is being held
