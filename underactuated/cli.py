@@ -211,6 +211,60 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_polish(args: argparse.Namespace) -> int:
+    with _log_to_stderr(args.quiet):
+        return _polish(args)
+
+
+def _polish_settings(items: list[str]) -> Any:
+    """``--set key=value`` items as ``PolishSettings`` (values read as TOML; unknown keys named)."""
+    import dataclasses
+
+    from .exceptions import PolishError
+    from .polish import PolishSettings
+    from .scenario import parse_overrides
+
+    values = parse_overrides(items)
+    known = {f.name for f in dataclasses.fields(PolishSettings)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise PolishError(f"unknown polish setting(s) {', '.join(unknown)}; allowed: {', '.join(sorted(known))}")
+    return PolishSettings(**values)
+
+
+def _polish(args: argparse.Namespace) -> int:
+    from .polish import polish as run_polish
+    from .polish import require_crocoddyl, save_polished
+    from .results import Result
+
+    settings = _polish_settings(args.set)  # bad settings before anything is loaded
+    require_crocoddyl()  # and a missing or broken crocoddyl, before the run is read
+    run_dir = Path(args.run_dir)
+    result = Result.load(run_dir)
+    out = Path(args.out) if args.out else run_dir / "polished"
+    if (out / "polish.json").exists() and not args.force:
+        raise UnderactuatedError(f"{out / 'polish.json'} exists; pass --force to replace it")
+    print(f"polishing {run_dir} ({result.scenario.name}, seed {result.seed}) by optimal control -> {out}")
+    polished = run_polish(result, settings)
+    save_polished(polished, result, out, force=True, figures=not args.no_figures, source=str(run_dir))
+    m, sw = polished.metrics, result.metrics
+    fmt = lambda x: "null" if x is None else f"{x:.3g}"  # noqa: E731
+    print(f"switching: final error {fmt(sw.get('final_error'))} rad, |qd(T)| {fmt(sw.get('final_velocity_max'))} "
+          f"rad/s, clearance {fmt(sw.get('min_clearance'))} m, path deviation {fmt(sw.get('max_path_deviation'))} m")
+    print(f"polished:  final error {fmt(m['final_error'])} rad, |qd(T)| {fmt(m['final_velocity_max'])} rad/s, "
+          f"clearance {fmt(m['min_clearance'])} m, path deviation {fmt(m['max_path_deviation'])} m, "
+          f"{polished.iterations} FDDP iterations in {polished.wall_time_s:.1f} s; replayed at dt/"
+          f"{m['substeps']}: final error {fmt(m['fine']['final_error'])} rad, state gap {m['integration_gap']:.2g}")
+    print(f"wrote {out / 'polish.json'}")
+    if not polished.converged:  # exit code 1: the best iterate is saved, flagged as not converged
+        last = polished.stages[-1]
+        print(f"underactuated polish: FDDP did not converge (last stage ended by {last.reason} after "
+              f"{last.iterations} iterations); the saved controller is its best iterate, converged = false",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import axis_sizes, cells, default_out, load_sweep, sweep
 
@@ -399,6 +453,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-limits", action="store_true",
                    help="run even beyond the work and memory limits (search.MAX_RK4_STEPS, MAX_MEMORY)")
     r.set_defaults(func=_cmd_run)
+
+    po = sub.add_parser("polish", help="turn a saved switching run into a feedback controller by optimal control "
+                                       "(crocoddyl, the [oc] extra) and save it beside the run")
+    po.add_argument("run_dir", help="a run directory written by 'run'")
+    po.add_argument("--out", default=None, help="output directory (default RUN_DIR/polished)")
+    po.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a polish setting (polish.PolishSettings), e.g. --set max_iterations=100 "
+                         "--set 'terminal_weights=[1e2, 1e4]'; repeatable")
+    po.add_argument("--force", action="store_true", help="replace an existing polish.json in the output directory")
+    po.add_argument("--no-figures", action="store_true", help="skip the comparison figures")
+    po.add_argument("--quiet", action="store_true", help="no progress log on stderr")
+    po.set_defaults(func=_cmd_polish)
 
     sw = sub.add_parser("sweep", help="run a scenario over seeds, settings and arms on Dask (a sweep TOML)")
     sw.add_argument("sweep", help="sweep file (TOML: scenario, [set], [axes]; see the sweep module doc)")

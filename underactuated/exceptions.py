@@ -62,6 +62,16 @@ class EngineMismatch(UnderactuatedError):
         super().__init__(message)
 
 
+class PolishUnavailable(UnderactuatedError, ImportError):
+    """The optimal-control polish needs crocoddyl (the ``oc`` extra), missing here or installed
+    with a Pinocchio it does not run with; the message gives the install command."""
+
+
+class PolishError(UnderactuatedError):
+    """Bad input to the optimal-control polish: a setting, the result, or a scenario setting it
+    cannot express (named in the message)."""
+
+
 class ViewerError(UnderactuatedError):
     """The viewer cannot start, lost its server, or was given something it cannot draw."""
 

@@ -327,3 +327,63 @@ def save_figures(result: Result, out, fmt: str = "png") -> list[str]:
         atomic_write(out / name, data)
         written.append(name)
     return written
+
+
+def plot_polish_joints(switching: Trajectory, polished: Trajectory, goal: np.ndarray | None = None,
+                       passive: Sequence[int] = (), names: Sequence[str] | None = None) -> Figure:
+    """Joint angles (rad), velocities (rad/s) and active torques (N m) of a switching motion
+    (thin) and its optimal-control polish (thick) against time."""
+    n = polished.q.shape[1]
+    names = list(names) if names is not None else [f"q{j + 1}" for j in range(n)]
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True, constrained_layout=True)
+    for j in range(n):
+        style = "--" if j in passive else "-"
+        for tr, lw, alpha, tag in ((switching, 0.8, 0.5, " switching"), (polished, 1.8, 1.0, " polished")):
+            axes[0].plot(tr.t, tr.q[:, j], style, color=f"C{j}", lw=lw, alpha=alpha, label=names[j] + tag)
+            axes[1].plot(tr.t, tr.v[:, j], style, color=f"C{j}", lw=lw, alpha=alpha)
+            if j not in passive:
+                axes[2].plot(tr.t, tr.tau[:, j], color=f"C{j}", lw=lw, alpha=alpha, label=names[j] + tag)
+        if goal is not None:
+            axes[0].axhline(goal[j], color=f"C{j}", lw=0.6, ls=":")
+    axes[0].set_ylabel("joint angle [rad]")
+    axes[1].set_ylabel("joint velocity [rad/s]")
+    axes[2].set_ylabel("torque [N m]")
+    axes[2].set_title("active joints (thin: switching, thick: polished)", fontsize=8)
+    axes[2].set_xlabel("time [s]")
+    for ax in (axes[0], axes[2]):
+        ax.legend(fontsize=7, ncol=2)
+    return fig
+
+
+def render_polish_figures(result: Result, polished: Trajectory, fmt: str = "png") -> dict[str, bytes]:
+    """``polish_joints`` and ``polish_motion`` (the polished motion's stroboscopic diagram with
+    the switching motion's tip trace) as bytes in ``fmt``, by file name; nothing is written."""
+    import io
+
+    if fmt not in FIGURE_FORMATS:
+        raise ValueError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
+    sc = result.scenario
+    sw = result.trajectory
+
+    def motion() -> Figure:
+        fig = plot_motion(sc.arm, polished, sc.obstacles, sc.path_points)
+        if sc.arm.planar and sw.tip is not None:
+            ax = fig.axes[0]
+            ax.plot(sw.tip[:, 0], sw.tip[:, 1], color="0.4", lw=0.9, ls="--", label="switching tip")
+            ax.legend(fontsize=8)
+            ax.set_title("polished motion (dashed: the switching motion's tip)", fontsize=9)
+        return fig
+
+    makers = {"polish_joints": lambda: plot_polish_joints(sw, polished, np.asarray(sc.goal), sc.arm.passive,
+                                                          sc.arm.joint_names),
+              "polish_motion": motion}
+    rendered = {}
+    for name, make in makers.items():
+        fig = make()
+        try:
+            buf = io.BytesIO()
+            fig.savefig(buf, format=fmt, dpi=110)
+        finally:
+            plt.close(fig)
+        rendered[f"{name}.{fmt}"] = buf.getvalue()
+    return rendered

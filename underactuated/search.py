@@ -651,7 +651,7 @@ def result_metrics(
     name, reason = backend if backend is not None else (scenario.backend_used, scenario.backend_reason)
     clearance = float(ev.clearance[0]) if scenario.obstacles else None
     deviation = float(ev.deviation[0]) if scenario.path is not None else None
-    return _finite_or_null({
+    return finite_or_null({
         "final_q": tr.q[-1].tolist(),
         "final_qd": tr.v[-1].tolist(),
         "final_error": float(ev.final_error[0]),
@@ -679,7 +679,7 @@ def result_metrics(
     })
 
 
-def _finite_or_null(metrics: dict[str, Any]) -> dict[str, Any]:
+def finite_or_null(metrics: dict[str, Any]) -> dict[str, Any]:
     """Metrics with every non-finite number (extreme settings can overflow one) as null, and
     their names under ``non_finite`` (result.json holds no NaN or inf; a finished run is kept)."""
     bad = []

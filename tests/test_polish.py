@@ -1,0 +1,347 @@
+"""The optimal-control polish (crocoddyl) against independent facts.
+
+- the actuation model: τ = S u − D v, its derivatives against crocoddyl's finite differences
+  (``DifferentialActionModelNumDiff``), and crocoddyl's ABA with it equals the toolkit's forward
+  dynamics (damping included) — on an arm with damping;
+- the path and box/capsule distance residuals against finite differences;
+- a short problem (paper-4.1-free at T = 1 s, N = 100) solves; its replay in the toolkit's own
+  simulator matches the solver's states, ends at the goal, and the passive torque of the motion
+  is zero by Pinocchio's inverse dynamics (RNEA plus the toolkit's friction), both on the replay
+  and inside crocoddyl's model;
+- bad settings and inputs raise before the solver starts; a missing or mismatched crocoddyl
+  raises ``PolishUnavailable`` with the install command; ``import underactuated`` leaves
+  crocoddyl alone.
+
+The module is skipped, with the install command as the reason, when crocoddyl is missing or does
+not run with the installed Pinocchio.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import underactuated
+from underactuated import Arm, ArmSpec, Obstacle, Scenario, load_scenario, optimize, robots
+from underactuated import polish as P
+from underactuated.collision import path_deviation
+
+try:
+    crocoddyl = P.require_crocoddyl()
+except P.PolishUnavailable as exc:
+    if os.environ.get("UNDERACTUATED_REQUIRE_OC"):  # CI's venv with the extra: a skip would hide a broken install
+        raise
+    pytest.skip(str(exc), allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def result():
+    """A cheap switching result of the paper's free task at T = 1 s (N = 100 steps)."""
+    sc = load_scenario("paper-4.1-free", T=1.0, segments=5, population=8, generations=2, backend="pinocchio")
+    return optimize(sc, seed=0, progress=False)
+
+
+@pytest.fixture(scope="module")
+def polished(result):
+    return P.polish(result)
+
+
+@pytest.fixture(scope="module")
+def damped_arm():
+    return Arm.from_spec(ArmSpec.uniform(3, passive=[1], damping=[0.05, 0.02, 0.03]))
+
+
+def _dam(arm, costs=None):
+    state = crocoddyl.StateMultibody(pin.Model(arm.model))
+    actuation = P.actuation_model(state, arm)
+    if costs is None:
+        costs = crocoddyl.CostModelSum(state, actuation.nu)
+        costs.addCost("u", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, actuation.nu)),
+                      1.0)
+    return state, actuation, crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, costs)
+
+
+# ------------------------------------------------------------------------------ actuation
+def test_actuation_torque_and_derivatives(damped_arm):
+    arm = damped_arm
+    state, actuation, dam = _dam(arm)
+    rng = np.random.default_rng(0)
+    x, u = rng.normal(size=2 * arm.n), rng.normal(size=len(arm.active))
+    data = actuation.createData()
+    actuation.calc(data, x, u)
+    S = np.zeros((arm.n, len(arm.active)))
+    S[list(arm.active), range(len(arm.active))] = 1.0
+    np.testing.assert_allclose(data.tau, S @ u - arm.damping * x[arm.n:], rtol=0, atol=1e-15)
+    actuation.calcDiff(data, x, u)
+    eps = 1e-7  # τ is linear in (x, u): forward differences are exact up to rounding
+    for i in range(2 * arm.n):
+        d2 = actuation.createData()
+        actuation.calc(d2, x + eps * np.eye(2 * arm.n)[i], u)
+        np.testing.assert_allclose((d2.tau - data.tau) / eps, data.dtau_dx[:, i], atol=1e-7)
+    actuation.commands(data, x, data.tau)
+    np.testing.assert_allclose(data.u, u, atol=1e-14)
+
+    ddata = dam.createData()
+    num = crocoddyl.DifferentialActionModelNumDiff(dam, False)
+    ndata = num.createData()
+    dam.calc(ddata, x, u)
+    dam.calcDiff(ddata, x, u)
+    num.calc(ndata, x, u)
+    num.calcDiff(ndata, x, u)
+    np.testing.assert_allclose(ddata.Fx, ndata.Fx, atol=1e-5 * max(1.0, np.abs(ddata.Fx).max()))
+    np.testing.assert_allclose(ddata.Fu, ndata.Fu, atol=1e-5 * max(1.0, np.abs(ddata.Fu).max()))
+    # crocoddyl's ABA with S u − D v is the toolkit's forward dynamics with τ = S u (damping added there)
+    np.testing.assert_allclose(ddata.xout, arm.forward_dynamics(x[:arm.n], x[arm.n:], S @ u), atol=1e-10)
+
+
+def test_integrated_model_matches_numdiff(damped_arm):
+    _, _, dam = _dam(damped_arm)
+    model = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, 0.01)
+    num = crocoddyl.ActionModelNumDiff(model, False)
+    d, nd = model.createData(), num.createData()
+    rng = np.random.default_rng(1)
+    x, u = rng.normal(size=6), rng.normal(size=2)
+    model.calc(d, x, u)
+    model.calcDiff(d, x, u)
+    num.calc(nd, x, u)
+    num.calcDiff(nd, x, u)
+    np.testing.assert_allclose(d.Fx, nd.Fx, atol=1e-6)
+    np.testing.assert_allclose(d.Fu, nd.Fu, atol=1e-6)
+
+
+# ------------------------------------------------------------------------------ residuals
+def _residual_fd(dam, name, x, u, eps=1e-7):
+    data = dam.createData()
+    dam.calc(data, x, u)
+    dam.calcDiff(data, x, u)
+    Rx = np.array(data.costs.costs[name].residual.Rx)
+    r0 = np.array(data.costs.costs[name].residual.r)
+    fd = np.empty_like(Rx)
+    for i in range(x.size):
+        dam.calc(data, x + eps * np.eye(x.size)[i], u)
+        fd[:, i] = (np.array(data.costs.costs[name].residual.r) - r0) / eps
+    return Rx, fd, r0
+
+
+@pytest.mark.parametrize("obstacle", [Obstacle("box", (0.45, 0.3), size=(0.08, 0.05), angle=0.3),
+                                      Obstacle("capsule", (0.3, 0.35), radius=0.03, length=0.2, angle=-0.4)])
+def test_distance_residual_derivatives(obstacle):
+    arm = robots.load("paper-3r")
+    sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, obstacles=[obstacle])
+    state = crocoddyl.StateMultibody(pin.Model(arm.model))
+    links = P._link_points(arm, sc.scene, 0.05)
+    _, Distance = P._residual_classes(crocoddyl)
+    res = Distance(state, 2, [(j, pts) for j, pts, _, _ in links], obstacle, obstacle.placement(arm))
+    costs = crocoddyl.CostModelSum(state, 2)
+    costs.addCost("d", crocoddyl.CostModelResidual(state, res), 1.0)
+    _, _, dam = _dam(arm, costs)
+    q = np.array([0.6, 0.4, -0.5])
+    Rx, fd, r = _residual_fd(dam, "d", np.r_[q, 0.1, -0.2, 0.3], np.zeros(2))
+    np.testing.assert_allclose(Rx, fd, atol=1e-6)
+    # the point distances bound coal's capsule distance from above by the link radius
+    radius = sc.scene.capsules[0][0]
+    assert r.min() - radius == pytest.approx(sc.scene.clearance(q[None])[0], abs=0.03)
+    assert r.min() - radius >= sc.scene.clearance(q[None])[0] - 1e-6
+
+
+def test_path_residual_derivatives():
+    sc = load_scenario("paper-4.2-tracking")
+    arm = sc.arm
+    state = crocoddyl.StateMultibody(pin.Model(arm.model))
+    Path, _ = P._residual_classes(crocoddyl)
+    for points in (sc.path_points, np.array([[0.3, 0.1], [0.5, 0.4], [0.2, 0.6]])):
+        res = Path(state, 2, state.pinocchio.getFrameId(arm.tip_frame), arm.from_plane(points))
+        costs = crocoddyl.CostModelSum(state, 2)
+        costs.addCost("p", crocoddyl.CostModelResidual(state, res), 1.0)
+        _, _, dam = _dam(arm, costs)
+        x = np.r_[np.asarray(sc.x0[:3]) + np.array([0.1, -0.05, 0.2]), 0.0, 0.0, 0.0]
+        Rx, fd, r = _residual_fd(dam, "p", x, np.zeros(2))
+        np.testing.assert_allclose(Rx, fd, atol=1e-6)
+        tip = arm.tip_position(x[:3])
+        assert np.linalg.norm(r) == pytest.approx(float(path_deviation(tip, points)),
+                                                  abs=1e-12)
+
+
+# ------------------------------------------------------------------------------ a short problem
+def test_short_problem_solves_and_replays(result, polished):
+    p, n, N = polished, 3, result.scenario.task.N
+    assert p.converged and all(s.gap == 0.0 for s in p.stages)
+    assert p.q.shape == (N + 1, n) and p.u.shape == (N, 2) and p.K.shape == (N, 2, 2 * n)
+    assert p.xs.shape == (N + 1, 2 * n)
+    # The replay at dt integrates the same RK4 map with the same held torques as crocoddyl (the
+    # feedback term is K (xs − x) ≈ 0): only rounding differs. 1e-9 leaves 1000× over the 1e-12
+    # measured on 100 steps.
+    assert p.metrics["replay_gap"] <= 1e-9
+    np.testing.assert_allclose(np.c_[p.q, p.v], p.xs, atol=1e-9)
+    assert p.metrics["final_error"] <= 1e-6 and p.metrics["final_velocity_max"] <= 1e-6
+    assert result.metrics["final_error"] > 0.1  # the warm start was far from the goal
+    # dt/10: RK4's error of this 1-s motion (peak |τ| ≈ 3 N m) is ~1e-3 rad mid-way; the
+    # feedback gains bring the end back to the goal
+    assert p.metrics["integration_gap"] < 1e-2
+    assert p.metrics["fine"]["final_error"] < 1e-4
+    assert np.all(p.tau[:, 2] == 0.0)
+    assert p.metrics["peak_torque"][2] == 0.0
+
+
+def test_passive_torque_zero_by_inverse_dynamics(result, polished):
+    arm = result.scenario.arm
+    p, P_ = polished, list(arm.passive)
+    peak = np.abs(p.tau).max()
+    data = arm.model.createData()
+    worst = 0.0
+    for i in range(len(p.t)):  # the replay: q̈ from the applied τ, then RNEA + friction gives τ back
+        a = arm.forward_dynamics(p.q[i], p.v[i], p.tau[i])
+        tau = pin.rnea(arm.model, data, p.q[i], p.v[i], a) + arm.joint_friction(p.v[i])
+        worst = max(worst, np.abs(tau[P_]).max())
+        np.testing.assert_allclose(tau[list(arm.active)], p.tau[i, list(arm.active)], atol=1e-9 * peak)
+    assert worst <= 1e-9 * peak
+    # inside crocoddyl's model: the accelerations it integrates need zero passive torque
+    problem, _, _ = P.build_problem(result)
+    problem.calc(list(p.xs), list(p.u))
+    worst = 0.0
+    for k in range(0, len(p.u), 7):
+        d = problem.runningDatas[k].differential[0]
+        q, v = p.xs[k, :3], p.xs[k, 3:]
+        tau = pin.rnea(arm.model, data, q, v, np.array(d.xout)) + arm.joint_friction(v)
+        worst = max(worst, np.abs(tau[P_]).max())
+        np.testing.assert_allclose(tau[list(arm.active)], p.u[k], atol=1e-9 * peak)
+        np.testing.assert_allclose(problem.runningDatas[k].xnext, p.xs[k + 1], atol=1e-12)  # no gaps
+    assert worst <= 1e-9 * peak
+
+
+def test_unconverged_is_flagged(result):
+    p = P.polish(result, P.PolishSettings(terminal_weights=(1e2,), max_iterations=3, cost_tolerance=0.0))
+    assert not p.converged and p.stages[-1].reason == "iterations" and p.stages[-1].iterations == 3
+    assert p.metrics["converged"] is False
+
+
+# ------------------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("key, value", [("control_weight", 0.0), ("state_weight", -1.0), ("clearance_weight", np.nan),
+                                        ("terminal_weights", (1e2, 0.0)), ("terminal_weights", ()),
+                                        ("path_ramp", 2.0), ("path_weight", 0), ("point_spacing", np.inf),
+                                        ("clearance_margin", -0.01), ("max_iterations", 0), ("substeps", 1),
+                                        ("stop_tolerance", 0.0)])
+def test_bad_settings(key, value):
+    with pytest.raises(P.PolishError, match=key):
+        P.PolishSettings(**{key: value})
+
+
+@pytest.fixture
+def no_solver(monkeypatch):
+    """Any attempt to build or solve the problem fails the test."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the problem was built: the input error was not raised first")
+    monkeypatch.setattr(P, "build_problem", refuse)
+    monkeypatch.setattr(P, "_solve_stage", refuse)
+
+
+def test_bad_inputs_raise_before_solving(result, no_solver):
+    with pytest.raises(P.PolishError, match="Result"):
+        P.polish(result.trajectory)
+    with pytest.raises(P.PolishError, match="no trajectory"):
+        P.polish(dataclasses.replace(result, trajectory=None))
+    q = result.trajectory.q.copy()
+    q[40, 1] = np.nan
+    with pytest.raises(P.PolishError, match="NaN"):
+        P.polish(dataclasses.replace(result, trajectory=dataclasses.replace(result.trajectory, q=q)))
+    with pytest.raises(P.PolishError, match="shape"):
+        short = dataclasses.replace(result.trajectory, tau=result.trajectory.tau[:-1])
+        P.polish(dataclasses.replace(result, trajectory=short))
+    with pytest.raises(P.PolishError, match="settings"):
+        P.polish(result, {"control_weight": 1.0})
+
+
+def test_arm_without_passive_joint(result, no_solver):
+    sc = result.scenario
+    arm = dataclasses.replace(sc.arm, passive=())
+    runtime = dataclasses.replace(sc.runtime, arm=arm)
+    with pytest.raises(P.PolishError, match="no passive joint"):
+        P.polish(dataclasses.replace(result, scenario=Scenario(sc.config, runtime)))
+
+
+def test_settings_it_cannot_express(result, no_solver):
+    limited = result.scenario.replace(torque_limit=[5.0, 5.0, 5.0])
+    with pytest.raises(P.PolishError, match="torque_limit"):
+        P.polish(dataclasses.replace(result, scenario=limited))
+    arm = Arm.from_spec(ArmSpec.uniform(3, passive=[2], friction=[0.01, 0.0, 0.0]))
+    sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0)
+    with pytest.raises(P.PolishError, match="Coulomb friction"):
+        P.polish(dataclasses.replace(result, scenario=sc))
+
+
+# ------------------------------------------------------------------------------ the dependency
+def test_mismatched_pinocchio_is_refused(monkeypatch):
+    monkeypatch.setattr(P, "_checked", None)
+    monkeypatch.setattr(P, "_version", lambda dist: "3.2.1")
+    monkeypatch.setattr(P.pin, "__version__", "4.1.0")
+    with pytest.raises(P.PolishUnavailable, match=r"Pinocchio 4\.1\.0.*underactuated-psc\[oc\]"):
+        P.require_crocoddyl()
+    with pytest.raises(P.PolishUnavailable):  # cached: no second import attempt
+        P.polish(None)
+
+
+def test_missing_crocoddyl_is_refused(monkeypatch):
+    monkeypatch.setattr(P, "_checked", None)
+    monkeypatch.setattr(P.util, "find_spec", lambda name: None)
+    with pytest.raises(P.PolishUnavailable, match=r"not installed.*underactuated-psc\[oc\]"):
+        P.require_crocoddyl()
+    assert isinstance(P.PolishUnavailable("x"), underactuated.UnderactuatedError)
+
+
+def test_unknown_versions_are_probed_in_a_child_process(monkeypatch):
+    monkeypatch.setattr(P, "KNOWN_GOOD", {})
+    monkeypatch.setattr(P, "_checked", None)
+    assert P.require_crocoddyl() is crocoddyl  # this environment's pair passes the probe
+    monkeypatch.setattr(P, "_checked", None)
+    monkeypatch.setattr(P, "_PROBE", "import os; os.abort()")  # what a segfault looks like from outside
+    with pytest.raises(P.PolishUnavailable, match=r"killed by signal 6.*underactuated-psc\[oc\]"):
+        P.require_crocoddyl()
+
+
+def test_import_leaves_crocoddyl_alone():
+    code = "import sys, underactuated, underactuated.polish; assert 'crocoddyl' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ------------------------------------------------------------------------------ files and the CLI
+def test_saved_polish_holds_the_controller_and_its_replay(result, polished, tmp_path):
+    import json
+
+    out = P.save_polished(polished, result, tmp_path / "polished", source="somewhere")
+    doc = json.loads((out / "polish.json").read_text())
+    assert doc["kind"] == "polish" and doc["converged"] == polished.converged
+    assert [s["iterations"] for s in doc["stages"]] == [s.iterations for s in polished.stages]
+    assert doc["metrics"]["final_error"] == polished.metrics["final_error"]
+    assert doc["switching_metrics"]["final_error"] == result.metrics["final_error"]
+    with np.load(out / "trajectory.npz") as z:
+        for key in ("t", "q", "v", "tau", "u", "K", "xs"):
+            np.testing.assert_array_equal(z[key], getattr(polished, key))
+        # the saved controller alone reproduces the saved motion in the toolkit's simulator
+        q, v, _ = P.replay(result.scenario.arm, result.scenario.task.x0, z["u"], z["K"], z["xs"],
+                           result.scenario.task.dt)
+        np.testing.assert_array_equal(q, z["q"])
+    assert {"polish_joints.png", "polish_motion.png", "trajectory.csv", "robot.urdf"} <= {p.name for p in out.iterdir()}
+    with pytest.raises(underactuated.UnderactuatedError, match="exists; pass force=True"):
+        P.save_polished(polished, result, out)
+
+
+def test_cli_polish_writes_beside_the_run_and_refuses_bad_settings(result, tmp_path, capsys):
+    from underactuated.cli import main
+
+    run = tmp_path / "run"
+    result.save(run, figures=False)
+    assert main(["polish", str(run), "--set", "max_iterations=0"]) == 2
+    assert "max_iterations = 0: must be an integer >= 1" in capsys.readouterr().err
+    assert main(["polish", str(run), "--set", "iterations=5"]) == 2
+    assert "unknown polish setting(s) iterations" in capsys.readouterr().err
+    assert not (run / "polished").exists()  # refused before anything was written
+    code = main(["polish", str(run), "--no-figures", "--quiet"])
+    said = capsys.readouterr()
+    assert code == (0 if "did not converge" not in said.err else 1)
+    assert (run / "polished" / "polish.json").exists() and "polished:  final error" in said.out
