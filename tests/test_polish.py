@@ -329,6 +329,14 @@ def test_saved_polish_holds_the_controller_and_its_replay(result, polished, tmp_
     assert {"polish_joints.png", "polish_motion.png", "trajectory.csv", "robot.urdf"} <= {p.name for p in out.iterdir()}
     with pytest.raises(underactuated.UnderactuatedError, match="exists; pass force=True"):
         P.save_polished(polished, result, out)
+    P.save_polished(polished, result, out, force=True, figures=False, html=True)
+    page = (out / "animation.html").read_text()
+    assert "no PSC: optimal-control feedback" in page and "then its optimal-control polish" in page
+    assert not (out / "polish_joints.png").exists()  # figures=False: the earlier figures are gone
+    both = P.both_motions(result, polished)
+    N = len(result.trajectory.t)
+    np.testing.assert_array_equal(both.q[N:], polished.q)
+    assert (both.active[N:] == -1).all() and np.all(np.diff(both.t) > 0)
 
 
 def test_cli_polish_writes_beside_the_run_and_refuses_bad_settings(result, tmp_path, capsys):

@@ -195,6 +195,26 @@ def test_html_export_is_self_contained_and_holds_the_scene(scenario, trajectory,
     assert len(tip["clip"]["tracks"][0]["keys"]) == 6 * 30 + 1  # half speed: twice as long
 
 
+def test_samples_without_a_psc_show_no_label_and_no_ring(scenario, trajectory):
+    """active = -1 (an optimal-control motion) turns every PSC label and ring off; below -1 is refused."""
+    import dataclasses
+
+    off = np.where(trajectory.t >= 1.5, -1, trajectory.active)
+    tr = dataclasses.replace(trajectory, active=off)
+    cmds = _commands(viz.static_html(tr, scenario))
+    clips = {a["path"]: a["clip"] for a in cmds[-1]["animations"]}
+    late = 1.6 * 30  # a frame after t = 1.5 s (30 fps, real time)
+    switched = [p for p in clips if "/psc/" in p or p.endswith("/regulated")]
+    assert len(switched) == 3 + 3  # a label per PSC, a ring per joint
+    for path in switched:
+        keys = clips[path]["tracks"][0]["keys"]
+        assert [k["value"] for k in keys if k["time"] <= late][-1] is False, path
+    page = viz.static_html(tr, scenario)
+    assert "no PSC: optimal-control feedback" in page
+    with pytest.raises(viz.ViewerError, match=r"must be in -1\.\.2"):
+        viz.static_html(dataclasses.replace(trajectory, active=trajectory.active - 2), scenario)
+
+
 def test_any_urdf_gets_joint_markers_and_a_still_page(tmp_path):
     arm = Arm.from_example_robot_data("double_pendulum", passive=["joint1"])
     family = partly_stable_controllers(arm)

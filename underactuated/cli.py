@@ -246,7 +246,8 @@ def _polish(args: argparse.Namespace) -> int:
         raise UnderactuatedError(f"{out / 'polish.json'} exists; pass --force to replace it")
     print(f"polishing {run_dir} ({result.scenario.name}, seed {result.seed}) by optimal control -> {out}")
     polished = run_polish(result, settings)
-    save_polished(polished, result, out, force=True, figures=not args.no_figures, source=str(run_dir))
+    save_polished(polished, result, out, force=True, figures=not args.no_figures, html=args.html,
+                  source=str(run_dir))
     m, sw = polished.metrics, result.metrics
     fmt = lambda x: "null" if x is None else f"{x:.3g}"  # noqa: E731
     print(f"switching: final error {fmt(sw.get('final_error'))} rad, |qd(T)| {fmt(sw.get('final_velocity_max'))} "
@@ -463,6 +464,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "--set 'terminal_weights=[1e2, 1e4]'; repeatable")
     po.add_argument("--force", action="store_true", help="replace an existing polish.json in the output directory")
     po.add_argument("--no-figures", action="store_true", help="skip the comparison figures")
+    po.add_argument("--html", action="store_true",
+                    help="also write animation.html: the switching motion, then the polished one (meshcat, offline)")
     po.add_argument("--quiet", action="store_true", help="no progress log on stderr")
     po.set_defaults(func=_cmd_polish)
 

@@ -777,7 +777,7 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
 # ---------------------------------------------------------------------------------- files
 #: The files of a polished run directory (``save_polished``); ``polish.json`` is written last.
 POLISH_FILES = ("polish.json", "trajectory.npz", "trajectory.csv", "robot.urdf", "polish_joints.png",
-                "polish_motion.png")
+                "polish_motion.png", "animation.html")
 
 
 def as_trajectory(polished: Polished, arm: Arm) -> Any:
@@ -790,6 +790,22 @@ def as_trajectory(polished: Polished, arm: Arm) -> Any:
                       active=np.full(N + 1, -1, dtype=np.intp), tip=arm.tip_position(polished.q),
                       genes=np.zeros(0, dtype=np.intp), diverged=not bool(np.all(np.isfinite(polished.q))),
                       singular=False, singular_events=0, saturated_events=0, stop=N)
+
+
+def both_motions(result: Any, polished: Polished) -> Any:
+    """The switching motion, then the polished one, as one ``simulate.Trajectory`` for the
+    viewer: t runs on through both (the polished samples start one dt after T), ``active`` is the
+    switching motion's PSCs, then −1 (no PSC: ``viz`` labels it as optimal-control feedback)."""
+    from dataclasses import replace
+
+    sw = result.trajectory
+    arm = result.scenario.arm
+    pol = as_trajectory(polished, arm)
+    dt = float(sw.t[1] - sw.t[0]) if len(sw.t) > 1 else 0.0
+    tips = None if sw.tip is None else np.concatenate([sw.tip, pol.tip])
+    return replace(sw, t=np.concatenate([sw.t, sw.t[-1] + dt + pol.t]), q=np.concatenate([sw.q, pol.q]),
+                   v=np.concatenate([sw.v, pol.v]), tau=np.concatenate([sw.tau, pol.tau]),
+                   active=np.concatenate([sw.active, pol.active]), tip=tips, stop=len(sw.t) + pol.stop)
 
 
 def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
@@ -836,12 +852,13 @@ def _plain(x: Any) -> Any:
 
 
 def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = False, figures: bool = True,
-                  source: str | None = None) -> Any:
+                  html: bool = False, source: str | None = None) -> Any:
     """Write a polished motion beside its switching run into the directory ``out``:
     ``polish.json`` (solver stages, iterations, wall time, settings, the replay's metrics and the
     switching run's for comparison), ``trajectory.npz`` (t, q, v, tau of the replay at dt, the
     controller u, K, xs, the active joints), ``trajectory.csv`` (t, q, v, tau), ``robot.urdf`` and,
-    with ``figures``, ``polish_joints.png`` and ``polish_motion.png`` comparing both motions.
+    with ``figures``, ``polish_joints.png`` and ``polish_motion.png`` comparing both motions, with
+    ``html``, ``animation.html`` (``viz.static_html``: the switching motion, then the polished one).
     Every file is rendered first and written through a temporary file; ``polish.json`` last.
     An existing ``polish.json`` is refused unless ``force``. Returns the directory."""
     import io
@@ -872,6 +889,14 @@ def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = Fa
         from .plots import render_polish_figures
 
         files.update(render_polish_figures(result, as_trajectory(polished, arm)))
+    if html:
+        from .viz import static_html
+
+        T = result.scenario.T
+        title = (f"{result.scenario.name} (seed {result.seed}): the switching motion (0-{T:g} s), then its "
+                 f"optimal-control polish (from {T + result.scenario.dt:g} s); polished final error "
+                 f"{polished.metrics['final_error']:.2g} rad")
+        files["animation.html"] = static_html(both_motions(result, polished), result.scenario, title=title).encode()
     out.mkdir(parents=True, exist_ok=True)
     if marker.exists() or marker.is_symlink():
         os.unlink(marker)

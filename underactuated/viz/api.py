@@ -33,7 +33,7 @@ import numpy as np
 from ..exceptions import ViewerError
 from ..rundir import atomic_write
 from .recording import RecordingWindow
-from .scene import Scene, SceneContent
+from .scene import NO_PSC, Scene, SceneContent
 from .server import ServerWindow, require_meshcat, start_server, stop_server
 
 if TYPE_CHECKING:
@@ -110,8 +110,9 @@ def _resolve(
         raise ViewerError(f"the trajectory has {trajectory.q.shape[1]} joints but the arm has {content.arm.n}")
     if trajectory is not None:
         n_psc = len(content.family())
-        if trajectory.active.size and (trajectory.active.min() < 0 or trajectory.active.max() >= n_psc):
-            raise ViewerError(f"the trajectory's active PSC indices exceed the {n_psc} PSCs of the arm")
+        if trajectory.active.size and (trajectory.active.min() < NO_PSC or trajectory.active.max() >= n_psc):
+            raise ViewerError(f"the trajectory's active PSC indices must be in {NO_PSC}..{n_psc - 1} (the arm's "
+                              f"{n_psc} PSCs; {NO_PSC}: none in force, as in a polished motion)")
     return content, trajectory
 
 

@@ -35,6 +35,9 @@ if TYPE_CHECKING:
     from ..scenario import Scenario
     from ..simulate import Trajectory
 
+#: The ``active`` index of samples where no PSC is in force (an optimal-control motion).
+NO_PSC = -1
+NO_PSC_LABEL = "no PSC: optimal-control feedback"
 #: Ring behind each joint regulated by the active PSC.
 REGULATED_RGBA = (0.10, 0.65, 0.25, 1.0)
 OBSTACLE_RGBA = (0.30, 0.30, 0.33, 1.0)
@@ -142,8 +145,8 @@ def _local_corners(obj: pin.GeometryObject) -> np.ndarray:
 
 
 def _regulates(family: Any, joint: int, psc: int) -> bool:
-    """Whether PSC ``psc`` of ``family`` regulates ``joint`` (the viewer's rings)."""
-    return joint in family[psc].regulated
+    """Whether PSC ``psc`` of ``family`` regulates ``joint`` (the viewer's rings; ``NO_PSC``: none)."""
+    return psc != NO_PSC and joint in family[psc].regulated
 
 
 def _text_object(text: str, size: float, font_px: int = 40):
@@ -405,7 +408,7 @@ class Scene:
 
     def show_psc(self, index: int | None) -> None:
         """Show the label and rings of PSC ``index`` (None: hide them all)."""
-        regulated = set() if index is None else set(self.family[int(index)].regulated)
+        regulated = set() if index is None or index == NO_PSC else set(self.family[int(index)].regulated)
         for k, node in enumerate(self.label_nodes):
             self.vis[node].set_property("visible", k == index)
         for i, node in enumerate(self.ring_nodes):
@@ -475,7 +478,8 @@ class Scene:
 
     def caption(self, tr: Trajectory | None, speed: float) -> dict[str, Any]:
         """The static page's overlay (see ``recording.page_html``): title, legend, PSC labels."""
-        labels = [] if tr is None else [[tp, f"active: {self.family[k]}"] for tp, k in self.switches(tr, speed)]
+        labels = [] if tr is None else [[tp, f"active: {self.family[k]}" if k != NO_PSC else NO_PSC_LABEL]
+                                        for tp, k in self.switches(tr, speed)]
         legend = "red joint: passive, blue: active, green ring: regulated by the active PSC"
         head = "\n".join(x for x in (self.content.title, legend) if x)
         return {"title": head, "labels": labels, "speed": speed}
