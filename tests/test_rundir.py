@@ -212,6 +212,7 @@ KILLER = textwrap.dedent(
 )
 
 
+@pytest.mark.faults
 def test_sigkill_during_reruns_never_leaves_a_mixed_run(tmp_path):
     out = tmp_path / "run"
     script = tmp_path / "killer.py"

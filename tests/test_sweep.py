@@ -341,6 +341,7 @@ def _valid_and_equal(out: Path, seeds: list[int], settings: dict, check: set[str
             same_run(row, alone("paper-4.1-obstacle", row["axis.seed"], **settings))
 
 
+@pytest.mark.faults
 def test_a_worker_killed_mid_cell_loses_and_duplicates_nothing(tmp_path):
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -374,6 +375,7 @@ def test_a_worker_killed_mid_cell_loses_and_duplicates_nothing(tmp_path):
             p.wait()
 
 
+@pytest.mark.faults
 def test_a_task_that_dies_with_its_worker_is_resubmitted(tmp_path):
     """With no failures allowed by the scheduler, a killed worker makes Dask give up on the task
     (KilledWorker); the sweep resubmits it and the cell completes from its checkpoint."""
@@ -408,6 +410,7 @@ def test_a_task_that_dies_with_its_worker_is_resubmitted(tmp_path):
     _valid_and_equal(out, seeds, SLOW, set(killed))
 
 
+@pytest.mark.faults
 def test_a_killed_sweep_client_reruns_only_the_missing_cells(tmp_path):
     seeds = [0, 1, 2, 3]
     f = _write_spec(tmp_path / "s.toml", SLOW, seeds)
