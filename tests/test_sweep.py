@@ -277,10 +277,10 @@ def test_the_cli_names_an_unreachable_scheduler(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text("scenario = 'paper-4.1-obstacle'\n[set]\ngenerations = 1\n[axes]\nseed = [0]\n")
     p = subprocess.run([sys.executable, "-m", "underactuated", "sweep", str(f), "--out", str(tmp_path / "o"),
-                        "--scheduler", f"tcp://127.0.0.1:{_free_port()}"], capture_output=True, text=True,
-                       timeout=120)
+                        "--scheduler", f"tcp://127.0.0.1:{_free_port()}", "--connect-timeout", "1"],
+                       capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
-    assert "cannot reach the Dask scheduler" in p.stderr and "Traceback" not in p.stderr
+    assert "cannot reach the Dask scheduler" in p.stderr and "within 1 s" in p.stderr and "Traceback" not in p.stderr
 
 
 def test_without_dask_the_error_says_what_to_install(tmp_path):

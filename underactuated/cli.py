@@ -287,6 +287,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         return 0
     try:
         table = sweep(spec, out=out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet,
+                      connect_timeout=args.connect_timeout,
                       todo=todo)
     except KeyboardInterrupt:
         again = ["underactuated", "sweep", args.sweep, "--out", str(out)]
@@ -474,6 +475,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", default=None, help="sweep folder (default: sweeps/NAME); complete cells are kept")
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="a running Dask scheduler, e.g. tcp://10.0.0.1:8786 (default: an embedded local cluster)")
+    sw.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
+                    help="how long to wait for --scheduler before giving up")
     sw.add_argument("--workers", type=int, default=None, help="worker processes of the local cluster (default: cores)")
     sw.add_argument("--dry-run", action="store_true", help="list the cells and stop")
     sw.add_argument("--quiet", action="store_true", help="no progress lines (the log still has them)")

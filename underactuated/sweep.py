@@ -962,6 +962,7 @@ def sweep(
     progress: bool | None = None,
     on_row: Callable[[dict[str, Any]], Any] | None = None,
     todo: Sequence[Cell] | None = None,
+    connect_timeout: float = CONNECT_TIMEOUT,
 ) -> SweepTable:
     """Run every cell of ``spec`` (``load_sweep``) and return the table (also written to ``out``:
     ``table.csv``, ``table.jsonl``, ``table.md``, ``figures/summary.png``, ``sweep.log``).
@@ -977,6 +978,7 @@ def sweep(
         progress: print a line per finished cell on stderr (default: yes); the log gets them anyway.
         on_row: called with each row as its cell finishes.
         todo: ``cells(spec)`` if the caller has it already.
+        connect_timeout: seconds to wait for the scheduler at ``scheduler`` before a clear error.
     """
     spec = load_sweep(spec)
     if workers is not None and (not isinstance(workers, int) or isinstance(workers, bool) or workers < 1):
@@ -986,7 +988,11 @@ def sweep(
     todo = list(todo) if todo is not None else cells(spec)  # every check before the folder is touched
     distributed = _require_dask()
     out = Path(out) if out is not None else default_out(spec)
-    own = connect(scheduler) if client is None and scheduler is not None else None  # unreachable: before claim
+    if not (isinstance(connect_timeout, (int, float)) and not isinstance(connect_timeout, bool)
+            and math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise UnderactuatedError(f"connect_timeout = {connect_timeout!r}: seconds > 0")
+    # unreachable: before the folder is claimed
+    own = connect(scheduler, connect_timeout) if client is None and scheduler is not None else None
     cluster = None
     from . import __version__
 
