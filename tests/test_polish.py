@@ -353,3 +353,10 @@ def test_cli_polish_writes_beside_the_run_and_refuses_bad_settings(result, tmp_p
     said = capsys.readouterr()
     assert code == (0 if "did not converge" not in said.err else 1)
     assert (run / "polished" / "polish.json").exists() and "polished:  final error" in said.out
+    # the viewer's page of a polished directory plays both motions, from the saved files alone
+    loaded, both = P.load_both(run / "polished")
+    with np.load(run / "polished" / "trajectory.npz") as z:
+        np.testing.assert_array_equal(both.q, np.concatenate([loaded.trajectory.q, z["q"]]))
+    page = tmp_path / "both.html"
+    assert main(["show", str(run / "polished"), "--html", str(page)]) == 0
+    assert "no PSC: optimal-control feedback" in page.read_text()

@@ -328,6 +328,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
         check_outside_run_files(args.result_dir, args.html)
     if args.movie is not None:
         check_outside_run_files(args.result_dir, args.movie)
+    if (Path(args.result_dir) / "polish.json").exists():  # a polished directory: both motions
+        return _show_polished(args)
     result = load_result(args.result_dir)
     if args.movie is not None:  # no browser, no server: a GIF or MP4 file
         from .plots import animate_motion
@@ -342,6 +344,32 @@ def _cmd_show(args: argparse.Namespace) -> int:
         viewer.animate(result, args.speed, loop=True)
         print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C ends the show, then the viewer closes
+            if args.hold is None:
+                viewer.wait()
+            else:
+                time.sleep(max(0.0, float(args.hold)))
+    return 0
+
+
+def _show_polished(args: argparse.Namespace) -> int:
+    """``show RUN_DIR/polished``: the switching motion, then the polished one (no movie)."""
+    import contextlib
+    import time
+
+    from .polish import load_both
+    from .viz import Viewer, export_html
+
+    if args.movie is not None:
+        raise UnderactuatedError("--movie draws a switching run; for a polished directory use --html or the viewer")
+    result, both = load_both(args.result_dir)
+    if args.html is not None:
+        title = f"{result.scenario.name} (seed {result.seed}): the switching motion, then its optimal-control polish"
+        print(f"wrote {export_html(both, args.html, scenario=result.scenario, speed=args.speed, title=title)}")
+        return 0
+    with Viewer() as viewer:
+        viewer.animate(both, args.speed, scenario=result.scenario, loop=True)
+        print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+        with contextlib.suppress(KeyboardInterrupt):
             if args.hold is None:
                 viewer.wait()
             else:
@@ -488,7 +516,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=_cmd_bench)
 
     w = sub.add_parser("show", help="animate a saved result in meshcat (prints the URL) or write an HTML file")
-    w.add_argument("result_dir", help="a run directory written by 'run'")
+    w.add_argument("result_dir", help="a run directory written by 'run' (or its polished/ folder: both motions)")
     w.add_argument("--html", default=None, metavar="FILE", help="write a self-contained HTML animation instead")
     w.add_argument("--movie", default=None, metavar="FILE.gif|FILE.mp4",
                    help="write the motion as a GIF (or an MP4, with ffmpeg) instead, without a browser")

@@ -796,16 +796,45 @@ def both_motions(result: Any, polished: Polished) -> Any:
     """The switching motion, then the polished one, as one ``simulate.Trajectory`` for the
     viewer: t runs on through both (the polished samples start one dt after T), ``active`` is the
     switching motion's PSCs, then −1 (no PSC: ``viz`` labels it as optimal-control feedback)."""
+    return _one_after_the_other(result.trajectory, as_trajectory(polished, result.scenario.arm))
+
+
+def _one_after_the_other(sw: Any, pol: Any) -> Any:
     from dataclasses import replace
 
-    sw = result.trajectory
-    arm = result.scenario.arm
-    pol = as_trajectory(polished, arm)
     dt = float(sw.t[1] - sw.t[0]) if len(sw.t) > 1 else 0.0
-    tips = None if sw.tip is None else np.concatenate([sw.tip, pol.tip])
     return replace(sw, t=np.concatenate([sw.t, sw.t[-1] + dt + pol.t]), q=np.concatenate([sw.q, pol.q]),
                    v=np.concatenate([sw.v, pol.v]), tau=np.concatenate([sw.tau, pol.tau]),
-                   active=np.concatenate([sw.active, pol.active]), tip=tips, stop=len(sw.t) + pol.stop)
+                   active=np.concatenate([sw.active, pol.active]),
+                   tip=None if sw.tip is None or pol.tip is None else np.concatenate([sw.tip, pol.tip]),
+                   stop=len(sw.t) + pol.stop)
+
+
+def load_both(out: Any) -> tuple[Any, Any]:
+    """The switching run and the combined motion (``both_motions``) of a polished directory
+    written by ``save_polished``: (``Result`` of its ``source_run``, or of the parent folder when
+    that is gone; ``simulate.Trajectory``). Needs no crocoddyl."""
+    import json
+    from dataclasses import replace
+    from pathlib import Path
+
+    from .results import load_result
+
+    out = Path(out)
+    try:
+        doc = json.loads((out / "polish.json").read_text())
+        with np.load(out / "trajectory.npz") as z:
+            arrays = {k: z[k] for k in ("t", "q", "v", "tau")}
+    except (OSError, ValueError, KeyError) as exc:
+        raise PolishError(f"{out} is not a polished directory (polish.json and trajectory.npz of "
+                          f"'underactuated polish'): {exc}") from exc
+    source = doc.get("source_run")
+    run = Path(source) if source and (Path(source) / "result.json").exists() else out.parent
+    result = load_result(run)
+    N = arrays["q"].shape[0] - 1
+    pol = replace(result.trajectory, t=arrays["t"], q=arrays["q"], v=arrays["v"], tau=arrays["tau"],
+                  active=np.full(N + 1, -1, dtype=np.intp), tip=result.scenario.arm.tip_position(arrays["q"]), stop=N)
+    return result, _one_after_the_other(result.trajectory, pol)
 
 
 def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
