@@ -286,7 +286,6 @@ FIGURE_FORMATS = ("png", "pdf", "svg")
 def render_figures(result: Result, fmt: str = "png") -> dict[str, bytes]:
     """The four figures of a result (``ga_history`` only with a history) as bytes in ``fmt``
     (``FIGURE_FORMATS``), by file name; nothing is written."""
-    import io
 
     if fmt not in FIGURE_FORMATS:
         raise ValueError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
@@ -300,10 +299,15 @@ def render_figures(result: Result, fmt: str = "png") -> dict[str, bytes]:
         "psc_timeline": lambda: plot_timeline(result.trajectory, sc.n_psc, result.metrics.get("schedule"),
                                               psc_labels(sc.controllers)),
     }
+    return _render({k: m for k, m in makers.items() if m is not None}, fmt)
+
+
+def _render(makers: dict, fmt: str) -> dict[str, bytes]:
+    """Each ``makers`` figure as bytes in ``fmt`` by file name (``name.fmt``); figures are closed."""
+    import io
+
     rendered = {}
     for name, make in makers.items():
-        if make is None:
-            continue
         fig = make()
         try:
             buf = io.BytesIO()
@@ -358,7 +362,6 @@ def plot_polish_joints(switching: Trajectory, polished: Trajectory, goal: np.nda
 def render_polish_figures(result: Result, polished: Trajectory, fmt: str = "png") -> dict[str, bytes]:
     """``polish_joints`` and ``polish_motion`` (the polished motion's stroboscopic diagram with
     the switching motion's tip trace) as bytes in ``fmt``, by file name; nothing is written."""
-    import io
 
     if fmt not in FIGURE_FORMATS:
         raise ValueError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
@@ -377,13 +380,4 @@ def render_polish_figures(result: Result, polished: Trajectory, fmt: str = "png"
     makers = {"polish_joints": lambda: plot_polish_joints(sw, polished, np.asarray(sc.goal), sc.arm.passive,
                                                           sc.arm.joint_names),
               "polish_motion": motion}
-    rendered = {}
-    for name, make in makers.items():
-        fig = make()
-        try:
-            buf = io.BytesIO()
-            fig.savefig(buf, format=fmt, dpi=110)
-        finally:
-            plt.close(fig)
-        rendered[f"{name}.{fmt}"] = buf.getvalue()
-    return rendered
+    return _render(makers, fmt)

@@ -891,18 +891,12 @@ def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = Fa
     Every file is rendered first and written through a temporary file; ``polish.json`` last.
     An existing ``polish.json`` is refused unless ``force``. Returns the directory."""
     import io
-    import os
     from pathlib import Path
 
-    from .rundir import atomic_write, fsync_dir, refuse_symlink
+    from .rundir import check_marker, write_marked
 
     out = Path(out)
-    refuse_symlink(out)
-    if out.exists() and not out.is_dir():
-        raise PolishError(f"output path {str(out)!r} exists and is not a directory")
-    marker = out / "polish.json"
-    if (marker.exists() or marker.is_symlink()) and not force:
-        raise PolishError(f"{marker} exists; pass force=True (--force) to replace it")
+    check_marker(out, "polish.json", force)
     arm = result.scenario.arm
     doc = _polish_json(polished, result, source)
     buf = io.BytesIO()
@@ -926,16 +920,4 @@ def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = Fa
                  f"optimal-control polish (from {T + result.scenario.dt:g} s); polished final error "
                  f"{polished.metrics['final_error']:.2g} rad")
         files["animation.html"] = static_html(both_motions(result, polished), result.scenario, title=title).encode()
-    out.mkdir(parents=True, exist_ok=True)
-    if marker.exists() or marker.is_symlink():
-        os.unlink(marker)
-        fsync_dir(out)
-    for name, data in files.items():
-        atomic_write(out / name, data)
-    for name in POLISH_FILES:
-        if name != "polish.json" and name not in files and ((out / name).exists() or (out / name).is_symlink()):
-            os.unlink(out / name)  # another polish's file
-    fsync_dir(out)
-    atomic_write(marker, doc)
-    fsync_dir(out)
-    return out
+    return write_marked(out, "polish.json", doc, files, POLISH_FILES)

@@ -35,7 +35,6 @@ import dataclasses
 import io
 import json
 import math
-import os
 import platform
 from dataclasses import dataclass
 from importlib import metadata
@@ -52,10 +51,10 @@ from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directo
     VIEW_FILES,
     RunLock,
     atomic_write,
+    check_marker,
     check_output_dir,
-    fsync_dir,
     os_reason,
-    refuse_symlink,
+    write_marked,
 )
 from .scenario import Scenario, ScenarioConfig
 from .simulate import Trajectory
@@ -241,12 +240,7 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
         raise UnderactuatedError("this run's arm was built from a Pinocchio model (Arm.from_pinocchio) and has no "
                                  "URDF, so its run directory could not be loaded again; build the arm from its URDF "
                                  "(Arm.from_urdf) to save runs")
-    refuse_symlink(out)
-    if out.exists() and not out.is_dir():
-        raise UnderactuatedError(f"output path {str(out)!r} exists and is not a directory")
-    marker = out / "result.json"
-    if (marker.exists() or marker.is_symlink()) and not force:
-        raise UnderactuatedError(f"{marker} exists; pass force=True (--force) to replace it")
+    check_marker(out, "result.json", force)
     doc = _result_json(result)
     files = {"trajectory.npz": _trajectory_npz(result), "trajectory.csv": _trajectory_csv(result),
              "robot.urdf": result.scenario.arm.urdf.encode()}
@@ -258,19 +252,7 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
         from .viz import static_html
 
         files[VIEW_FILES[0]] = static_html(result).encode()
-    out.mkdir(parents=True, exist_ok=True)
-    if marker.exists() or marker.is_symlink():
-        os.unlink(marker)  # from here until the end the directory is not a (complete) run
-        fsync_dir(out)
-    for name, data in files.items():
-        atomic_write(out / name, data)
-    for name in (*RESULT_FILES, *VIEW_FILES):
-        if name != "result.json" and name not in files and ((out / name).is_symlink() or (out / name).exists()):
-            os.unlink(out / name)  # another run's file
-    fsync_dir(out)
-    atomic_write(marker, doc)
-    fsync_dir(out)
-    return out
+    return write_marked(out, "result.json", doc, files, (*RESULT_FILES, *VIEW_FILES))
 
 
 

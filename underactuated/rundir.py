@@ -103,6 +103,38 @@ def refuse_symlink(out: Path) -> None:
         )
 
 
+def check_marker(out: Path, marker: str, force: bool) -> Path:
+    """Before a directory's files are rendered: refuse a symlink or a file at ``out``, and an
+    existing ``out/marker`` unless ``force``. Return the marker's path."""
+    refuse_symlink(out)
+    if out.exists() and not out.is_dir():
+        raise UnderactuatedError(f"output path {str(out)!r} exists and is not a directory")
+    path = out / marker
+    if (path.exists() or path.is_symlink()) and not force:
+        raise UnderactuatedError(f"{path} exists; pass force=True (--force) to replace it")
+    return path
+
+
+def write_marked(out: Path, marker: str, doc: bytes, files: dict[str, bytes], owned: tuple[str, ...]) -> Path:
+    """Write rendered ``files`` into ``out``, marker last: remove an old ``out/marker`` (from then on
+    the directory is not complete), write each file with ``atomic_write``, remove the files of
+    ``owned`` that ``files`` does not have (another run's), then write ``marker``; fsync between."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / marker
+    if path.exists() or path.is_symlink():
+        os.unlink(path)
+        fsync_dir(out)
+    for name, data in files.items():
+        atomic_write(out / name, data)
+    for name in owned:
+        if name != marker and name not in files and ((out / name).is_symlink() or (out / name).exists()):
+            os.unlink(out / name)
+    fsync_dir(out)
+    atomic_write(path, doc)
+    fsync_dir(out)
+    return out
+
+
 def check_output_dir(out: str | Path, force: bool = False, resume: bool = False) -> Path:
     """Check the run directory ``out`` before any work: refuse a symlink, a file, or a
     non-empty directory unless ``force`` (``FORCE_TEXT``) or ``resume``; then create it and
