@@ -278,7 +278,7 @@ def test_settings_it_cannot_express(result, no_solver):
 # ------------------------------------------------------------------------------ the dependency
 def test_mismatched_pinocchio_is_refused(monkeypatch):
     monkeypatch.setattr(P, "_checked", None)
-    monkeypatch.setattr(P, "_version", lambda dist: "3.2.1")
+    monkeypatch.setattr(P, "dist_version", lambda dist: "3.2.1")
     monkeypatch.setattr(P.pin, "__version__", "4.1.0")
     with pytest.raises(P.PolishUnavailable, match=r"Pinocchio 4\.1\.0.*underactuated-psc\[oc\]"):
         P.require_crocoddyl()

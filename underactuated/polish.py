@@ -50,7 +50,7 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
-from importlib import metadata, util
+from importlib import util
 from typing import Any
 
 import numpy as np
@@ -60,6 +60,7 @@ from .collision import Obstacle
 from .exceptions import PolishError, PolishUnavailable
 from .model import Arm
 from .objectives import RawScores, evaluate, state_cost
+from .results import dist_version
 
 log = logging.getLogger(__name__)
 
@@ -74,13 +75,6 @@ KNOWN_GOOD = {"3.2.1": ("4.0.0",)}
 
 # ---------------------------------------------------------------------------------- the dependency
 _checked: Any = None
-
-
-def _version(dist: str) -> str | None:
-    try:
-        return metadata.version(dist)
-    except metadata.PackageNotFoundError:
-        return None
 
 
 _PROBE = """
@@ -115,7 +109,7 @@ def require_crocoddyl() -> Any:
             raise _checked
         return _checked
     pin_version = str(pin.__version__)
-    croc_version = _version("crocoddyl") or _version("libcrocoddyl")
+    croc_version = dist_version("crocoddyl") or dist_version("libcrocoddyl")
     problem = None
     if util.find_spec("crocoddyl") is None:
         problem = f"crocoddyl is not installed (the optimal-control polish needs it); install it with: {INSTALL_HINT}"
@@ -780,16 +774,21 @@ POLISH_FILES = ("polish.json", "trajectory.npz", "trajectory.csv", "robot.urdf",
                 "polish_motion.png", "animation.html")
 
 
+def _feedback_trajectory(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Any:
+    """A motion under the polish's feedback as a ``simulate.Trajectory``: no PSC is in force, so
+    ``active`` is all −1 and ``genes`` empty."""
+    from .simulate import Trajectory
+
+    N = q.shape[0] - 1
+    return Trajectory(t=t, q=q, v=v, tau=tau, active=np.full(N + 1, -1, dtype=np.intp), tip=arm.tip_position(q),
+                      genes=np.zeros(0, dtype=np.intp), diverged=not bool(np.all(np.isfinite(q))),
+                      singular=False, singular_events=0, saturated_events=0, stop=N)
+
+
 def as_trajectory(polished: Polished, arm: Arm) -> Any:
     """The replayed motion as a ``simulate.Trajectory`` (for figures and metrics): no PSC is in
     force, so ``active`` is all −1 and ``genes`` empty."""
-    from .simulate import Trajectory
-
-    N = polished.q.shape[0] - 1
-    return Trajectory(t=polished.t, q=polished.q, v=polished.v, tau=polished.tau,
-                      active=np.full(N + 1, -1, dtype=np.intp), tip=arm.tip_position(polished.q),
-                      genes=np.zeros(0, dtype=np.intp), diverged=not bool(np.all(np.isfinite(polished.q))),
-                      singular=False, singular_events=0, saturated_events=0, stop=N)
+    return _feedback_trajectory(arm, polished.t, polished.q, polished.v, polished.tau)
 
 
 def both_motions(result: Any, polished: Polished) -> Any:
@@ -815,7 +814,6 @@ def load_both(out: Any) -> tuple[Any, Any]:
     written by ``save_polished``: (``Result`` of its ``source_run``, or of the parent folder when
     that is gone; ``simulate.Trajectory``). Needs no crocoddyl."""
     import json
-    from dataclasses import replace
     from pathlib import Path
 
     from .results import load_result
@@ -831,9 +829,7 @@ def load_both(out: Any) -> tuple[Any, Any]:
     source = doc.get("source_run")
     run = Path(source) if source and (Path(source) / "result.json").exists() else out.parent
     result = load_result(run)
-    N = arrays["q"].shape[0] - 1
-    pol = replace(result.trajectory, t=arrays["t"], q=arrays["q"], v=arrays["v"], tau=arrays["tau"],
-                  active=np.full(N + 1, -1, dtype=np.intp), tip=result.scenario.arm.tip_position(arrays["q"]), stop=N)
+    pol = _feedback_trajectory(result.scenario.arm, arrays["t"], arrays["q"], arrays["v"], arrays["tau"])
     return result, _one_after_the_other(result.trajectory, pol)
 
 
@@ -854,7 +850,7 @@ def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
         "source_run": source,
         "genes": np.asarray(result.genes).tolist(),
         "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
-        "versions": {**versions(), "crocoddyl": _version("crocoddyl") or ""},
+        "versions": versions("crocoddyl"),
         "joints": {"names": list(sc.arm.joint_names), "active": [sc.arm.joint_names[i] for i in polished.active],
                    "passive": [sc.arm.joint_names[i] for i in sc.arm.passive]},
         "units": {**UNITS, "u": "N m", "K": "N m per state unit (rad, rad/s)"},

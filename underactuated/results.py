@@ -113,14 +113,22 @@ class Result:
 
 
 
-def versions() -> dict[str, str]:
+def dist_version(dist: str) -> str | None:
+    """The installed version of the distribution ``dist``, or None."""
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def versions(*extra: str) -> dict[str, str]:
+    """Python's and the installed versions of the toolkit, its dependencies and ``extra``."""
     out = {"python": platform.python_version()}
     for key, dist in (("underactuated", "underactuated-psc"), *((d, d) for d in (
-            "pin", "coal", "numpy", "pymoo", "yourdfpy", "numba"))):
-        try:
-            out[key] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            continue
+            "pin", "coal", "numpy", "pymoo", "yourdfpy", "numba", *extra))):
+        version = dist_version(dist)
+        if version is not None:
+            out[key] = version
     return out
 
 
@@ -179,10 +187,7 @@ def _trajectory_csv(result: Result) -> bytes:
 
 
 def _erd_version() -> str:
-    try:
-        return metadata.version("example-robot-data")
-    except metadata.PackageNotFoundError:
-        return "none"
+    return dist_version("example-robot-data") or "none"
 
 
 def _loader(robot: str) -> dict[str, Any]:

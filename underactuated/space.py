@@ -20,6 +20,7 @@ A space with no real genes decodes to ``None``: the engines' paper path, bit for
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -45,6 +46,28 @@ def _count(key: str, value: Any, low: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise ScenarioError(f"search.{key} = {value!r}: must be an integer >= {low}")
     return int(value)
+
+
+def _step(key: str, value: Any) -> float:
+    x = _number(key, value)
+    if not 0 < x <= 1:
+        raise ScenarioError(f"search.{key} = {x}: must be in (0, 1] (normalised coordinates)")
+    return x
+
+
+def _per_stage(key: str, values: Any, n_stages: int, parse: Callable[[str, Any], Any]) -> tuple[Any, ...]:
+    """``values`` (one value or a list) parsed by ``parse``: one value for every stage, or one
+    per stage (``n_stages`` of them)."""
+    values = tuple(values) if isinstance(values, (list, tuple)) else (values,)
+    parsed = tuple(parse(key, x) for x in values)
+    if len(parsed) not in (1, max(n_stages, 1)):
+        raise ScenarioError(f"search.{key} = {list(parsed)}: one value or one per 'cmaes' stage ({n_stages})")
+    return parsed
+
+
+def _pick(values: tuple[Any, ...], k: int) -> Any:
+    """The k-th stage's value of a ``_per_stage`` tuple (one value: every stage's)."""
+    return values[min(k, len(values) - 1)]
 
 
 @dataclass(frozen=True)
@@ -110,25 +133,9 @@ class SearchSettings:
         if stages[0] != "ga" or list(stages).count("ga") != 1:
             raise ScenarioError(f"search.stages = {list(stages)}: the first stage, and only it, must be 'ga'")
         put("stages", tuple(stages))
-        budgets = self.cmaes_rollouts
-        if not isinstance(budgets, (list, tuple)):
-            budgets = (budgets,)
-        budgets = tuple(_count("cmaes_rollouts", b) for b in budgets)
         n_cma = self.stages.count("cmaes")
-        if len(budgets) not in (1, max(n_cma, 1)):
-            raise ScenarioError(f"search.cmaes_rollouts = {list(budgets)}: one value or one per 'cmaes' stage "
-                                f"({n_cma})")
-        put("cmaes_rollouts", budgets)
-        sigmas = self.cmaes_sigma
-        if not isinstance(sigmas, (list, tuple)):
-            sigmas = (sigmas,)
-        sigmas = tuple(_number("cmaes_sigma", x) for x in sigmas)
-        for x in sigmas:
-            if not 0 < x <= 1:
-                raise ScenarioError(f"search.cmaes_sigma = {x}: must be in (0, 1] (normalised coordinates)")
-        if len(sigmas) not in (1, max(n_cma, 1)):
-            raise ScenarioError(f"search.cmaes_sigma = {list(sigmas)}: one value or one per 'cmaes' stage ({n_cma})")
-        put("cmaes_sigma", sigmas)
+        put("cmaes_rollouts", _per_stage("cmaes_rollouts", self.cmaes_rollouts, n_cma, _count))
+        put("cmaes_sigma", _per_stage("cmaes_sigma", self.cmaes_sigma, n_cma, _step))
         put("polish_rounds", _count("polish_rounds", self.polish_rounds))
         for key in ("repeat_if_improved", "ga_reals"):
             if not isinstance(getattr(self, key), bool):
@@ -139,11 +146,11 @@ class SearchSettings:
 
     def cmaes_budget(self, k: int) -> int:
         """The rollout budget of the k-th (0-based) ``"cmaes"`` stage."""
-        return self.cmaes_rollouts[min(k, len(self.cmaes_rollouts) - 1)]
+        return _pick(self.cmaes_rollouts, k)
 
     def cmaes_step(self, k: int) -> float:
         """The initial step of the k-th (0-based) ``"cmaes"`` stage."""
-        return self.cmaes_sigma[min(k, len(self.cmaes_sigma) - 1)]
+        return _pick(self.cmaes_sigma, k)
 
     def to_dict(self) -> dict[str, Any]:
         return {"gains": self.gains, "gain_range": list(self.gain_range), "durations": self.durations,
