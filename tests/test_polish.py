@@ -8,6 +8,8 @@
   simulator matches the solver's states, ends at the goal, and the passive torque of the motion
   is zero by Pinocchio's inverse dynamics (RNEA plus the toolkit's friction), both on the replay
   and inside crocoddyl's model;
+- a spatial arm (spatial-4r) whose warm start collides with a sphere polishes to the goal, clear
+  of the sphere, with zero passive torque;
 - bad settings and inputs raise before the solver starts; a missing or mismatched crocoddyl
   raises ``PolishUnavailable`` with the install command; ``import underactuated`` leaves
   crocoddyl alone.
@@ -215,6 +217,27 @@ def test_passive_torque_zero_by_inverse_dynamics(result, polished):
     assert worst <= 1e-9 * peak
 
 
+def test_spatial_arm_with_a_sphere_polishes():
+    """A spatial arm (spatial-4r, a passive roll) whose warm start goes through the sphere: the
+    polish ends at the goal, at rest, clear of the sphere by the margin (coal's distances in the
+    toolkit's metrics), with zero passive torque by Pinocchio's inverse dynamics."""
+    sc = load_scenario("spatial-4r-obstacle", T=1.0, segments=5, population=8, generations=2, backend="pinocchio")
+    res = optimize(sc, seed=0, progress=False)
+    assert res.metrics["min_clearance"] < 0.0 and res.metrics["final_error"] > 0.1  # colliding, far from the goal
+    p = P.polish(res)
+    arm, N = sc.arm, sc.task.N
+    assert p.converged and p.q.shape == (N + 1, arm.n) and p.u.shape == (N, len(arm.active))
+    assert p.metrics["replay_gap"] <= 1e-9
+    assert p.metrics["final_error"] <= 1e-6 and p.metrics["final_velocity_max"] <= 1e-6
+    assert p.metrics["min_clearance"] >= sc.config.clearance_margin
+    data = arm.model.createData()
+    peak = np.abs(p.tau).max()
+    for i in range(0, N + 1, 5):
+        a = arm.forward_dynamics(p.q[i], p.v[i], p.tau[i])
+        tau = pin.rnea(arm.model, data, p.q[i], p.v[i], a) + arm.joint_friction(p.v[i])
+        assert np.abs(tau[list(arm.passive)]).max() <= 1e-9 * peak
+
+
 def test_unconverged_is_flagged(result):
     p = P.polish(result, P.PolishSettings(terminal_weights=(1e2,), max_iterations=3, cost_tolerance=0.0))
     assert not p.converged and p.stages[-1].reason == "iterations" and p.stages[-1].iterations == 3
@@ -226,7 +249,9 @@ def test_unconverged_is_flagged(result):
                                         ("terminal_weights", (1e2, 0.0)), ("terminal_weights", ()),
                                         ("path_ramp", 2.0), ("path_weight", 0), ("point_spacing", np.inf),
                                         ("clearance_margin", -0.01), ("max_iterations", 0), ("substeps", 1),
-                                        ("stop_tolerance", 0.0)])
+                                        ("stop_tolerance", 0.0), ("line_search", (0.5, 0.25)),
+                                        ("line_search", (1.0, 1.0)), ("line_search", ()),
+                                        ("reg_raise_below", 0.5), ("reg_raise_below", 0.0)])
 def test_bad_settings(key, value):
     with pytest.raises(P.PolishError, match=key):
         P.PolishSettings(**{key: value})

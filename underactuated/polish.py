@@ -162,6 +162,12 @@ class PolishSettings:
             costs; the end state and clearance no longer change there.
         cost_window: iterations between two cost comparisons.
         init_reg: FDDP's initial regularisation (later chunks start from the last one).
+        line_search: FDDP's trial step lengths, decreasing from 1 (``solver.alphas``).
+        reg_raise_below: FDDP raises its regularisation after a step no longer than this
+            (``solver.th_stepInc``; it lowers it after one longer than 0.5). With crocoddyl's
+            own ten halvings (down to 2⁻⁹) and 0.01, the obstacle task alternated a full step with
+            a rejected search of ten trial rollouts while the regularisation bounced between two
+            values; four halvings and 0.2 keep it where steps of 1/4–1/2 are accepted.
         substeps: the second replay integrates with dt / substeps (≥ 2).
     """
 
@@ -179,6 +185,8 @@ class PolishSettings:
     cost_tolerance: float = 1e-3
     cost_window: int = 10
     init_reg: float = 1e-9
+    line_search: tuple[float, ...] = (1.0, 0.5, 0.25, 0.125)
+    reg_raise_below: float = 0.2
     substeps: int = 10
 
     def __post_init__(self) -> None:
@@ -202,6 +210,17 @@ class PolishSettings:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value)
                                                                                       and value >= 0):
                 raise PolishError(f"PolishSettings.{key} = {value!r}: must be a finite number >= 0")
+        try:
+            steps = tuple(float(a) for a in np.atleast_1d(np.asarray(self.line_search, dtype=float)))
+        except (TypeError, ValueError) as exc:
+            raise PolishError(f"PolishSettings.line_search = {self.line_search!r}: step lengths in (0, 1]") from exc
+        object.__setattr__(self, "line_search", steps)
+        if not steps or steps[0] != 1.0 or not all(0 < b < a for a, b in zip(steps, steps[1:])):
+            raise PolishError(f"PolishSettings.line_search = {list(steps)}: decreasing step lengths in (0, 1], "
+                              "the first 1")
+        if not (isinstance(self.reg_raise_below, (int, float)) and 0 < self.reg_raise_below < 0.5):
+            raise PolishError(f"PolishSettings.reg_raise_below = {self.reg_raise_below!r}: a step length in (0, 0.5) "
+                              "(FDDP lowers the regularisation above 0.5)")
         if self.path_ramp > 1:
             raise PolishError(f"PolishSettings.path_ramp = {self.path_ramp!r}: a fraction in (0, 1]")
         for key, low in (("max_iterations", 1), ("cost_window", 1), ("substeps", 2)):
@@ -722,6 +741,8 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
     N, dt = task.N, task.dt
     solver = crocoddyl.SolverFDDP(problem)
     solver.th_stop = settings.stop_tolerance
+    solver.alphas = list(settings.line_search)
+    solver.th_stepInc = settings.reg_raise_below
     xs = [np.array(x) for x in inputs["x_warm"]]
     xs[0] = np.asarray(task.x0, dtype=float)
     us = [np.array(u) for u in inputs["u_warm"]]
