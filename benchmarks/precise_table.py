@@ -9,7 +9,11 @@ process, and prints the end state, the clearance or deviation, E, the rollouts o
 the wall time, with the ratios precise / paper-faithful measured side by side. A "targets" column
 says which of the issue's targets each precise run meets. ``--set`` overrides settings of the
 precise scenarios only (``--set search.cmaes_rollouts=[10000,3000]``); ``--no-paper`` skips the
-paper-faithful runs (ratios are then not measured).
+paper-faithful runs (ratios are then not measured). ``--repeat R`` runs each pair R times,
+alternating (paper, precise, paper, precise, ...), and reports each search's shortest wall time:
+on a shared machine one slow spell otherwise moves a ratio by tenths (the answers of the R runs
+are the same, one seed one result, and the script checks it). Every run starts with its engine's
+reuse cache cleared: a repeat would otherwise find the first run's rows cached.
 """
 
 from __future__ import annotations
@@ -48,6 +52,7 @@ def main(argv=None) -> int:
     p.add_argument("--json", default=None, help="also append one JSON line per pair of runs to this file")
     p.add_argument("--set", action="append", default=[], help="override a setting of the precise scenarios")
     p.add_argument("--no-paper", action="store_true", help="run the precise scenarios only")
+    p.add_argument("--repeat", type=int, default=1, help="runs of each pair (the shortest wall time counts)")
     a = p.parse_args(argv)
     overrides = parse_overrides(a.set)
     lo, _, hi = a.seeds.partition("-")
@@ -58,11 +63,24 @@ def main(argv=None) -> int:
     for task in a.tasks.split(","):
         paper, precise = load_scenario(TASKS[task][0]), load_scenario(TASKS[task][1], **overrides)
         for seed in seeds:
-            runs = {}
-            for label, sc in (("paper", paper), ("precise", precise)):
-                if label == "paper" and a.no_paper:
-                    continue
-                runs[label] = optimize(sc, seed=seed, progress=False).metrics
+            runs: dict = {}
+            for _ in range(max(a.repeat, 1)):
+                for label, sc in (("paper", paper), ("precise", precise)):
+                    if label == "paper" and a.no_paper:
+                        continue
+                    engine = sc.engine_for(None)
+                    if hasattr(engine, "clear_cache"):
+                        engine.clear_cache()
+                    m = optimize(sc, seed=seed, progress=False).metrics
+                    if label in runs:
+                        if m["E"] != runs[label]["E"] or m["final_q"] != runs[label]["final_q"]:
+                            print(f"error: {label} seed {seed} gave another answer on a repeat", file=sys.stderr)
+                            return 1
+                        m = {**runs[label], "wall_time_s": min(runs[label]["wall_time_s"], m["wall_time_s"]),
+                             "wall_times_s": runs[label]["wall_times_s"] + [m["wall_time_s"]]}
+                    else:
+                        m = {**m, "wall_times_s": [m["wall_time_s"]]}
+                    runs[label] = m
             base = runs.get("paper")
             for label, m in runs.items():
                 e_ratio = m["E"] / base["E"] if base else float("nan")

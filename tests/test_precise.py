@@ -46,6 +46,8 @@ def small(**extra):
     ("search.cmaes_sigma", 2.0, r"cmaes_sigma = 2.0: must be in \(0, 1\]"),
     ("search.cmaes_sigma", [0.2, 0.0], r"cmaes_sigma = 0.0: must be in \(0, 1\]"),
     ("search.cmaes_sigma", [0.2, 0.1], r"cmaes_sigma = \[0.2, 0.1\]: one value or one per 'cmaes' stage \(0\)"),
+    ("search.cmaes_population", 3, r"cmaes_population = 3: must be an integer >= 4"),
+    ("search.cmaes_population", [16, 8], r"cmaes_population = \[16, 8\]: one value or one per 'cmaes' stage \(0\)"),
 ])
 def test_bad_search_settings_are_clear_errors_before_any_rollout(key, value, match):
     base = {"search.gains": "global", "search.durations": "free"}
@@ -333,6 +335,18 @@ def test_reflect_keeps_reals_in_the_unit_box_and_inside_it_changes_nothing():
     eps = 1e-9  # continuous at the mirrors
     for b in (0.0, 1.0, 2.0, -1.0):
         assert abs(reflect(np.array([b - eps]))[0] - reflect(np.array([b + eps]))[0]) < 1e-8
+
+
+def test_each_cmaes_stage_runs_whole_generations_of_its_population():
+    def cma(result):
+        return [s["rollouts"] for s in result.metrics["stages"] if s["stage"] == "cmaes"]
+
+    # 14 real genes (6 gain scales, 8 durations): cma's default population 4 + floor(3 ln 14) = 11;
+    # budgets 120 and 60 in whole generations, plus each stage's start row
+    assert cma(optimize(small(), seed=3, progress=False)) == [10 * 11 + 1, 5 * 11 + 1]
+    assert cma(optimize(small(**{"search.cmaes_population": [8, 20]}), seed=3, progress=False)) == [15 * 8 + 1,
+                                                                                                   3 * 20 + 1]
+    assert small(**{"search.cmaes_population": 8}).config.search.cmaes_popsize(1) == 8
 
 
 def test_each_cmaes_stage_takes_its_own_step_and_one_value_serves_all():

@@ -498,7 +498,8 @@ def _run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, 
                 if name == "cmaes":
                     assert reals is not None  # a "cmaes" stage needs real genes (SearchSettings checks)
                     res = stages.cmaes(problem.score, genes, reals, start, search.cmaes_budget(cma_index),
-                                       search.cmaes_step(cma_index), stage_seed(seed, index), stop)
+                                       search.cmaes_step(cma_index), stage_seed(seed, index), stop,
+                                       popsize=search.cmaes_popsize(cma_index))
                 else:
                     res = stages.polish(problem.score, genes, reals, start, scenario.n_psc, search.polish_rounds,
                                         stop)

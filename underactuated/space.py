@@ -86,6 +86,10 @@ class SearchSettings:
         cmaes_sigma: CMA-ES initial step in the normalised coordinates (0, 1], of each
             ``"cmaes"`` stage in order (one value: all); a later round that refines a polished
             row wants a smaller step than the first.
+        cmaes_population: CMA-ES population (rows per generation, >= 4) of each ``"cmaes"``
+            stage in order (one value: all); None: ``cma``'s default 4 + ⌊3 ln D⌋ for D real genes.
+            Larger generations cost fewer of ``cma``'s updates per rollout and fill the kernel's
+            threads better.
         polish_rounds: most rounds of a ``"polish"`` stage (each scores all K·(C−1) flips).
         repeat_if_improved: a ``"cmaes"`` stage after an earlier one runs only if a polish has
             changed the sequence since that one ran, or if it starts with a smaller step
@@ -102,6 +106,7 @@ class SearchSettings:
     stages: tuple[str, ...] = ("ga",)
     cmaes_rollouts: tuple[int, ...] = (20_000,)
     cmaes_sigma: tuple[float, ...] = (0.2,)
+    cmaes_population: tuple[int, ...] | None = None
     polish_rounds: int = 10
     repeat_if_improved: bool = True
     ga_reals: bool = True
@@ -136,6 +141,9 @@ class SearchSettings:
         n_cma = self.stages.count("cmaes")
         put("cmaes_rollouts", _per_stage("cmaes_rollouts", self.cmaes_rollouts, n_cma, _count))
         put("cmaes_sigma", _per_stage("cmaes_sigma", self.cmaes_sigma, n_cma, _step))
+        if self.cmaes_population is not None:
+            put("cmaes_population", _per_stage("cmaes_population", self.cmaes_population, n_cma,
+                                               lambda key, x: _count(key, x, 4)))
         put("polish_rounds", _count("polish_rounds", self.polish_rounds))
         for key in ("repeat_if_improved", "ga_reals"):
             if not isinstance(getattr(self, key), bool):
@@ -152,10 +160,15 @@ class SearchSettings:
         """The initial step of the k-th (0-based) ``"cmaes"`` stage."""
         return _pick(self.cmaes_sigma, k)
 
+    def cmaes_popsize(self, k: int) -> int | None:
+        """The population of the k-th (0-based) ``"cmaes"`` stage (None: ``cma``'s default)."""
+        return None if self.cmaes_population is None else _pick(self.cmaes_population, k)
+
     def to_dict(self) -> dict[str, Any]:
         return {"gains": self.gains, "gain_range": list(self.gain_range), "durations": self.durations,
                 "min_duration": self.min_duration, "stages": list(self.stages),
                 "cmaes_rollouts": list(self.cmaes_rollouts), "cmaes_sigma": list(self.cmaes_sigma),
+                "cmaes_population": None if self.cmaes_population is None else list(self.cmaes_population),
                 "polish_rounds": self.polish_rounds, "repeat_if_improved": self.repeat_if_improved,
                 "ga_reals": self.ga_reals}
 

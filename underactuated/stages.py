@@ -175,11 +175,11 @@ def reflect(x: np.ndarray) -> np.ndarray:
 
 
 def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation, budget: int, sigma: float,
-          seed: int, stop: StopAsked | None = None) -> StageResult:
+          seed: int, stop: StopAsked | None = None, popsize: int | None = None) -> StageResult:
     """CMA-ES (the ``cma`` package) on the real genes in [0, 1]^D with the sequence ``genes``
     fixed, from ``reals`` (scored ``start``: one row, not counted here), for at most ``budget``
-    rollouts in whole generations of the default population size 4 + 3 ln D (a budget below one
-    generation scores nothing); keeps the best row ever scored. The bounds are kept by
+    rollouts in whole generations of ``popsize`` rows (None: ``cma``'s default 4 + ⌊3 ln D⌋; a
+    budget below one generation scores nothing); keeps the best row ever scored. The bounds are kept by
     ``reflect`` (vectorised) rather than by ``cma``'s per-coordinate bound transform, which cost
     more than the rollouts' own bookkeeping at D ~ 50."""
     import cma
@@ -188,6 +188,8 @@ def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation
     rng = np.random.default_rng(seed)
     opts = {"seed": np.nan, "randn": lambda *shape: rng.standard_normal(shape), "maxfevals": budget,
             "verbose": -9, "verb_log": 0, "verb_disp": 0, "tolfun": 1e-14, "tolx": 1e-12, "CMA_active": True}
+    if popsize is not None:
+        opts["popsize"] = int(popsize)
     es = cma.CMAEvolutionStrategy(np.clip(reals, 0.0, 1.0).tolist(), sigma, opts)
     best = _Best(genes, reals, start)
     lam = int(es.popsize)
