@@ -181,7 +181,8 @@ def test_short_problem_solves_and_replays(result, polished):
     # measured on 100 steps.
     assert p.metrics["replay_gap"] <= 1e-9
     np.testing.assert_allclose(np.c_[p.q, p.v], p.xs, atol=1e-9)
-    assert p.metrics["final_error"] <= 1e-6 and p.metrics["final_velocity_max"] <= 1e-6
+    # the obstacle target of the polish (1e-5 rad, 1e-5 rad/s), on a 1-s move of 1 rad per joint
+    assert p.metrics["final_error"] <= 1e-5 and p.metrics["final_velocity_max"] <= 1e-5
     assert result.metrics["final_error"] > 0.1  # the warm start was far from the goal
     # dt/10: RK4's error of this 1-s motion (peak |τ| ≈ 3 N m) is ~1e-3 rad mid-way; the
     # feedback gains bring the end back to the goal

@@ -143,7 +143,10 @@ class PolishSettings:
         terminal_weights: weights w of the terminal goal cost w ½‖x_N − x_goal‖², one solve
             per entry, in order (continuation), each > 0.
         control_weight: weight of ½‖u‖² per second, (N m)⁻².
-        state_weight: weight of ½‖x − x_goal‖² per second.
+        state_weight: weight of ½‖x − x_goal‖² per second. At 1e-3 the obstacle task's cost
+            fell by about 0.25 % per 10 iterations for 600 iterations on some seeds (FDDP
+            creeping along the trade between this term and the control cost while the clearance
+            barrier is active); at 1e-2 those seeds converged in 120–220 iterations.
         clearance_weight: weight of the clearance barrier per second, m⁻².
         path_weight: weight of ½ (tip–path distance)² per second in the last stage (tracking
             tasks), m⁻².
@@ -173,7 +176,7 @@ class PolishSettings:
 
     terminal_weights: tuple[float, ...] = (1e2, 1e4, 1e6)
     control_weight: float = 1e-2
-    state_weight: float = 1e-3
+    state_weight: float = 1e-2
     clearance_weight: float = 1e5
     path_weight: float = 1e6
     path_ramp: float = 1e-2
