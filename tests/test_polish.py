@@ -239,6 +239,13 @@ def test_spatial_arm_with_a_sphere_polishes():
         assert np.abs(tau[list(arm.passive)]).max() <= 1e-9 * peak
 
 
+def test_state_weight_depends_on_the_task_unless_set(polished):
+    assert P.PolishSettings().state_weight_for(False) == 1e-2  # rest to rest
+    assert P.PolishSettings().state_weight_for(True) == 1e-3  # a tip path: a weaker pull toward the goal
+    assert P.PolishSettings(state_weight=0.5).state_weight_for(True) == 0.5
+    assert polished.metrics["state_weight"] == 1e-2  # paper-4.1-free has no path
+
+
 def test_unconverged_is_flagged(result):
     p = P.polish(result, P.PolishSettings(terminal_weights=(1e2,), max_iterations=3, cost_tolerance=0.0))
     assert not p.converged and p.stages[-1].reason == "iterations" and p.stages[-1].iterations == 3

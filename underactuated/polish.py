@@ -143,10 +143,13 @@ class PolishSettings:
         terminal_weights: weights w of the terminal goal cost w ½‖x_N − x_goal‖², one solve
             per entry, in order (continuation), each > 0.
         control_weight: weight of ½‖u‖² per second, (N m)⁻².
-        state_weight: weight of ½‖x − x_goal‖² per second. At 1e-3 the obstacle task's cost
-            fell by about 0.25 % per 10 iterations for 600 iterations on some seeds (FDDP
-            creeping along the trade between this term and the control cost while the clearance
-            barrier is active); at 1e-2 those seeds converged in 120–220 iterations.
+        state_weight: weight of ½‖x − x_goal‖² per second; None: 1e-2 for rest-to-rest tasks,
+            1e-3 for tasks with a tip path (there the pull toward the goal works against the
+            path: at 1e-2 the paper's tracking task ended 1e-4 m off the line with 3.6 N m peak
+            torque, at 1e-3 9e-6 m with 1.3 N m). At 1e-3 the obstacle task's cost fell by about
+            0.25 % per 10 iterations for 600 iterations on some seeds (FDDP creeping along the
+            trade between this term and the control cost while the clearance barrier is active);
+            at 1e-2 those seeds converged in 120–220 iterations.
         clearance_weight: weight of the clearance barrier per second, m⁻².
         path_weight: weight of ½ (tip–path distance)² per second in the last stage (tracking
             tasks), m⁻².
@@ -176,7 +179,7 @@ class PolishSettings:
 
     terminal_weights: tuple[float, ...] = (1e2, 1e4, 1e6)
     control_weight: float = 1e-2
-    state_weight: float = 1e-2
+    state_weight: float | None = None
     clearance_weight: float = 1e5
     path_weight: float = 1e6
     path_ramp: float = 1e-2
@@ -200,7 +203,12 @@ class PolishSettings:
         object.__setattr__(self, "terminal_weights", weights)
         if not weights or not all(math.isfinite(w) and w > 0 for w in weights):
             raise PolishError(f"PolishSettings.terminal_weights = {list(weights)}: one or more finite weights > 0")
-        for key in ("control_weight", "state_weight", "clearance_weight", "path_weight", "path_ramp", "point_spacing",
+        if self.state_weight is not None:
+            value = self.state_weight
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value)
+                                                                                      and value > 0):
+                raise PolishError(f"PolishSettings.state_weight = {value!r}: must be a finite number > 0 or None")
+        for key in ("control_weight", "clearance_weight", "path_weight", "path_ramp", "point_spacing",
                     "stop_tolerance", "init_reg"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value)
@@ -230,6 +238,12 @@ class PolishSettings:
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
                 raise PolishError(f"PolishSettings.{key} = {value!r}: must be an integer >= {low}")
+
+    def state_weight_for(self, has_path: bool) -> float:
+        """The state regularisation weight of a task with (or without) a tip path."""
+        if self.state_weight is not None:
+            return float(self.state_weight)
+        return 1e-3 if has_path else 1e-2
 
     @property
     def path_weights(self) -> tuple[float, ...]:
@@ -655,8 +669,9 @@ def build_problem(result: Any, settings: PolishSettings | None = None) -> tuple[
     running = crocoddyl.CostModelSum(state, nu)
     running.addCost("control", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)),
                     settings.control_weight)
+    state_weight = settings.state_weight_for(task.path_points is not None)
     running.addCost("state", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelState(state, goal, nu)),
-                    settings.state_weight)
+                    state_weight)
     geometric(running, 1.0)
     terminal = crocoddyl.CostModelSum(state, nu)
     terminal.addCost("goal", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelState(state, goal, nu)),
@@ -668,6 +683,7 @@ def build_problem(result: Any, settings: PolishSettings | None = None) -> tuple[
     last = crocoddyl.IntegratedActionModelRK(dam_T, crocoddyl.RKType.four, 0.0)
     problem = crocoddyl.ShootingProblem(np.asarray(task.x0, dtype=float), [step] * N, last)
     inputs["points"] = sum(len(ids) for ids in frames)
+    inputs["state_weight"] = state_weight
     return problem, {"running": running, "terminal": terminal}, inputs
 
 
@@ -783,6 +799,7 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
                     settings.substeps, metrics["integration_gap"])
     metrics["substeps"] = settings.substeps
     metrics["clearance_points"] = inputs["points"]
+    metrics["state_weight"] = inputs["state_weight"]
     converged = stages[-1].converged
     wall_total = time.perf_counter() - start
     metrics["wall_time_s"] = wall_total
