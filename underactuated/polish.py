@@ -203,14 +203,11 @@ class PolishSettings:
         object.__setattr__(self, "terminal_weights", weights)
         if not weights or not all(math.isfinite(w) and w > 0 for w in weights):
             raise PolishError(f"PolishSettings.terminal_weights = {list(weights)}: one or more finite weights > 0")
-        if self.state_weight is not None:
-            value = self.state_weight
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value)
-                                                                                      and value > 0):
-                raise PolishError(f"PolishSettings.state_weight = {value!r}: must be a finite number > 0 or None")
-        for key in ("control_weight", "clearance_weight", "path_weight", "path_ramp", "point_spacing",
+        for key in ("control_weight", "state_weight", "clearance_weight", "path_weight", "path_ramp", "point_spacing",
                     "stop_tolerance", "init_reg"):
             value = getattr(self, key)
+            if value is None and key == "state_weight":  # None: the task's default (state_weight_for)
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value)
                                                                                       and value > 0):
                 raise PolishError(f"PolishSettings.{key} = {value!r}: must be a finite number > 0")
