@@ -317,12 +317,9 @@ def _cmd_show(args: argparse.Namespace) -> int:
     """``show RESULT_DIR [--html FILE]``: write the saved result's static animation to FILE (no
     server), or play it in a loop in a viewer on 127.0.0.1, print its URL at once and keep the
     server for ``--hold`` seconds (default: until Ctrl-C)."""
-    import contextlib
-    import time
-
     from .results import load_result
     from .rundir import check_outside_run_files
-    from .viz import Viewer, export_html
+    from .viz import export_html
 
     if args.html is not None:  # never over a file of the run (result.json, trajectory.npz, ...)
         check_outside_run_files(args.result_dir, args.html)
@@ -340,8 +337,18 @@ def _cmd_show(args: argparse.Namespace) -> int:
         out = export_html(result, args.html, speed=args.speed, loop=False)
         print(f"wrote {out}")
         return 0
+    return _play(args, result)
+
+
+def _play(args: argparse.Namespace, motion: Any, scenario: Any = None) -> int:
+    """Play ``motion`` (a result or a trajectory) in a loop in a viewer on 127.0.0.1, print its
+    URL and keep the server for ``--hold`` seconds (default: until Ctrl-C)."""
+    import time
+
+    from .viz import Viewer
+
     with Viewer() as viewer:
-        viewer.animate(result, args.speed, loop=True)
+        viewer.animate(motion, args.speed, scenario=scenario, loop=True)
         print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C ends the show, then the viewer closes
             if args.hold is None:
@@ -353,11 +360,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 def _show_polished(args: argparse.Namespace) -> int:
     """``show RUN_DIR/polished``: the switching motion, then the polished one (no movie)."""
-    import contextlib
-    import time
-
     from .polish import load_both
-    from .viz import Viewer, export_html
+    from .viz import export_html
 
     if args.movie is not None:
         raise UnderactuatedError("--movie draws a switching run; for a polished directory use --html or the viewer")
@@ -366,15 +370,7 @@ def _show_polished(args: argparse.Namespace) -> int:
         title = f"{result.scenario.name} (seed {result.seed}): the switching motion, then its optimal-control polish"
         print(f"wrote {export_html(both, args.html, scenario=result.scenario, speed=args.speed, title=title)}")
         return 0
-    with Viewer() as viewer:
-        viewer.animate(both, args.speed, scenario=result.scenario, loop=True)
-        print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
-        with contextlib.suppress(KeyboardInterrupt):
-            if args.hold is None:
-                viewer.wait()
-            else:
-                time.sleep(max(0.0, float(args.hold)))
-    return 0
+    return _play(args, both, scenario=result.scenario)
 
 
 class _Help(argparse.HelpFormatter):

@@ -286,9 +286,6 @@ FIGURE_FORMATS = ("png", "pdf", "svg")
 def render_figures(result: Result, fmt: str = "png") -> dict[str, bytes]:
     """The four figures of a result (``ga_history`` only with a history) as bytes in ``fmt``
     (``FIGURE_FORMATS``), by file name; nothing is written."""
-
-    if fmt not in FIGURE_FORMATS:
-        raise ValueError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
     sc = result.scenario
     limit = sc.controllers.torque_limit
     makers = {
@@ -303,8 +300,12 @@ def render_figures(result: Result, fmt: str = "png") -> dict[str, bytes]:
 
 
 def _render(makers: dict, fmt: str) -> dict[str, bytes]:
-    """Each ``makers`` figure as bytes in ``fmt`` by file name (``name.fmt``); figures are closed."""
+    """Each ``makers`` figure as bytes in ``fmt`` (``FIGURE_FORMATS``) by file name
+    (``name.fmt``); figures are closed."""
     import io
+
+    if fmt not in FIGURE_FORMATS:
+        raise ValueError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
 
     rendered = {}
     for name, make in makers.items():
@@ -362,9 +363,6 @@ def plot_polish_joints(switching: Trajectory, polished: Trajectory, goal: np.nda
 def render_polish_figures(result: Result, polished: Trajectory, fmt: str = "png") -> dict[str, bytes]:
     """``polish_joints`` and ``polish_motion`` (the polished motion's stroboscopic diagram with
     the switching motion's tip trace) as bytes in ``fmt``, by file name; nothing is written."""
-
-    if fmt not in FIGURE_FORMATS:
-        raise ValueError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
     sc = result.scenario
     sw = result.trajectory
 
