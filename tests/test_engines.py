@@ -39,6 +39,9 @@ ENGINES = {
     "pinocchio-serial": lambda task: PinocchioEngine(task, pooled=False),
     "compiled": lambda task: CompiledEngine(task),
 }
+#: The engines a reference comparison runs for: "pinocchio-serial" is the reference of "pinocchio",
+#: and comparing it back against "pinocchio" would check the same pair twice.
+COMPARED = [name for name in ENGINES if name != "pinocchio-serial"]
 CASES = ("paper-4.1-free", "paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "5r", "acrobot", "pendubot",
          "random-vertical", "collocated-policy", "torque-limit", "ur5", "random-spatial", "random-spatial-3")
 T = 2.0
@@ -155,7 +158,7 @@ FLAGS = ("diverged", "singular", "stop", "singular_events", "saturated_events")
 
 
 @pytest.mark.parametrize("case", CASES)
-@pytest.mark.parametrize("name", ENGINES)
+@pytest.mark.parametrize("name", COMPARED)
 def test_raw_scores_match_the_reference(name, case):
     raw, ref = engine(name, case).score(genes(case)), reference_of(name, case).score(genes(case))
     assert isinstance(raw, RawScores) and len(raw) == ROWS
@@ -181,7 +184,7 @@ def test_raw_scores_match_the_reference(name, case):
 @pytest.mark.parametrize("case", ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical",
                                   "collocated-policy", "paper-full-horizon", "ur5", "random-spatial",
                                   "random-spatial-3"])
-@pytest.mark.parametrize("name", ENGINES)
+@pytest.mark.parametrize("name", COMPARED)
 def test_trajectory_matches_the_reference(name, case):
     g = genes(case)
     raw = reference_of(name, case).score(g)
@@ -248,7 +251,7 @@ def random_schedule(t: Task, B: int, k: int, seed: int = 0) -> Schedule:
 
 
 @pytest.mark.parametrize("case", SCHEDULED)
-@pytest.mark.parametrize("name", ENGINES)
+@pytest.mark.parametrize("name", COMPARED)
 def test_scheduled_raw_scores_match_the_reference(name, case):
     g = genes(case)
     sched = random_schedule(task(case), len(g), g.shape[1], seed=len(case))
@@ -267,7 +270,7 @@ def test_scheduled_raw_scores_match_the_reference(name, case):
     assert not np.allclose(plain.final_q[ok], raw.final_q[ok])
 
 
-@pytest.mark.parametrize("name", ENGINES)
+@pytest.mark.parametrize("name", COMPARED)
 def test_scheduled_trajectory_matches_the_reference_and_switches_at_its_starts(name):
     case = "paper-4.1-obstacle"
     t = task(case)
