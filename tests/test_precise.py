@@ -35,6 +35,8 @@ def small(**extra):
     ("search.gain_range", [1.0], r"gain_range .* \[lo, hi\]"),
     ("search.min_duration", 5.0, r"min_duration = 5.0 s: K = 50 .* at most 0.2 s \(whole steps of dt\)"),
     ("search.min_duration", -0.1, r"min_duration = -0.1: must be > 0"),
+    ("search.duration_ratio", 1.0, r"duration_ratio = 1.0: must be > 1"),
+    ("search.duration_ratio", "wide", r"duration_ratio = 'wide': must be a finite number"),
     ("rest_tolerance", 0.0, r"rest_tolerance = 0.0: must be > 0"),
     ("final_tolerance", -1.0, r"final_tolerance = -1.0: must be > 0"),
     ("search.cmaes_rollouts", [0], r"cmaes_rollouts = 0: must be an integer >= 1"),
@@ -92,6 +94,21 @@ def test_real_genes_decode_to_the_stated_gains_and_instants():
     np.testing.assert_allclose(d - 5, w / w.sum() * (N - 5 * K), atol=1.0)  # the shares, rounded to steps
     neutral = space.decode(space.neutral[None, :])
     np.testing.assert_allclose(neutral.kp[0], np.broadcast_to(fam.kp, (sc.n_psc, n)), rtol=1e-12)
+
+
+@pytest.mark.parametrize("ratio", [5.0, 21.0])
+def test_the_duration_ratio_is_the_longest_segment_over_the_shortest(ratio):
+    """One segment at u = 0 and the rest at u = 1: with a floor of one step, the long ones are
+    ``duration_ratio`` times the short one (to the rounding of whole steps)."""
+    sc = load_scenario("paper-4.1-obstacle", **{"search.durations": "free", "search.duration_ratio": ratio,
+                                               "segments": 10})
+    u = np.ones(sc.space.n_real)
+    u[3] = 0.0
+    d = np.diff(np.append(sc.space.starts(u[None, :])[0], sc.n_steps))
+    assert d.sum() == sc.n_steps and sc.search.duration_ratio == ratio
+    short, long = d[3] - 1, np.delete(d, 3) - 1  # minus the floor
+    assert np.all(np.abs(long / short - ratio) < 2.0 / short * ratio)
+    assert sc.search.to_dict()["duration_ratio"] == ratio
 
 
 def test_mixed_genes_score_the_same_on_both_engines():

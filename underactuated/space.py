@@ -8,9 +8,10 @@ The ``[search]`` table of a scenario (``SearchSettings``) chooses them:
   2·C·m genes). Scales are log-coded between ``gain_range`` = (lo, hi) times the scenario's gains:
   gene u ∈ [0, 1] gives lo·(hi/lo)^u.
 - ``durations``: ``"equal"`` (K equal segments: the paper's) or ``"free"`` (K genes u ∈ [0, 1]
-  give weights w = 1/4 + u, so segments are at most 5 times longer than the shortest before the
-  floor; the durations are ``min_duration`` plus a share w_k / Σw of the rest of T, rounded to
-  whole steps, so switching happens on step boundaries and no segment is shorter than the floor).
+  give weights w = 1/(r − 1) + u with r = ``duration_ratio`` (default 5: w = 1/4 + u), so
+  segments are at most r times longer than the shortest before the floor; the durations are
+  ``min_duration`` plus a share w_k / Σw of the rest of T, rounded to whole steps, so switching
+  happens on step boundaries and no segment is shorter than the floor).
 
 Real genes are normalised to [0, 1] (the GA's and CMA-ES's coordinates); ``u = 0.5`` is the
 scenario's own gains (when the range is symmetric in log, e.g. 0.5×–2×) and equal weights.
@@ -32,8 +33,6 @@ from .task import Schedule, Task
 GAIN_MODES = ("fixed", "global", "per-psc")
 DURATION_MODES = ("equal", "free")
 STAGES = ("ga", "cmaes", "polish")
-#: Lightest weight of a segment (u = 0): w = DURATION_FLOOR_WEIGHT + u.
-DURATION_FLOOR_WEIGHT = 0.25
 
 
 def _number(key: str, value: Any) -> float:
@@ -79,6 +78,8 @@ class SearchSettings:
         gain_range: (lo, hi) bounds of the gain scales, 0 < lo < hi.
         durations: ``"equal"`` | ``"free"`` (module doc).
         min_duration: shortest segment, s (None: one time step dt); at most T / K.
+        duration_ratio: r > 1, the longest segment's share over the shortest's (before the
+            floor and the rounding to whole steps): weights w = 1/(r − 1) + u (module doc).
         stages: the stages in order, from ``"ga"`` (first, once), ``"cmaes"`` (CMA-ES on the real
             genes with the sequence fixed; needs real genes) and ``"polish"`` (best-improvement
             single-gene flips of the sequence with the real genes fixed).
@@ -103,6 +104,7 @@ class SearchSettings:
     gain_range: tuple[float, float] = (0.5, 4.0)
     durations: str = "equal"
     min_duration: float | None = None
+    duration_ratio: float = 5.0
     stages: tuple[str, ...] = ("ga",)
     cmaes_rollouts: tuple[int, ...] = (20_000,)
     cmaes_sigma: tuple[float, ...] = (0.2,)
@@ -129,6 +131,10 @@ class SearchSettings:
             if md <= 0:
                 raise ScenarioError(f"search.min_duration = {md}: must be > 0 s")
             put("min_duration", md)
+        ratio = _number("duration_ratio", self.duration_ratio)
+        if not ratio > 1:
+            raise ScenarioError(f"search.duration_ratio = {ratio}: must be > 1 (longest over shortest segment)")
+        put("duration_ratio", ratio)
         stages = self.stages
         if isinstance(stages, str) or not isinstance(stages, (list, tuple)) or not stages:
             raise ScenarioError(f"search.stages = {stages!r}: a list such as ['ga', 'cmaes', 'polish']")
@@ -166,7 +172,7 @@ class SearchSettings:
 
     def to_dict(self) -> dict[str, Any]:
         return {"gains": self.gains, "gain_range": list(self.gain_range), "durations": self.durations,
-                "min_duration": self.min_duration, "stages": list(self.stages),
+                "min_duration": self.min_duration, "duration_ratio": self.duration_ratio, "stages": list(self.stages),
                 "cmaes_rollouts": list(self.cmaes_rollouts), "cmaes_sigma": list(self.cmaes_sigma),
                 "cmaes_population": None if self.cmaes_population is None else list(self.cmaes_population),
                 "polish_rounds": self.polish_rounds, "repeat_if_improved": self.repeat_if_improved,
@@ -260,7 +266,7 @@ class SearchSpace:
         starts at k·floor + ⌈share_k · (N − K·floor)⌉ with share_k the weights' cumulative share."""
         U = np.atleast_2d(np.asarray(reals, dtype=float))
         B, K, N, f = U.shape[0], self.K, self.task.N, self.floor_steps
-        w = DURATION_FLOOR_WEIGHT + np.clip(U[:, self.n_gain:self.n_gain + K], 0.0, 1.0)
+        w = 1.0 / (self.settings.duration_ratio - 1.0) + np.clip(U[:, self.n_gain:self.n_gain + K], 0.0, 1.0)
         share = np.cumsum(w, axis=1)[:, :-1] / w.sum(axis=1, keepdims=True)
         out = np.zeros((B, K), dtype=np.int64)
         # ceil, as the paper's equal segments: equal weights give kernel.params.segment_boundaries
