@@ -174,18 +174,6 @@ def kinematics3(q, T3, W):
 
 
 @njit(cache=True, inline="always")
-def _inertia_times(m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz, wx, wy, wz, vx, vy, vz):
-    """The spatial force I (ω, v) of a body (mass m, first moment h, rotational inertia about the
-    origin I_O): moment I_O ω + h × v, force m v − h × ω."""
-    return ((ixx * wx + ixy * wy + ixz * wz) + (hy * vz - hz * vy),
-            (ixy * wx + iyy * wy + iyz * wz) + (hz * vx - hx * vz),
-            (ixz * wx + iyz * wy + izz * wz) + (hx * vy - hy * vx),
-            m * vx - (hy * wz - hz * wy),
-            m * vy - (hz * wx - hx * wz),
-            m * vz - (hx * wy - hy * wx))
-
-
-@njit(cache=True, inline="always")
 def mass_matrix3(T3, W, M):
     """Spatial CRBA: M (n, n) from the kinematics in W."""
     n = T3.shape[0]
@@ -216,8 +204,15 @@ def mass_matrix3(T3, W, M):
         ux = W[W_U + 0, j]
         uy = W[W_U + 1, j]
         uz = W[W_U + 2, j]
-        # F = I^C S_j
-        nx, ny, nz, fx, fy, fz = _inertia_times(mc, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz, zx, zy, zz, ux, uy, uz)
+        # F = I^C S_j: moment I_O z + h × u, force m u − h × z. (Written out here and twice in
+        # bias3, with the generator's separate emitters in unroll.py: one helper for each ran ur5
+        # rollouts 0.85-0.9x as fast, measured side by side; docs/results.md.)
+        nx = (ixx * zx + ixy * zy + ixz * zz) + (hy * uz - hz * uy)
+        ny = (ixy * zx + iyy * zy + iyz * zz) + (hz * ux - hx * uz)
+        nz = (ixz * zx + iyz * zy + izz * zz) + (hx * uy - hy * ux)
+        fx = mc * ux - (hy * zz - hz * zy)
+        fy = mc * uy - (hz * zx - hx * zz)
+        fz = mc * uz - (hx * zy - hy * zx)
         for i in range(j + 1):
             val = (W[W_Z + 0, i] * nx + W[W_Z + 1, i] * ny + W[W_Z + 2, i] * nz
                    + W[W_U + 0, i] * fx + W[W_U + 1, i] * fy + W[W_U + 2, i] * fz)
@@ -272,10 +267,20 @@ def bias3(J, T3, gx, gy, gz, v, W, S):
         iyy = W[W_IO + 3, i]
         iyz = W[W_IO + 4, i]
         izz = W[W_IO + 5, i]
-        n1x, n1y, n1z, f1x, f1y, f1z = _inertia_times(m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz,
-                                                       aax, aay, aaz, alx, aly, alz)  # I A
-        n2x, n2y, n2z, f2x, f2y, f2z = _inertia_times(m, hx, hy, hz, ixx, ixy, ixz, iyy, iyz, izz,
-                                                       wx, wy, wz, vx, vy, vz)  # I V
+        # I A
+        n1x = (ixx * aax + ixy * aay + ixz * aaz) + (hy * alz - hz * aly)
+        n1y = (ixy * aax + iyy * aay + iyz * aaz) + (hz * alx - hx * alz)
+        n1z = (ixz * aax + iyz * aay + izz * aaz) + (hx * aly - hy * alx)
+        f1x = m * alx - (hy * aaz - hz * aay)
+        f1y = m * aly - (hz * aax - hx * aaz)
+        f1z = m * alz - (hx * aay - hy * aax)
+        # I V
+        n2x = (ixx * wx + ixy * wy + ixz * wz) + (hy * vz - hz * vy)
+        n2y = (ixy * wx + iyy * wy + iyz * wz) + (hz * vx - hx * vz)
+        n2z = (ixz * wx + iyz * wy + izz * wz) + (hx * vy - hy * vx)
+        f2x = m * vx - (hy * wz - hz * wy)
+        f2y = m * vy - (hz * wx - hx * wz)
+        f2z = m * vz - (hx * wy - hy * wx)
         # F = I A + V ×f (I V) = I A + (ω × n2 + v × f2, ω × f2)
         W[W_F + 0, i] = n1x + (wy * n2z - wz * n2y) + (vy * f2z - vz * f2y)
         W[W_F + 1, i] = n1y + (wz * n2x - wx * n2z) + (vz * f2x - vx * f2z)

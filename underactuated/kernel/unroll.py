@@ -22,55 +22,47 @@ from pathlib import Path
 
 PATH = Path(__file__).with_name("unrolled.py")
 
-def _kinematics_lines(n: int, pad: str, store: bool) -> list[str]:
-    """``kinematics``'s operations: c{i}, s{i}, px{i}, py{i}, wx{i}, wy{i} in locals and, if
-    ``store``, in S."""
-    L = [f"{pad}th = 0.0", f"{pad}px = J[0, J_OX]", f"{pad}py = J[0, J_OY]"]
+def gen_kinematics(n: int) -> list[str]:
+    L = ["@njit(cache=True, inline=\"always\")", f"def kinematics_{n}(q, J, S):",
+         "    th = 0.0", "    px = J[0, J_OX]", "    py = J[0, J_OY]"]
     for i in range(n):
         if i > 0:
-            L += [f"{pad}px = px + (c{i - 1} * J[{i}, J_OX] - s{i - 1} * J[{i}, J_OY])",
-                  f"{pad}py = py + (s{i - 1} * J[{i}, J_OX] + c{i - 1} * J[{i}, J_OY])"]
-        L += [f"{pad}th = th + J[{i}, J_SIGN] * q[{i}]", f"{pad}c{i} = math.cos(th)", f"{pad}s{i} = math.sin(th)",
-              f"{pad}px{i} = px", f"{pad}py{i} = py", f"{pad}wx{i} = c{i} * J[{i}, J_CX] - s{i} * J[{i}, J_CY]",
-              f"{pad}wy{i} = s{i} * J[{i}, J_CX] + c{i} * J[{i}, J_CY]"]
-        if store:
-            L += [f"{pad}S[S_{row}, {i}] = {name}{i}"
-                  for row, name in (("CS", "c"), ("SN", "s"), ("PX", "px"), ("PY", "py"), ("WX", "wx"), ("WY", "wy"))]
+            L += [f"    px = px + (c{i - 1} * J[{i}, J_OX] - s{i - 1} * J[{i}, J_OY])",
+                  f"    py = py + (s{i - 1} * J[{i}, J_OX] + c{i - 1} * J[{i}, J_OY])"]
+        L += [f"    th = th + J[{i}, J_SIGN] * q[{i}]", f"    c{i} = math.cos(th)", f"    s{i} = math.sin(th)",
+              f"    S[S_CS, {i}] = c{i}", f"    S[S_SN, {i}] = s{i}", f"    S[S_PX, {i}] = px",
+              f"    S[S_PY, {i}] = py",
+              f"    S[S_WX, {i}] = c{i} * J[{i}, J_CX] - s{i} * J[{i}, J_CY]",
+              f"    S[S_WY, {i}] = s{i} * J[{i}, J_CX] + c{i} * J[{i}, J_CY]"]
     return L
 
 
-def gen_kinematics(n: int) -> list[str]:
-    return (["@njit(cache=True, inline=\"always\")", f"def kinematics_{n}(q, J, S):"]
-            + _kinematics_lines(n, "    ", store=True))
-
-
-def _loads(n: int, pad: str = "    ") -> list[str]:
-    """The sample's kinematics from S into locals px{j}, py{j}, wx{j}, wy{j}."""
-    return [f"{pad}{name}{j} = S[S_{name.upper()}, {j}]" for j in range(n) for name in ("px", "py", "wx", "wy")]
-
-
-def _mass_lines(n: int) -> list[str]:
-    """``mass_matrix``'s recursion on locals: the second and first moments jc{j}, hx{j}, hy{j} of
-    links j..n about joint j (M[i, j] follows from them, ``_mass_entry``)."""
-    L = ["    mc = 0.0", "    hx = 0.0", "    hy = 0.0", "    jc = 0.0"]
+def gen_mass(n: int) -> list[str]:
+    L = ["@njit(cache=True, inline=\"always\")", f"def mass_matrix_{n}(J, S, M):"]
+    for j in range(n):
+        L += [f"    px{j} = S[S_PX, {j}]", f"    py{j} = S[S_PY, {j}]", f"    sg{j} = J[{j}, J_SIGN]"]
+    L += ["    mc = 0.0", "    hx = 0.0", "    hy = 0.0", "    jc = 0.0"]
     for j in range(n - 1, -1, -1):
         if j < n - 1:
             L += [f"    rx = px{j + 1} - px{j}", f"    ry = py{j + 1} - py{j}",
                   "    jc = jc + 2.0 * (rx * hx + ry * hy) + mc * (rx * rx + ry * ry)",
                   "    hx = hx + mc * rx", "    hy = hy + mc * ry"]
-        L += [f"    m = J[{j}, J_MASS]", f"    jc = jc + (J[{j}, J_IZZ] + m * (wx{j} * wx{j} + wy{j} * wy{j}))",
-              f"    hx = hx + m * wx{j}", f"    hy = hy + m * wy{j}", "    mc = mc + m",
+        L += [f"    m = J[{j}, J_MASS]", f"    wx = S[S_WX, {j}]", f"    wy = S[S_WY, {j}]",
+              f"    jc = jc + (J[{j}, J_IZZ] + m * (wx * wx + wy * wy))",
+              "    hx = hx + m * wx", "    hy = hy + m * wy", "    mc = mc + m",
               f"    jc{j} = jc", f"    hx{j} = hx", f"    hy{j} = hy"]
+    for j in range(n):
+        for i in range(j + 1):
+            L += [f"    val = sg{i} * sg{j} * (jc{j} + (px{j} - px{i}) * hx{j} + (py{j} - py{i}) * hy{j})",
+                  f"    M[{i}, {j}] = val", f"    M[{j}, {i}] = val"]
     return L
 
-
-def _mass_entry(i: int, j: int) -> str:
-    return f"sg{i} * sg{j} * (jc{j} + (px{j} - px{i}) * hx{j} + (py{j} - py{i}) * hy{j})"
-
-
-def _bias_lines(n: int, target: str) -> list[str]:
-    """``bias``'s recursion on locals (v{i}, the kinematics); h_i into ``target.format(i=i)``."""
-    L = ["    w = 0.0", "    ax = -gx", "    ay = -gy"]
+def gen_bias(n: int) -> list[str]:
+    L = ["@njit(cache=True, inline=\"always\")", f"def bias_{n}(J, gx, gy, v, S):"]
+    for j in range(n):
+        L += [f"    px{j} = S[S_PX, {j}]", f"    py{j} = S[S_PY, {j}]", f"    wx{j} = S[S_WX, {j}]",
+              f"    wy{j} = S[S_WY, {j}]", f"    sg{j} = J[{j}, J_SIGN]", f"    v{j} = v[{j}]"]
+    L += ["    w = 0.0", "    ax = -gx", "    ay = -gy"]
     for i in range(n):
         L += [f"    w = w + sg{i} * v{i}", "    w2 = w * w", f"    ax{i} = ax - w2 * wx{i}",
               f"    ay{i} = ay - w2 * wy{i}"]
@@ -83,24 +75,8 @@ def _bias_lines(n: int, target: str) -> list[str]:
             L += [f"    nz = nz + ((px{i + 1} - px{i}) * fy - (py{i + 1} - py{i}) * fx)"]
         L += [f"    nz = nz + (wx{i} * gyi - wy{i} * gxi)", "    fx = fx + gxi", "    fy = fy + gyi",
               f"    vi = v{i}", "    sg = 1.0 if vi > 0.0 else (-1.0 if vi < 0.0 else (0.0 if vi == 0.0 else vi))",
-              f"    {target.format(i=i)} = sg{i} * nz + (J[{i}, J_DAMP] * vi + J[{i}, J_FRIC] * sg)"]
+              f"    S[S_H, {i}] = sg{i} * nz + (J[{i}, J_DAMP] * vi + J[{i}, J_FRIC] * sg)"]
     return L
-
-
-def gen_mass(n: int) -> list[str]:
-    L = ["@njit(cache=True, inline=\"always\")", f"def mass_matrix_{n}(J, S, M):"]
-    L += _loads(n) + [f"    sg{j} = J[{j}, J_SIGN]" for j in range(n)] + _mass_lines(n)
-    for j in range(n):
-        for i in range(j + 1):
-            L += [f"    val = {_mass_entry(i, j)}", f"    M[{i}, {j}] = val", f"    M[{j}, {i}] = val"]
-    return L
-
-
-def gen_bias(n: int) -> list[str]:
-    L = ["@njit(cache=True, inline=\"always\")", f"def bias_{n}(J, gx, gy, v, S):"]
-    L += _loads(n) + [f"    sg{j} = J[{j}, J_SIGN]" for j in range(n)] + [f"    v{j} = v[{j}]" for j in range(n)]
-    return L + _bias_lines(n, "S[S_H, {i}]")
-
 
 def gen_tau(n: int) -> list[str]:
     L = ["@njit(cache=True, inline=\"always\")", f"def torque_and_forward_{n}(J, M, passive, has_limit, S):"]
@@ -140,15 +116,52 @@ def gen_stage(n: int) -> list[str]:
 
     L = ["@njit(cache=True, inline=\"always\")",
          f"def stage_{n}p1(kin, c, q, v, J, gx, gy, KP, KV, ctrl, passive, tol, has_limit, S):",
-         "    if kin:  # kinematics_n's operations, kept in locals (the stages between samples)"]
-    L += _kinematics_lines(n, "        ", store=False)
-    L += ["    else:  # the sample's kinematics, in S"] + _loads(n, "        ")
-    L += [f"    sg{j} = J[{j}, J_SIGN]" for j in range(n)] + [f"    v{j} = v[{j}]" for j in range(n)]
-    L += _mass_lines(n)
+         "    if kin:  # kinematics_n's operations, kept in locals (the stages between samples)",
+         "        th = 0.0", "        px = J[0, J_OX]", "        py = J[0, J_OY]"]
+    for i in range(n):
+        if i > 0:
+            L += [f"        px = px + (c{i - 1} * J[{i}, J_OX] - s{i - 1} * J[{i}, J_OY])",
+                  f"        py = py + (s{i - 1} * J[{i}, J_OX] + c{i - 1} * J[{i}, J_OY])"]
+        L += [f"        th = th + J[{i}, J_SIGN] * q[{i}]", f"        c{i} = math.cos(th)",
+              f"        s{i} = math.sin(th)", f"        px{i} = px", f"        py{i} = py",
+              f"        wx{i} = c{i} * J[{i}, J_CX] - s{i} * J[{i}, J_CY]",
+              f"        wy{i} = s{i} * J[{i}, J_CX] + c{i} * J[{i}, J_CY]"]
+    L += ["    else:  # the sample's kinematics, in S"]
+    for j in range(n):
+        L += [f"        px{j} = S[S_PX, {j}]", f"        py{j} = S[S_PY, {j}]", f"        wx{j} = S[S_WX, {j}]",
+              f"        wy{j} = S[S_WY, {j}]"]
+    for j in range(n):
+        L += [f"    sg{j} = J[{j}, J_SIGN]", f"    v{j} = v[{j}]"]
+    # mass_matrix
+    L += ["    mc = 0.0", "    hx = 0.0", "    hy = 0.0", "    jc = 0.0"]
+    for j in range(n - 1, -1, -1):
+        if j < n - 1:
+            L += [f"    rx = px{j + 1} - px{j}", f"    ry = py{j + 1} - py{j}",
+                  "    jc = jc + 2.0 * (rx * hx + ry * hy) + mc * (rx * rx + ry * ry)",
+                  "    hx = hx + mc * rx", "    hy = hy + mc * ry"]
+        L += [f"    m = J[{j}, J_MASS]", f"    jc = jc + (J[{j}, J_IZZ] + m * (wx{j} * wx{j} + wy{j} * wy{j}))",
+              f"    hx = hx + m * wx{j}", f"    hy = hy + m * wy{j}", "    mc = mc + m",
+              f"    jc{j} = jc", f"    hx{j} = hx", f"    hy{j} = hy"]
     for j in range(n):
         for i in range(j + 1):
-            L += [f"    m{i}{j} = {_mass_entry(i, j)}"] + ([f"    m{j}{i} = m{i}{j}"] if i != j else [])
-    L += _bias_lines(n, "h{i}")
+            L += [f"    m{i}{j} = sg{i} * sg{j} * (jc{j} + (px{j} - px{i}) * hx{j} + (py{j} - py{i}) * hy{j})"]
+            if i != j:
+                L += [f"    m{j}{i} = m{i}{j}"]
+    # bias
+    L += ["    w = 0.0", "    ax = -gx", "    ay = -gy"]
+    for i in range(n):
+        L += [f"    w = w + sg{i} * v{i}", "    w2 = w * w", f"    ax{i} = ax - w2 * wx{i}",
+              f"    ay{i} = ay - w2 * wy{i}"]
+        if i < n - 1:
+            L += [f"    ax = ax - w2 * (px{i + 1} - px{i})", f"    ay = ay - w2 * (py{i + 1} - py{i})"]
+    L += ["    fx = 0.0", "    fy = 0.0", "    nz = 0.0"]
+    for i in range(n - 1, -1, -1):
+        L += [f"    m = J[{i}, J_MASS]", f"    gxi = m * ax{i}", f"    gyi = m * ay{i}"]
+        if i < n - 1:
+            L += [f"    nz = nz + ((px{i + 1} - px{i}) * fy - (py{i + 1} - py{i}) * fx)"]
+        L += [f"    nz = nz + (wx{i} * gyi - wy{i} * gxi)", "    fx = fx + gxi", "    fy = fy + gyi",
+              f"    vi = v{i}", "    sg = 1.0 if vi > 0.0 else (-1.0 if vi < 0.0 else (0.0 if vi == 0.0 else vi))",
+              f"    h{i} = sg{i} * nz + (J[{i}, J_DAMP] * vi + J[{i}, J_FRIC] * sg)"]
     # is_singular (one passive joint p; the free joint u = ctrl[c, n])
     L += ["    p = passive[0]"]
     L += [f"    mp{j} = {sel}(p, " + ", ".join(f"m{a}{j}" for a in range(n)) + ")" for j in range(n)]  # M[p, j]
