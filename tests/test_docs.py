@@ -221,7 +221,7 @@ def test_the_scenario_file_reference_has_every_key():
     from underactuated.space import SEARCH_KEYS
 
     text = (REPO / "docs" / "scenario-files.md").read_text(encoding="utf-8")
-    internal = ("base_dir", "robot_file", "robot_urdf", "mesh_dirs", "ga", "search")  # set by the loaders
+    internal = ("base_dir", "robot_file", "robot_urdf", "mesh_dirs", "robot_gravity", "ga", "search")  # loaders' own
     keys = [f.name for f in dataclasses.fields(ScenarioConfig) if f.name not in internal]
     keys += list(GA_KEYS) + list(SEARCH_KEYS) + [f.name for f in dataclasses.fields(Obstacle)]
     missing = [k for k in keys if f"`{k}`" not in text]

@@ -556,7 +556,7 @@ def test_a_moved_run_loads_without_its_robot_file(tmp_path):
     assert back.scenario.config == sc.config  # the config as the run had it (robot as written)
     np.testing.assert_array_equal(back.trajectory.q, res.trajectory.q)
     doc = json.loads((tmp_path / "moved" / "result.json").read_text())
-    assert doc["format_version"] == 2
+    assert doc["format_version"] == 3
     assert doc["joints"] == {"names": ["joint1", "joint2", "joint3"], "passive": ["joint3"]}
     assert doc["units"]["q"] == "rad" and doc["units"]["tau"] == "N m"
     (tmp_path / "moved" / "robot.urdf").write_text(generate_urdf(ArmSpec.uniform(3, passive=[2])))

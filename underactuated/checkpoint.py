@@ -3,7 +3,7 @@
 A checkpoint holds plain data only — the generation reached, the population (genes, objective,
 constraints, violation and pymoo's per-individual counters), the GA's random state, the history
 and the work counters — with the run's seed, its config (``ScenarioConfig.to_dict``) and a
-fingerprint of the robot (SHA-256 of the URDF text the arm was built from, the passive joints).
+fingerprint of the robot (SHA-256 of the URDF text the arm was built from, the passive joints, gravity).
 Nothing is unpickled: a run directory is something people send each other, and a pickle runs
 code when it is loaded. ``load`` validates every field and compares the run before anything is
 used; each difference is named. What cannot change the result does not block a resume: the
@@ -44,10 +44,11 @@ IGNORED = ("ga.checkpoint_every",)
 
 
 def fingerprint(scenario: Scenario) -> dict[str, Any]:
-    """What identifies the robot beyond its name or path: its URDF's SHA-256 and its split."""
+    """What identifies the robot beyond its name or path: its URDF's SHA-256, its split and its
+    gravity (m/s², which no URDF holds)."""
     arm = scenario.arm
     return {"urdf_sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(), "passive": list(arm.passive),
-            "joints": list(arm.joint_names)}
+            "joints": list(arm.joint_names), "gravity": arm.gravity.tolist()}
 
 
 def save(path: Path, algorithm: GA, scenario: Scenario, seed: int, history: list[Generation], elapsed: float,
@@ -109,6 +110,8 @@ def _differences(saved: dict[str, Any], scenario: Scenario, seed: int) -> list[s
         return diffs + [f"its config is not valid ({exc})"]
     new = _flat(scenario.to_dict())
     robot, now = saved.get("robot") or {}, fingerprint(scenario)
+    if "gravity" not in robot:  # a checkpoint written before gravity was kept: ran at the arm's gravity
+        now.pop("gravity")
     ignored = IGNORED + (("robot",) if robot == now else ())  # the same URDF at another path: a moved folder
     reached = saved.get("generation")
     if isinstance(reached, int) and isinstance(new.get("ga.generations"), int) and new["ga.generations"] >= reached:
@@ -118,8 +121,8 @@ def _differences(saved: dict[str, Any], scenario: Scenario, seed: int) -> list[s
             diffs.append(f"{key} {old.get(key)!r} -> {new.get(key)!r}")
     if robot.get("urdf_sha256") != now["urdf_sha256"]:
         diffs.append("the robot's URDF content changed")
-    for key in ("passive", "joints"):
-        if robot.get(key) != now[key]:
+    for key in ("passive", "joints", "gravity"):
+        if key in now and robot.get(key) != now[key]:
             diffs.append(f"robot {key} {robot.get(key)!r} -> {now[key]!r}")
     return diffs
 

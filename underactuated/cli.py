@@ -194,7 +194,7 @@ def _run(args: argparse.Namespace) -> int:
                 print(f"wrote {out / 'result.json'} (its cross_check failed)", file=sys.stderr)
             raise
         result.save(out, force=True, figures=not args.no_figures, html=args.html)
-    m = result.metrics
+    m, arm = result.metrics, result.scenario.arm
     fmt = lambda x: "null" if x is None else f"{x:.4g}"  # noqa: E731
     print(
         f"final q {[round(x, 4) for x in m['final_q']]}  final error {m['final_error']:.4g} rad  "
@@ -202,8 +202,13 @@ def _run(args: argparse.Namespace) -> int:
         f"feasible {m['feasible']}  {m['rollouts']} rollouts in {m['wall_time_s']:.1f} s"
     )
     print(f"wrote {out / 'result.json'}")
+    if m["effort_exceeded"]:
+        peaks = ", ".join(f"{j} {m['peak_torque'][arm.joint_names.index(j)]:.3g} > "
+                          f"{m['effort_limit'][arm.joint_names.index(j)]:g} N m" for j in m["effort_exceeded"])
+        print(f"underactuated run: warning: the plan's peak torque exceeds the URDF effort limit ({peaks}); "
+              "set torque_limit = \"urdf\" to saturate at it", file=sys.stderr)
     if not m["feasible"]:  # exit code 1: the run finished but found nothing that meets the task
-        why = "its rollout diverged" if m["diverged"] else "it violates a constraint of the task"
+        why = "; ".join(m["infeasible_reasons"]) or "it violates a constraint of the task"
         print(f"underactuated run: no feasible sequence found: the best one is infeasible ({why}; min clearance "
               f"{fmt(m['min_clearance'])} m, max path deviation {fmt(m['max_path_deviation'])} m, final error "
               f"{m['final_error']:.4g} rad)", file=sys.stderr)

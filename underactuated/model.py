@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from .exceptions import PassiveJointError, ResourceNotFound, SimulationError, URDFError
 from .spec import MAX_LINKS, ArmSpec, resolve_joints
-from .urdf import ParsedURDF, generate_urdf, is_file, parse_urdf, short_repr
+from .urdf import ParsedURDF, generate_urdf, is_file, parse_urdf, short_repr, spec_beside
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 
@@ -47,6 +47,10 @@ class Arm:
         urdf: the URDF text the model was built from.
         spec: the generating spec, for generated arms; None otherwise.
         passive_source: how the split was found (``"argument"`` or ``"urdf"``).
+        gravity_source: where the gravity of ``model`` came from: ``"argument"`` (given to the
+            loader or by a scenario), ``"spec"`` (the generating spec, or ``NAME.json`` beside
+            ``NAME.urdf``), ``"pinocchio model"`` (``from_pinocchio``) or ``"default"`` (the
+            URDF holds none: Pinocchio's 9.81 m/s² along −z).
     """
 
     name: str
@@ -61,6 +65,7 @@ class Arm:
     urdf: str
     spec: ArmSpec | None = None
     passive_source: str = "urdf"
+    gravity_source: str = "default"
     package_dirs: tuple[str, ...] = ()  # where its package:// meshes were found (absolute)
     data: pin.Data = field(init=False, repr=False)
     plane_frame: pin.SE3 | None = field(init=False, repr=False)
@@ -79,7 +84,7 @@ class Arm:
         passive: Sequence[str | int] | None = None,
         tip: str | None = None,
         package_dirs: Sequence[str | Path] | None = None,
-        gravity: float | None = None,
+        gravity: float | Sequence[float] | None = None,
     ) -> Arm:
         """Load an arm from a URDF path, a ``robots/`` registry name, or URDF XML text.
 
@@ -91,7 +96,11 @@ class Arm:
             tip: end-effector frame; default ``tip`` if present, else the last frame.
             package_dirs: folders for ``package://`` mesh paths (default: the URDF's folder
                 and its parents).
-            gravity: gravity magnitude override, m/s² (default: Pinocchio's 9.81, along −z).
+            gravity: the world gravity vector (3,) in m/s², or its magnitude along −z. Default:
+                what the arm was declared with, which a URDF cannot hold: the spec beside a
+                generated file (``NAME.json`` next to ``NAME.urdf`` that regenerates it, as for
+                every shipped robot), else Pinocchio's 9.81 m/s² along −z (``gravity_source``
+                says which).
 
         Raises:
             URDFError: missing file, malformed URDF, or not a serial revolute chain.
@@ -115,13 +124,19 @@ class Arm:
                     f"(shipped: {', '.join(shipped) or 'none found'})"
                 )
         parsed = parse_urdf(source)
-        return cls._from_parsed(parsed, passive, tip, package_dirs, gravity, spec=None)
+        if gravity is not None:
+            return cls._from_parsed(parsed, passive, tip, package_dirs, gravity, spec=None, gravity_source="argument")
+        declared = spec_beside(parsed)
+        if declared is not None:
+            return cls._from_parsed(parsed, passive, tip, package_dirs, declared.gravity, spec=declared,
+                                    gravity_source="spec")
+        return cls._from_parsed(parsed, passive, tip, package_dirs, None, spec=None)
 
     @classmethod
     def from_spec(cls, spec: ArmSpec) -> Arm:
         """Generate the URDF of ``spec`` and load it."""
         parsed = parse_urdf(generate_urdf(spec))
-        return cls._from_parsed(parsed, None, "tip", None, spec.gravity, spec=spec)
+        return cls._from_parsed(parsed, None, "tip", None, spec.gravity, spec=spec, gravity_source="spec")
 
     @classmethod
     def from_example_robot_data(cls, name: str, passive: Sequence[str | int] | None = None, **kw: Any) -> Arm:
@@ -185,7 +200,7 @@ class Arm:
         return cls(name=name or model.name or "arm", model=model, collision_model=geoms[0], visual_model=geoms[1],
                    passive=split, joint_names=names, damping=np.array(model.damping, dtype=float).copy(),
                    friction=np.array(model.friction, dtype=float).copy(), tip_frame=tip, urdf="",
-                   passive_source="argument")
+                   passive_source="argument", gravity_source="pinocchio model")
 
     @classmethod
     def _from_parsed(
@@ -194,8 +209,9 @@ class Arm:
         passive: Sequence[str | int] | None,
         tip: str | None,
         package_dirs: Sequence[str | Path] | None,
-        gravity: float | None,
+        gravity: float | Sequence[float] | None,
         spec: ArmSpec | None,
+        gravity_source: str = "default",
     ) -> Arm:
         names = tuple(j.name for j in parsed.joints)
         if passive is None:
@@ -237,9 +253,7 @@ class Arm:
         except Exception as exc:
             raise URDFError(f"cannot load the URDF's geometry (a mesh file is missing?): {exc}") from exc
         if gravity is not None:
-            if not (math.isfinite(gravity) and gravity >= 0):
-                raise URDFError(f"gravity = {gravity}: must be finite and >= 0 (m/s²)")
-            model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+            model.gravity.linear = gravity_vector(gravity)
         frames = [f.name for f in model.frames]
         if tip is None:
             tip = "tip" if "tip" in frames else frames[-1]
@@ -260,6 +274,7 @@ class Arm:
             urdf=parsed.xml,
             spec=spec,
             passive_source=source,
+            gravity_source=gravity_source,
             package_dirs=tuple(str(Path(d).resolve()) for d in dirs),
         )
 
@@ -285,6 +300,11 @@ class Arm:
         return self.plane_frame is not None
 
     @property
+    def gravity(self) -> np.ndarray:
+        """The gravity vector of the model in the world frame (3,), m/s² (a copy)."""
+        return np.array(self.model.gravity.linear, dtype=float)
+
+    @property
     def gravity_in_plane(self) -> bool:
         """True if gravity has a component in the plane of motion (or the arm is not planar)."""
         g = np.asarray(self.model.gravity.linear)
@@ -292,6 +312,21 @@ class Arm:
             return bool(np.linalg.norm(g) > 0)
         normal = self.plane_frame.rotation[:, 2]
         return bool(np.linalg.norm(g - normal * (normal @ g)) > 1e-12)
+
+    def facts(self) -> dict[str, Any]:
+        """What a run's arm must be when it is built again (``result.json["robot"]["model"]``):
+        gravity (3,) m/s², passive joint names, position (rad), velocity (rad/s) and effort
+        (N m) limits, damping (N m s/rad) and Coulomb friction (N m) per joint, as plain lists
+        (an unbounded limit as None)."""
+        m = self.model
+
+        def plain(values: Any) -> list[float | None]:  # JSON has no inf: an unbounded limit is null
+            return [float(x) if math.isfinite(x) else None for x in np.asarray(values, dtype=float)]
+
+        return {"gravity": plain(self.gravity), "passive": [self.joint_names[i] for i in self.passive],
+                "lower": plain(m.lowerPositionLimit), "upper": plain(m.upperPositionLimit),
+                "velocity": plain(m.velocityLimit), "effort": plain(m.effortLimit),
+                "damping": plain(self.damping), "friction": plain(self.friction)}
 
     # ------------------------------------------------------------------ dynamics
     def _states(self, *arrays: np.ndarray) -> tuple[tuple[np.ndarray, ...], bool]:
@@ -399,10 +434,44 @@ class Arm:
         lines.append(f"active:  {[self.joint_names[i] for i in self.active]}")
         lines.append(f"passive: {[self.joint_names[i] for i in self.passive]}  (from {self.passive_source})")
         lines.append(f"total mass: {sum(masses):.4g} kg")
+        g = self.gravity
+        lines.append(f"gravity: [{', '.join(f'{x:.6g}' for x in g)}] m/s² (|g| = {np.linalg.norm(g):.6g}; "
+                     f"from {GRAVITY_SOURCES.get(self.gravity_source, self.gravity_source)})")
         where = "in" if self.gravity_in_plane else "normal to"
         lines.append(f"plane: planar, gravity {where} the plane" if self.planar else "plane: spatial")
         lines.append(f"partly stable controllers: C({self.n}, {len(self.active)}) = {self.n_psc}")
         return "\n".join(lines)
+
+
+#: Largest gravity magnitude an arm may be given, m/s² (about 100 g).
+GRAVITY_MAX = 1000.0
+#: What ``Arm.gravity_source`` values mean (``describe``, ``underactuated info``).
+GRAVITY_SOURCES = {
+    "argument": "the loader's gravity argument or the scenario's gravity key",
+    "spec": "the arm's spec (for a URDF file: the NAME.json beside it)",
+    "pinocchio model": "the Pinocchio model it was made from",
+    "default": "Pinocchio's default: the URDF holds no gravity",
+}
+
+
+def gravity_vector(gravity: Any) -> np.ndarray:
+    """Gravity as a world vector (3,), m/s²: a magnitude g >= 0 means (0, 0, −g); a 3-vector is
+    taken as is. Each entry finite, the magnitude at most ``GRAVITY_MAX``."""
+    try:
+        g = np.asarray(gravity, dtype=float)
+    except (TypeError, ValueError):
+        g = np.array([np.nan])
+    if g.shape == ():
+        if not (math.isfinite(float(g)) and g >= 0):
+            raise URDFError(f"gravity = {gravity!r}: a magnitude must be finite and >= 0 (m/s², along −z)")
+        g = np.array([0.0, 0.0, -float(g)])
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise URDFError(f"gravity = {gravity!r}: give a magnitude (m/s², along −z) or a world vector of 3 "
+                        "finite numbers (m/s²)")
+    if np.linalg.norm(g) > GRAVITY_MAX:
+        raise URDFError(f"gravity = {gravity!r}: |g| = {np.linalg.norm(g):.4g} m/s² exceeds {GRAVITY_MAX:g} "
+                        "(model.GRAVITY_MAX)")
+    return g + 0.0  # no negative zeros
 
 
 def joint_axis(model: pin.Model, j: int) -> np.ndarray | None:

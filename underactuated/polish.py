@@ -397,7 +397,8 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
     m = result_metrics(scenario, np.asarray(genes), evaluate(raw, scenario.objective), tr, 0.0, 0, 0,
                        backend=("polish", ""))
     keep = ("final_q", "final_qd", "final_error", "final_velocity_max", "min_clearance", "max_path_deviation",
-            "peak_torque", "E", "terminal_cost", "objective", "feasible")
+            "peak_torque", "effort_limit", "effort_exceeded", "E", "terminal_cost", "objective", "feasible",
+            "infeasible_reasons")
     return {k: m[k] for k in keep}
 
 

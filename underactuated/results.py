@@ -154,8 +154,10 @@ def _trajectory_npz(result: Result) -> bytes:
 
 
 #: The layout of result.json and the files beside it: 2 adds ``robot.urdf``, ``trajectory.csv``,
-#: ``format_version``, ``robot``, ``joints`` and ``units`` (files without it are version 1 and load).
-FORMAT_VERSION = 2
+#: ``format_version``, ``robot``, ``joints`` and ``units`` (files without it are version 1 and load);
+#: 3 adds ``robot.model`` (``Arm.facts``: gravity, passive joints, limits, damping, friction), which
+#: a load rebuilds and checks (version 2 files rebuild with Pinocchio's default gravity, as they ran).
+FORMAT_VERSION = 3
 #: Units of the trajectory's arrays and of the metrics.
 UNITS = {"t": "s", "q": "rad", "v": "rad/s", "tau": "N m", "tip": "m", "final_error": "rad",
          "final_velocity_max": "rad/s", "min_clearance": "m", "max_path_deviation": "m", "peak_torque": "N m",
@@ -213,7 +215,8 @@ def _result_json(result: Result) -> bytes:
         "versions": versions(),
         "robot": {"source": result.scenario.config.robot, "file": "robot.urdf",
                   "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(), "package_dirs": list(arm.package_dirs),
-                  **_loader(result.scenario.config.robot)},
+                  **_loader(result.scenario.config.robot), "gravity_source": arm.gravity_source,
+                  "model": arm.facts()},
         "joints": {"names": list(arm.joint_names), "passive": [arm.joint_names[i] for i in arm.passive]},
         "units": UNITS,
         "metrics": result.metrics,
@@ -346,8 +349,14 @@ def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
     if copy.is_file() and isinstance(robot, dict) and not ecosystem:
         if hashlib.sha256(copy.read_bytes()).hexdigest() != robot.get("sha256"):
             raise UnderactuatedError(f"{copy} is not the URDF this run used (its SHA-256 differs from result.json's)")
+    facts = robot.get("model") if isinstance(robot, dict) else None
+    if facts is not None and not (isinstance(facts, dict) and _is_vector(facts.get("gravity"), 3)):
+        raise UnderactuatedError(f"{path}: 'robot.model' must be an object with 'gravity' (3 numbers, m/s²), "
+                                 f"got {facts!r:.120}")
     try:
         config = ScenarioConfig.from_dict(doc["config"])
+        if facts is not None and config.gravity is None:  # what the run was planned with (no URDF holds it)
+            config = dataclasses.replace(config, robot_gravity=tuple(float(x) for x in facts["gravity"]))
         if copy.is_file() and not ecosystem:
             meshes = robot.get("package_dirs") if isinstance(robot, dict) else None
             config = dataclasses.replace(config, robot_file=str(copy.resolve()))
@@ -364,7 +373,19 @@ def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
         raise UnderactuatedError(
             f"{path}: {config.robot} is not the URDF this run used: the run had example-robot-data "
             f"{loader.get('version', '?')}, this machine has {_erd_version()}; its URDF is kept in {copy}")
+    if facts is not None:
+        now = scenario.arm.facts()
+        differ = [k for k in now if facts.get(k) != now[k]]  # JSON keeps every float exactly
+        if differ:
+            raise UnderactuatedError(
+                f"{path}: the arm built again is not the one this run was planned on: "
+                + "; ".join(f"{k} {facts.get(k)!r:.80} -> {now[k]!r:.80}" for k in differ))
     return scenario
+
+
+def _is_vector(x: Any, n: int) -> bool:
+    return isinstance(x, list) and len(x) == n and all(_is_number(v) for v in x)
+
 
 
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:

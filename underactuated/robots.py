@@ -98,7 +98,9 @@ def build(folder: str | Path) -> list[Path]:
         "`underactuated/robots.py`; each `NAME.json` is the spec that generated `NAME.urdf` "
         "(a test regenerates every file and compares). COM at mid-link and uniform-rod inertia "
         "m l²/12 unless the spec says otherwise; link radius 0.01 m (capsule collision shape) "
-        "unless noted. Load one with `underactuated.robots.load(NAME)`.\n\n"
+        "unless noted. Load one with `underactuated.robots.load(NAME)`. A URDF holds no gravity: "
+        "`NAME.json` declares it, and loading `NAME.urdf` (by name or by path) applies it "
+        "(`arm.gravity`, `underactuated info NAME`).\n\n"
         + "\n".join(rows)
         + "\n\n`paper-3r` is the arm of the paper's Tab. 1. `acrobot` and `pendubot` use the "
         "classic Spong parameters (l = 1, 2 m; m = 1, 1 kg; COM 0.5, 1 m) in a vertical plane.\n"

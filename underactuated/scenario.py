@@ -8,6 +8,9 @@ W (2n,), ``terminal_weight`` [0], ``constraint`` ["feasibility" | "penalty"], ``
 ``final_tolerance`` [none; rad, a constraint on max |q(T) − q_goal|],
 ``[[obstacles]]`` (see ``collision.Obstacle``), ``path`` (``"tip-line"`` or a list of points),
 ``singular_policy`` ["infeasible"], ``singular_tol`` [1e-2], ``torque_limit`` [none],
+``gravity`` [what the robot declares: its spec, else Pinocchio's 9.81 m/s² along −z; a magnitude
+along −z or a world vector (3,), m/s²], ``replay_tolerance`` [0.01 rad; the largest difference of
+the final joint angles allowed between the plan at dt and its replay at dt/10],
 ``backend`` ["auto" | "pinocchio" | "compiled"], ``seed`` [0], ``description``,
 ``package_dirs`` [the URDF's folder and parents; folders for ``package://`` meshes],
 ``cost_terms`` [none; ``"module:function"`` terms added to the objective],
@@ -44,7 +47,7 @@ from .collision import Obstacle, Scene
 from .controllers import SINGULAR_POLICIES, PSCFamily, partly_stable_controllers
 from .engines import BACKENDS, Engine, PinocchioEngine, make_engine
 from .exceptions import ScenarioError, SimulationError, UnderactuatedError, UnknownName
-from .model import Arm
+from .model import Arm, gravity_vector
 from .objectives import CONSTRAINTS, Evaluation, ObjectiveSettings, evaluate
 from .simulate import BatchTrajectory, Trajectory, time_grid
 from .space import SEARCH_KEYS, SearchSettings, SearchSpace
@@ -53,7 +56,7 @@ from .urdf import is_file
 
 #: Settings that must be finite numbers (TOML integers are taken as floats).
 _FLOAT_KEYS = ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance", "clearance_margin",
-               "singular_tol")
+               "singular_tol", "replay_tolerance")
 #: Keys of the ``[ga]`` table.
 GA_KEYS = ("population", "generations", "mutation", "crossover", "checkpoint_every")
 
@@ -178,6 +181,15 @@ def _cost_term(ref: Any) -> Any:
     return fn
 
 
+def _gravity(value: Any) -> float | tuple[float, ...]:
+    """The ``gravity`` key: a magnitude (m/s², along −z) as a float or a world vector as a tuple."""
+    try:
+        gravity_vector(value)  # the checks, with the bad value named
+    except UnderactuatedError as exc:
+        raise ScenarioError(str(exc)) from None
+    return float(value) if np.ndim(value) == 0 else tuple(float(x) for x in value)
+
+
 def _tuple(key: str, value: Any) -> Any:
     if value is None or isinstance(value, tuple):
         return value
@@ -221,6 +233,8 @@ class ScenarioConfig:
     singular_policy: str = "infeasible"
     singular_tol: float = 1e-2
     torque_limit: tuple[float, ...] | str | None = None
+    gravity: float | tuple[float, ...] | None = None
+    replay_tolerance: float = 0.01
     backend: str = "auto"
     seed: int = 0
     description: str = ""
@@ -232,6 +246,8 @@ class ScenarioConfig:
     robot_file: str | None = field(default=None, repr=False, compare=False)
     robot_urdf: str | None = field(default=None, repr=False, compare=False)  # an Arm's URDF (Scenario(robot=arm))
     mesh_dirs: tuple[str, ...] | None = field(default=None, repr=False, compare=False)  # of a loaded run's copy
+    # the gravity of a loaded run's copy or of an Arm object (what a URDF cannot hold)
+    robot_gravity: tuple[float, ...] | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
@@ -265,6 +281,8 @@ class ScenarioConfig:
             put("torque_limit", _numbers("torque_limit", tuple(_tuple("torque_limit", self.torque_limit))))
         if self.path is not None and not isinstance(self.path, str):
             put("path", _numbers("path", _tuple("path", self.path), depth=2))
+        if self.gravity is not None:
+            put("gravity", _gravity(self.gravity))
         if isinstance(self.ga, Mapping):
             unknown = sorted(set(self.ga) - set(GA_KEYS))
             if unknown:
@@ -302,6 +320,8 @@ class ScenarioConfig:
             raise ScenarioError(f"backend = {self.backend!r}; allowed: {', '.join(BACKENDS)}")
         if self.singular_policy not in SINGULAR_POLICIES:
             raise ScenarioError(f"singular_policy = {self.singular_policy!r}; allowed: {', '.join(SINGULAR_POLICIES)}")
+        if self.replay_tolerance <= 0:
+            raise ScenarioError(f"replay_tolerance = {self.replay_tolerance}: must be > 0 rad")
         for key in ("terminal_weight", "penalty", "path_penalty", "path_tolerance"):
             if getattr(self, key) < 0:
                 raise ScenarioError(f"{key} = {getattr(self, key)}: must be >= 0")
@@ -352,8 +372,9 @@ class ScenarioConfig:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name in _INTERNAL or (f.name in ("cost_terms", "package_dirs") and not v):
-                continue  # (no cost terms: the config of the paper's scenarios as before)
+            if f.name in _INTERNAL or (f.name in ("cost_terms", "package_dirs") and not v) or (
+                    f.name == "gravity" and v is None) or (f.name == "replay_tolerance" and v == _REPLAY_TOLERANCE):
+                continue  # (defaults left out: the config of the paper's scenarios as before)
             if f.name == "obstacles":
                 v = [o.to_dict() for o in v]
             elif f.name == "ga":
@@ -419,19 +440,21 @@ class ScenarioConfig:
         if search:
             top["search"] = dataclasses.replace(self.search, **search)
         if "robot" in top or "package_dirs" in top:  # another robot: not the loaded run's copy or Arm
-            top.update(robot_file=None, robot_urdf=None, mesh_dirs=None)
+            top.update(robot_file=None, robot_urdf=None, mesh_dirs=None, robot_gravity=None)
         return dataclasses.replace(self, **top)
 
 
 #: Fields the loaders set (not scenario file keys; not compared, not written).
-_INTERNAL = ("base_dir", "robot_file", "robot_urdf", "mesh_dirs")
+_INTERNAL = ("base_dir", "robot_file", "robot_urdf", "mesh_dirs", "robot_gravity")
+#: The default ``replay_tolerance``, rad (left out of ``to_dict`` when unchanged).
+_REPLAY_TOLERANCE = 0.01
 _FIELDS = {f.name for f in dataclasses.fields(ScenarioConfig)} - {*_INTERNAL, "ga", "search"}
 
 
 # ---------------------------------------------------------------------------------- runtime
 #: The config fields each part of the runtime is built from (a part is reused by ``replace``
 #: when these and the parts it is built on are unchanged).
-_ARM_KEYS = ("robot_source", "passive", "package_dirs")
+_ARM_KEYS = ("robot_source", "passive", "package_dirs", "gravity", "robot_gravity")
 #: A scenario's ``robot`` that names an example-robot-data robot (its loader finds the meshes).
 ERD_PREFIX = "example-robot-data:"
 #: The ``robot`` of a scenario made from an ``Arm`` object (``Scenario(robot=arm)``).
@@ -500,6 +523,9 @@ class Runtime:
         prev = previous.runtime if previous is not None else None
         if arm is None:
             arm = prev.arm if prev is not None and _same(old, config, _ARM_KEYS) else _load_arm(config)
+        elif config.gravity is not None and not np.array_equal(arm.gravity, gravity_vector(config.gravity)):
+            raise ScenarioError(f"gravity = {config.gravity!r} differs from the Arm's own {arm.gravity.tolist()} "
+                                "m/s²: give it when making the Arm (Arm.from_urdf(..., gravity=...))")
         same_arm = prev is not None and arm is prev.arm
         if prev is not None and same_arm and _same(old, config, _CONTROLLER_KEYS):
             controllers = prev.controllers
@@ -534,21 +560,23 @@ def _load_arm(config: ScenarioConfig) -> Arm:
     """The arm ``config.robot`` names: an example-robot-data robot through its loader, an Arm
     object's URDF text, or a URDF file or shipped name (with the package and mesh folders)."""
     passive = list(config.passive) if config.passive is not None else None
+    gravity = config.gravity if config.gravity is not None else config.robot_gravity
     try:
         if config.robot.startswith(ERD_PREFIX) and config.robot_file is None:
-            return Arm.from_example_robot_data(config.robot[len(ERD_PREFIX):], passive=passive)
+            return Arm.from_example_robot_data(config.robot[len(ERD_PREFIX):], passive=passive, gravity=gravity)
         if config.robot.startswith(ARM_PREFIX) and config.robot_file is None:
             if config.robot_urdf is None:
                 raise ScenarioError(
                     f"robot = {config.robot!r} was an Arm object without a URDF (Arm.from_pinocchio): it "
                     "cannot be built again; change the scenario with replace() on the Scenario itself")
-            return Arm.from_urdf(config.robot_urdf, passive=passive, package_dirs=config.package_dirs)
+            return Arm.from_urdf(config.robot_urdf, passive=passive, package_dirs=config.package_dirs,
+                                 gravity=gravity)
         dirs = None if config.package_dirs is None else [
             str(Path(config.base_dir) / d) if config.base_dir and not Path(d).is_absolute() else d
             for d in config.package_dirs]
         if config.robot_file is not None and config.mesh_dirs:  # a run's copy: where its meshes were
             dirs = [*(dirs or []), *config.mesh_dirs]
-        return Arm.from_urdf(config.robot_source, passive=passive, package_dirs=dirs)
+        return Arm.from_urdf(config.robot_source, passive=passive, package_dirs=dirs, gravity=gravity)
     except UnderactuatedError as exc:
         where = f" (relative paths are taken from {config.base_dir})" if config.base_dir else ""
         raise ScenarioError(f"robot = {config.robot!r}{where}: {exc}") from exc
@@ -780,7 +808,7 @@ def _from_keywords(settings: dict[str, Any]) -> tuple[ScenarioConfig, Runtime]:
     config = config.replace(**rest) if rest else config
     if arm is None:
         return config, Runtime.build(config)
-    config = dataclasses.replace(config, robot_urdf=arm.urdf or None)
+    config = dataclasses.replace(config, robot_urdf=arm.urdf or None, robot_gravity=tuple(arm.gravity.tolist()))
     return config, Runtime.build(config, arm=arm)
 
 def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:

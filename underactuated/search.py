@@ -48,6 +48,7 @@ from .collision import COAL_BOX_TOLERANCE
 from .engines import Engine
 from .exceptions import EngineMismatch, RunInterrupted, UnderactuatedError
 from .objectives import Evaluation, ObjectiveSettings, evaluate
+from .replay import replay_check, violations
 from .results import Generation, Result
 from .scenario import Scenario
 from .simulate import Trajectory
@@ -410,7 +411,9 @@ def optimize(
     wall = elapsed_before + time.perf_counter() - start  # the re-scoring included, as the GA's own
     passed = engine is not scenario.runtime.built_engine
     backend = (engine.name, "engine passed to optimize") if passed else None
-    metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged, backend)
+    replay = replay_check(scenario, genes, reals, trajectory, ev, engine.name)
+    metrics = result_metrics(scenario, genes, ev, trajectory, wall, problem.rollouts, problem.diverged, backend,
+                             replay)
     if stopped != "generations":  # (a run to its last generation has no such key: the paper's metrics)
         metrics["stopped"] = stopped
     metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
@@ -629,27 +632,26 @@ def cross_check(searched: Evaluation, reference: Evaluation, engine: str, refere
     }
 
 
-def _truly_feasible(scenario: Scenario, ev: Evaluation) -> bool:
-    """Collision-free (clearance >= margin), on the path (deviation <= tolerance), within the
-    final and rest tolerances and not failed, whatever the constraint handling; in penalty mode the GA's
-    own notion (``search_feasible``) ignores the first two."""
-    s = scenario.objective
-    ok = not bool(ev.failed[0])
-    ok &= not s.has_obstacles or bool(ev.clearance[0] >= s.clearance_margin)
-    ok &= not s.has_path or bool(ev.deviation[0] <= s.path_tolerance)
-    ok &= s.final_tolerance is None or bool(ev.final_error[0] <= s.final_tolerance)
-    ok &= s.rest_tolerance is None or bool(np.abs(ev.raw.final_v[0]).max() <= s.rest_tolerance)
-    return ok
-
-
 def result_metrics(
     scenario: Scenario, genes: np.ndarray, ev: Evaluation, tr: Trajectory, wall: float, rollouts: int, diverged: int,
-    backend: tuple[str, str] | None = None,
+    backend: tuple[str, str] | None = None, replay: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The ``metrics`` object of ``result.json`` for the best sequence: its scores ``ev`` and
     its trajectory ``tr``, both from one engine; ``backend`` is (name, reason) of the engine
-    that searched (default: the scenario's)."""
+    that searched (default: the scenario's); ``replay`` the outcome of ``replay.replay_check``.
+
+    ``feasible`` is true when the answer meets every tolerance of the task at dt (collision-free:
+    clearance >= margin; on the path: deviation <= tolerance; within the final and rest
+    tolerances; not failed), whatever the constraint handling (in penalty mode the GA's own
+    notion, ``search_feasible``, ignores the first two), and its replay at dt/10 passes;
+    ``infeasible_reasons`` says why not. ``peak_torque`` (N m per joint) stands beside the URDF's
+    ``effort_limit``; ``effort_exceeded`` names the joints whose peak is above it."""
     name, reason = backend if backend is not None else (scenario.backend_used, scenario.backend_reason)
+    reasons = violations(scenario, ev) + ([] if replay is None else list(replay["reasons"]))
+    arm = scenario.arm
+    peak = np.abs(tr.tau).max(axis=0)
+    effort = np.asarray(arm.model.effortLimit, dtype=float)
+    over = [arm.joint_names[j] for j in arm.active if peak[j] > effort[j]]
     clearance = float(ev.clearance[0]) if scenario.obstacles else None
     deviation = float(ev.deviation[0]) if scenario.path is not None else None
     return finite_or_null({
@@ -661,11 +663,14 @@ def result_metrics(
         "min_clearance": clearance,
         "max_path_deviation": deviation,
         "switches": int(np.count_nonzero(np.diff(genes))),
-        "peak_torque": np.abs(tr.tau).max(axis=0).tolist(),
+        "peak_torque": peak.tolist(),
+        "effort_limit": [float(x) if math.isfinite(x) else None for x in effort],
+        "effort_exceeded": over,
         "wall_time_s": float(wall),
         "rollouts": int(rollouts),
         "diverged_fraction": float(diverged / rollouts) if rollouts else 0.0,
-        "feasible": bool(_truly_feasible(scenario, ev)),
+        "feasible": not reasons,
+        "infeasible_reasons": reasons,
         "search_feasible": bool(ev.feasible[0]),
         "objective": float(ev.objective[0]),
         "terminal_cost": float(ev.terminal[0]),
@@ -677,6 +682,7 @@ def result_metrics(
         "constraint": scenario.constraint,
         "backend": name,
         "backend_reason": reason,
+        **({} if replay is None else {"replay": replay}),
     })
 
 
@@ -691,6 +697,8 @@ def finite_or_null(metrics: dict[str, Any]) -> dict[str, Any]:
             return None
         if isinstance(v, list):
             return [clean(key, x) for x in v]
+        if isinstance(v, dict):
+            return {k: clean(f"{key}.{k}", x) for k, x in v.items()}
         return v
 
     out = {k: clean(k, v) for k, v in metrics.items()}

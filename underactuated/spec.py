@@ -22,6 +22,8 @@ import numpy as np
 from .exceptions import PassiveJointError, SpecError
 
 PLANES = ("horizontal", "vertical")
+#: Gravity magnitude of a spec that does not say (m/s²): Pinocchio's default, along −z.
+DEFAULT_GRAVITY = 9.81
 #: Link lengths and masses the toolkit accepts (m, kg): outside them floating point loses the
 #: physics (Pinocchio drops the COM of near-massless links; coal's distances lose their digits).
 LENGTH_BOUNDS = (1e-4, 1e3)
@@ -167,7 +169,7 @@ class ArmSpec:
     effort: Sequence[float] | float | None = None
     velocity: Sequence[float] | float | None = None
     plane: str = "horizontal"
-    gravity: float = 9.81
+    gravity: float = DEFAULT_GRAVITY
     radius: Sequence[float] | float | None = None
     name: str = "arm"
     axes: Any = None  # letters or 3-vectors; a tuple of n unit 3-tuples after construction

@@ -273,7 +273,7 @@ def _joints(passive: Any, n: int, where: str) -> list[Any]:
 def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
     """The arms one ``arm`` axis value stands for (a table with a list of ``links``: several)."""
     from .model import Arm
-    from .spec import ArmSpec
+    from .spec import DEFAULT_GRAVITY, ArmSpec
     from .urdf import generate_urdf
 
     if isinstance(value, str):
@@ -319,7 +319,10 @@ def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
             raise ScenarioError(f"links = {n!r}: an integer >= 2")
         arm_spec = ArmSpec.uniform(n, passive=_joints(passive, n, f"links = {n}: "), **table)
         label = f"{n} links, passive {', '.join(f'joint{i + 1}' for i in arm_spec.passive)}{extra}"
-        out.append(_Arm(label, "", generate_urdf(arm_spec), n, (("passive", None),) + settings))
+        # a URDF holds no gravity: the spec's goes with the cell as its scenario key (unless it is
+        # Pinocchio's default, which the cell gets anyway: cell keys stay as before)
+        declared = () if arm_spec.gravity == DEFAULT_GRAVITY else (("gravity", arm_spec.gravity),)
+        out.append(_Arm(label, "", generate_urdf(arm_spec), n, (("passive", None), *declared) + settings))
     return out
 
 
@@ -482,7 +485,7 @@ def _build(base: Any, over: dict[str, Any], arm: _Arm | None, previous: Any) -> 
 
     config = base.config.replace(**over)
     if arm is not None and arm.urdf is not None:
-        made = previous.arm if previous is not None else Arm.from_urdf(arm.urdf)
+        made = previous.arm if previous is not None else Arm.from_urdf(arm.urdf, gravity=config.gravity)
         return Scenario(config, Runtime.build(config, previous, arm=made))
     return Scenario.from_config(config, previous=previous)
 

@@ -20,7 +20,7 @@ import numpy as np
 import yourdfpy as yd
 from lxml import etree
 
-from .exceptions import URDFError
+from .exceptions import UnderactuatedError, URDFError
 from .spec import DEFAULT_AXIS, INERTIA_MAX, LENGTH_BOUNDS, MASS_BOUNDS, MAX_LINKS, ArmSpec
 
 #: Non-zero link masses a URDF may give, kg (real robots ship 1e-9 kg virtual links).
@@ -243,6 +243,7 @@ class ParsedURDF:
     robot: yd.Robot
     joints: tuple[yd.Joint, ...]
     detected_passive: tuple[str, ...]
+    path: Path | None = None
 
 
 def parse_urdf(source: str | Path) -> ParsedURDF:
@@ -325,7 +326,25 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
         for j in chain
         if (j.limit is not None and j.limit.effort == 0.0) or (has_tx and j.name not in tx_joints)
     )
-    return ParsedURDF(text, base_dir, robot, tuple(chain), passive)
+    return ParsedURDF(text, base_dir, robot, tuple(chain), passive,
+                      None if base_dir is None else base_dir / Path(str(source)).name)
+
+
+def spec_beside(parsed: ParsedURDF) -> ArmSpec | None:
+    """The spec a URDF file was generated from: ``NAME.json`` beside ``NAME.urdf`` that
+    regenerates exactly this text (the shipped robots, ``underactuated generate --spec-out``),
+    else None. A URDF holds no gravity; such a spec says what the arm was declared with."""
+    if parsed.path is None:
+        return None
+    candidate = parsed.path.with_suffix(".json")
+    if not is_file(candidate):
+        return None
+    try:
+        spec = ArmSpec.load(candidate)
+        same = generate_urdf(spec) == parsed.xml
+    except (UnderactuatedError, OSError, ValueError, TypeError, KeyError):
+        return None  # another kind of JSON file: not a declaration
+    return spec if same else None
 
 
 def short_repr(text: str, limit: int = 120) -> str:
