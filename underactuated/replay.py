@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .engines import Engine, PinocchioEngine
+from .exceptions import FastPathUnavailable
 from .objectives import Evaluation, evaluate, state_cost
 from .task import Schedule, Task
 
@@ -94,11 +95,15 @@ def fine_task(task: Task, factor: int = FACTOR) -> Task:
 
 def fine_engine(task: Task, searched_with: str) -> Engine:
     """The engine of the replay of ``task`` (already at the fine step): the compiled kernel when
-    the search used it (``searched_with == "compiled"``), else the reference."""
+    the search used it (``searched_with == "compiled"``), else (or if the kernel refuses, with
+    a warning) the reference."""
     if searched_with == "compiled":
         from .kernel import CompiledEngine
 
-        return CompiledEngine(task, reuse=False)
+        try:
+            return CompiledEngine(task, reuse=False)
+        except FastPathUnavailable as exc:  # pragma: no cover - the same arm passed at dt
+            log.warning("the dt/10 replay runs on Pinocchio: %s", exc.reason)
     return PinocchioEngine(task)
 
 
