@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from underactuated import ScenarioError, UnderactuatedError, UnknownName, load_scenario, optimize
+from underactuated import Result, ScenarioError, UnderactuatedError, UnknownName, load_scenario, optimize
 from underactuated.sweep import cells, claim, connect, load_sweep, read_table, sweep
 
 if os.environ.get("CI"):  # CI installs every extra: a missing one fails there instead of skipping
@@ -439,3 +439,16 @@ def _locks_alive(out: Path) -> list[int]:
     from underactuated.rundir import _pid_alive
 
     return [pid for pid, _ in _locks(out) if _pid_alive(pid)]
+
+
+def test_a_generated_arms_gravity_reaches_its_cell(tmp_path):
+    # a URDF holds no gravity: the arm table's goes with the cell as its scenario key
+    arms = [{"links": 2, "passive": [-1], "plane": "vertical", "gravity": 3.7}, {"links": 2, "passive": [-1]}]
+    spec = {"set": SMALL | {"segments": 8}, "scenario": "paper-4.1-free", "axes": {"arm": arms}}
+    assert [c.config.get("gravity") for c in cells(load_sweep(spec))] == [3.7, None]
+    table = sweep(spec, out=tmp_path, workers=1, progress=False)
+    for row, g in zip(table.rows, ([0.0, 0.0, -3.7], [0.0, 0.0, -9.81]), strict=True):
+        assert row["status"] == "ok", row["error"]
+        doc = json.loads((Path(row["run_dir"]) / "result.json").read_text())
+        assert doc["robot"]["model"]["gravity"] == g
+        assert Result.load(row["run_dir"]).scenario.arm.gravity.tolist() == g
