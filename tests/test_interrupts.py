@@ -106,3 +106,26 @@ def test_a_second_run_into_a_directory_in_use_is_refused(tmp_path, capsys):
         proc.send_signal(signal.SIGTERM)
         proc.communicate(timeout=120)
     assert proc.returncode == 143 and not (out / ".lock").exists()
+
+
+def test_an_interrupt_stops_a_callers_except_exception_loop(tmp_path):
+    """Ctrl-C inside optimize is a KeyboardInterrupt: a loop over seeds that catches Exception
+    does not swallow it and go on to the next seed."""
+    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=5, population=6, generations=50)
+
+    def send(line):
+        if line.generation == 2:
+            signal.raise_signal(signal.SIGINT)
+
+    done = []
+    with pytest.raises(KeyboardInterrupt) as info:
+        for seed in (0, 1, 2):
+            try:
+                optimize(sc, seed=seed, checkpoint_dir=tmp_path / str(seed), callback=send, progress=False)
+            except Exception:  # noqa: BLE001 - what a user's loop does
+                done.append(seed)
+    assert done == []
+    err = info.value
+    assert isinstance(err, RunInterrupted) and not isinstance(err, Exception)
+    assert err.checkpoint == tmp_path / "0" / "checkpoint.json" and err.exit_code == 130
+    assert err.resume == f"optimize(scenario, seed, checkpoint_dir={str(tmp_path / '0')!r}, resume=True)"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from pathlib import Path
 from typing import Any
 
 
@@ -84,12 +85,16 @@ class FastPathUnavailable(UnderactuatedError):
         super().__init__(f"compiled fast path unavailable: {reason}")
 
 
-class RunInterrupted(UnderactuatedError):
+class RunInterrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM stopped a search after a finished generation.
+
+    A ``KeyboardInterrupt``, not an error: a caller's ``try: ... except Exception:`` (a loop over
+    seeds, a notebook cell) does not swallow it, and the interrupt stops the caller too.
 
     Attributes: ``signal`` (its name), ``generation`` and ``generations`` (done, planned),
     ``checkpoint`` (the file written, or None without a checkpoint directory), ``exit_code``
-    (130 for SIGINT, 143 for SIGTERM, as a shell reports them).
+    (130 for SIGINT, 143 for SIGTERM, as a shell reports them), ``resume`` (how to go on:
+    ``optimize(scenario, seed, checkpoint_dir=..., resume=True)``, or None without a checkpoint).
     """
 
     def __init__(self, signal: str, generation: int, generations: int, checkpoint: object = None,
@@ -98,6 +103,8 @@ class RunInterrupted(UnderactuatedError):
         self.signal, self.generation, self.generations, self.checkpoint = signal, generation, generations, checkpoint
         self.stage = stage
         self.exit_code = 143 if signal == "SIGTERM" else 130
+        self.resume = None if checkpoint is None else (
+            f"optimize(scenario, seed, checkpoint_dir={str(Path(str(checkpoint)).parent)!r}, resume=True)")
         where = f"; checkpoint {checkpoint}" if checkpoint is not None else "; no checkpoint directory, nothing kept"
         when = f"after generation {generation}/{generations}" if stage is None else f"{stage}, the GA done"
         super().__init__(f"interrupted by {signal} {when}{where}")
