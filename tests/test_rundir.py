@@ -10,6 +10,7 @@ import os
 import shutil
 import signal
 import socket
+import stat
 import subprocess
 import sys
 import textwrap
@@ -577,3 +578,27 @@ def test_the_trajectory_csv_holds_the_npz_arrays(saved):
     np.testing.assert_array_equal(body[:, 7:10], tr.tau)
     np.testing.assert_array_equal(body[:, head.index("psc")], tr.active)
     np.testing.assert_array_equal(body[:, -2:], tr.tip)
+
+
+@pytest.mark.parametrize("mask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_run_files_follow_the_umask(tmp_path, mask, mode):
+    """Colleagues on a shared folder (or a web server) read a run as they read any file."""
+    from underactuated.rundir import atomic_write
+
+    old = os.umask(mask)
+    try:
+        path = atomic_write(tmp_path / "result.json", b"{}")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == mode
+
+
+def test_a_saved_run_is_readable_by_others_under_umask_022(tmp_path):
+    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=4)
+    old = os.umask(0o022)
+    try:
+        save_result(_result(sc, np.array([0, 1, 2, 0])), tmp_path / "run", figures=False)
+    finally:
+        os.umask(old)
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in (tmp_path / "run").iterdir() if p.is_file()}
+    assert modes and set(modes.values()) == {0o644}, modes

@@ -60,10 +60,12 @@ FORCE_TEXT = f"--force replaces exactly {', '.join(FORCE_REPLACES)} and leaves e
 def atomic_write(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` through a fresh temporary file in the same folder, moved into
     place: a reader sees the old file or the new one, never a part, and a symlink at ``path`` is
-    replaced, not followed."""
+    replaced, not followed. The file gets the mode a plain ``open`` would give it (0666 less the
+    umask: 0644 under the usual 022), not ``mkstemp``'s private 0600."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -74,6 +76,21 @@ def atomic_write(path: str | Path, data: bytes) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it where Linux says it (``/proc``), else by
+    setting and restoring it."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9._-]+")
