@@ -232,7 +232,7 @@ def test_the_scenario_file_reference_has_every_key():
 
 
 def test_license_and_citation_ship():
-    import tomllib
+    from underactuated._toml import tomllib
 
     assert "BSD 3-Clause License" in (REPO / "LICENSE").read_text(encoding="utf-8")
     meta = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]

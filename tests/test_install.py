@@ -270,3 +270,19 @@ def test_resource_not_found_formats_places():
     exc = ResourceNotFound("thing", ["/a", "/b"])
     assert str(exc) == "thing not found. Looked in:\n  /a\n  /b"
     assert isinstance(exc, FileNotFoundError) and isinstance(exc, ValueError)
+
+
+def test_the_package_needs_no_python_above_requires_python():
+    """pyproject's requires-python (3.10: Ubuntu 22.04, ROS 2 Humble) holds for every module,
+    checked statically by vermin, since no 3.10 interpreter is at hand (a 3.11-only module such
+    as tomllib, imported unguarded, installs on 3.10 and fails at import)."""
+    from underactuated._toml import tomllib
+
+    low = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["requires-python"]
+    assert low.startswith(">=")
+    vermin = shutil.which("vermin") or str(Path(sys.executable).parent / "vermin")
+    if not Path(vermin).is_file():
+        pytest.fail('vermin is missing: pip install ".[test]" installs it')
+    out = subprocess.run([vermin, f"-t={low[2:]}-", "--no-tips", "--violations", "--eval-annotations",
+                          str(REPO / "underactuated")], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr

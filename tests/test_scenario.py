@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
+from underactuated._toml import tomllib
 
 from underactuated import (
     EngineMismatch,

@@ -41,8 +41,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
+from ._toml import tomllib
 from .collision import Obstacle, Scene
 from .controllers import SINGULAR_POLICIES, PSCFamily, partly_stable_controllers
 from .engines import BACKENDS, Engine, PinocchioEngine, make_engine

@@ -63,8 +63,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
+from ._toml import tomllib
 from .exceptions import ScenarioError, UnderactuatedError, UnknownName
 
 log = logging.getLogger("underactuated.sweep")
