@@ -222,7 +222,12 @@ def test_spatial_arm_with_a_sphere_polishes():
     """A spatial arm (spatial-4r, a passive roll) whose warm start goes through the sphere: the
     polish ends at the goal, at rest, clear of the sphere by the margin (coal's distances in the
     toolkit's metrics), with zero passive torque by Pinocchio's inverse dynamics."""
-    sc = load_scenario("spatial-4r-obstacle", T=1.0, segments=5, population=8, generations=2, backend="pinocchio")
+    # the sphere where this short search's arm passes in its first second, and the penalty off: the
+    # GA's answer goes through it (under the arm's declared zero gravity the built-in's own sphere
+    # is not in the way within 1 s)
+    sc = load_scenario("spatial-4r-obstacle", T=1.0, segments=5, population=8, generations=2, backend="pinocchio",
+                       obstacles=[{"shape": "sphere", "center": [0.618, 0.217, -0.103], "radius": 0.06}],
+                       constraint="penalty", penalty=0.0)
     res = optimize(sc, seed=0, progress=False)
     assert res.metrics["min_clearance"] < 0.0 and res.metrics["final_error"] > 0.1  # colliding, far from the goal
     p = P.polish(res)
