@@ -20,7 +20,7 @@ import json
 import sys
 
 from underactuated import load_scenario, optimize
-from underactuated.polish import PolishSettings, polish
+from underactuated.oc import PolishSettings, polish
 from underactuated.scenario import parse_overrides
 
 TASKS = {"obstacle": "paper-4.1-obstacle-precise", "tracking": "paper-4.2-tracking"}

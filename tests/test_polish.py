@@ -31,8 +31,11 @@ import pytest
 
 import underactuated
 from underactuated import Arm, ArmSpec, Obstacle, Scenario, load_scenario, optimize, robots
-from underactuated import polish as P
+from underactuated import oc as P
 from underactuated.collision import path_deviation
+from underactuated.oc import problem as oc_problem
+from underactuated.oc import settings as oc_settings
+from underactuated.oc import solve as oc_solve
 
 try:
     crocoddyl = P.require_crocoddyl()
@@ -137,8 +140,8 @@ def test_distance_residual_derivatives(obstacle):
     arm = robots.load("paper-3r")
     sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, obstacles=[obstacle])
     state = crocoddyl.StateMultibody(pin.Model(arm.model))
-    links = P._link_points(arm, sc.scene, 0.05)
-    _, Distance = P._residual_classes(crocoddyl)
+    links = oc_problem._link_points(arm, sc.scene, 0.05)
+    _, Distance = oc_problem._residual_classes(crocoddyl)
     res = Distance(state, 2, [(j, pts) for j, pts, _, _ in links], obstacle, obstacle.placement(arm))
     costs = crocoddyl.CostModelSum(state, 2)
     costs.addCost("d", crocoddyl.CostModelResidual(state, res), 1.0)
@@ -156,7 +159,7 @@ def test_path_residual_derivatives():
     sc = load_scenario("paper-4.2-tracking")
     arm = sc.arm
     state = crocoddyl.StateMultibody(pin.Model(arm.model))
-    Path, _ = P._residual_classes(crocoddyl)
+    Path, _ = oc_problem._residual_classes(crocoddyl)
     for points in (sc.path_points, np.array([[0.3, 0.1], [0.5, 0.4], [0.2, 0.6]])):
         res = Path(state, 2, state.pinocchio.getFrameId(arm.tip_frame), arm.from_plane(points))
         costs = crocoddyl.CostModelSum(state, 2)
@@ -275,8 +278,8 @@ def no_solver(monkeypatch):
     """Any attempt to build or solve the problem fails the test."""
     def refuse(*args, **kwargs):
         raise AssertionError("the problem was built: the input error was not raised first")
-    monkeypatch.setattr(P, "build_problem", refuse)
-    monkeypatch.setattr(P, "_solve_stage", refuse)
+    monkeypatch.setattr(oc_solve, "build_problem", refuse)
+    monkeypatch.setattr(oc_solve, "_solve_stage", refuse)
 
 
 def test_bad_inputs_raise_before_solving(result, no_solver):
@@ -315,9 +318,9 @@ def test_settings_it_cannot_express(result, no_solver):
 
 # ------------------------------------------------------------------------------ the dependency
 def test_mismatched_pinocchio_is_refused(monkeypatch):
-    monkeypatch.setattr(P, "_checked", None)
-    monkeypatch.setattr(P, "dist_version", lambda dist: "3.2.1")
-    monkeypatch.setattr(P.pin, "__version__", "4.1.0")
+    monkeypatch.setattr(oc_settings, "_checked", None)
+    monkeypatch.setattr(oc_settings, "dist_version", lambda dist: "3.2.1")
+    monkeypatch.setattr(oc_settings.pin, "__version__", "4.1.0")
     with pytest.raises(P.PolishUnavailable, match=r"Pinocchio 4\.1\.0.*underactuated-psc\[oc\]"):
         P.require_crocoddyl()
     with pytest.raises(P.PolishUnavailable):  # cached: no second import attempt
@@ -325,19 +328,19 @@ def test_mismatched_pinocchio_is_refused(monkeypatch):
 
 
 def test_missing_crocoddyl_is_refused(monkeypatch):
-    monkeypatch.setattr(P, "_checked", None)
-    monkeypatch.setattr(P.util, "find_spec", lambda name: None)
+    monkeypatch.setattr(oc_settings, "_checked", None)
+    monkeypatch.setattr(oc_settings.util, "find_spec", lambda name: None)
     with pytest.raises(P.PolishUnavailable, match=r"not installed.*underactuated-psc\[oc\]"):
         P.require_crocoddyl()
     assert isinstance(P.PolishUnavailable("x"), underactuated.UnderactuatedError)
 
 
 def test_unknown_versions_are_probed_in_a_child_process(monkeypatch):
-    monkeypatch.setattr(P, "KNOWN_GOOD", {})
-    monkeypatch.setattr(P, "_checked", None)
+    monkeypatch.setattr(oc_settings, "KNOWN_GOOD", {})
+    monkeypatch.setattr(oc_settings, "_checked", None)
     assert P.require_crocoddyl() is crocoddyl  # this environment's pair passes the probe
-    monkeypatch.setattr(P, "_checked", None)
-    monkeypatch.setattr(P, "_PROBE", "import os; os.abort()")  # what a segfault looks like from outside
+    monkeypatch.setattr(oc_settings, "_checked", None)
+    monkeypatch.setattr(oc_settings, "_PROBE", "import os; os.abort()")  # what a segfault looks like from outside
     with pytest.raises(P.PolishUnavailable, match=r"killed by signal 6.*underactuated-psc\[oc\]"):
         P.require_crocoddyl()
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from underactuated import PolishUnavailable, load_scenario, optimize
-from underactuated import polish as P
+from underactuated import oc as P
 from underactuated.cli import main
 
 try:

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from underactuated._toml import tomllib
 
 from underactuated import (
     EngineMismatch,
@@ -23,6 +22,7 @@ from underactuated import (
     load_scenario,
     optimize,
 )
+from underactuated._toml import tomllib
 from underactuated.scenario import parse_overrides
 
 LEGACY = Path(__file__).parent / "golden" / "legacy-run"

@@ -226,7 +226,7 @@ def _polish_settings(items: list[str]) -> Any:
     import dataclasses
 
     from .exceptions import PolishError
-    from .polish import PolishSettings
+    from .oc import PolishSettings
     from .scenario import parse_overrides
 
     values = parse_overrides(items)
@@ -238,8 +238,8 @@ def _polish_settings(items: list[str]) -> Any:
 
 
 def _polish(args: argparse.Namespace) -> int:
-    from .polish import polish as run_polish
-    from .polish import require_crocoddyl, save_polished
+    from .oc import polish as run_polish
+    from .oc import require_crocoddyl, save_polished
     from .results import Result
 
     settings = _polish_settings(args.set)  # bad settings before anything is loaded
@@ -365,7 +365,7 @@ def _play(args: argparse.Namespace, motion: Any, scenario: Any = None) -> int:
 
 def _show_polished(args: argparse.Namespace) -> int:
     """``show RUN_DIR/polished``: the switching motion, then the polished one (no movie)."""
-    from .polish import load_both
+    from .oc import load_both
     from .viz import export_html
 
     if args.movie is not None:
@@ -490,7 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     po.add_argument("run_dir", help="a run directory written by 'run'")
     po.add_argument("--out", default=None, help="output directory (default RUN_DIR/polished)")
     po.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="a polish setting (polish.PolishSettings), e.g. --set max_iterations=100 "
+                    help="a polish setting (oc.PolishSettings), e.g. --set max_iterations=100 "
                          "--set 'terminal_weights=[1e2, 1e4]'; repeatable")
     po.add_argument("--force", action="store_true", help="replace an existing polish.json in the output directory")
     po.add_argument("--no-figures", action="store_true", help="skip the comparison figures")

@@ -1,0 +1,164 @@
+"""The files of a polished motion: ``save_polished`` (``polish.json``, ``trajectory.npz``,
+``trajectory.csv``, ``robot.urdf``, the figures and the HTML page, ``POLISH_FILES``),
+``load_both`` (read back without crocoddyl) and the motions as ``simulate.Trajectory``
+(``as_trajectory``, ``both_motions``: the switching motion, then the polished one).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import PolishError
+from ..model import Arm
+from .solve import Polished
+
+#: The files of a polished run directory (``save_polished``); ``polish.json`` is written last.
+POLISH_FILES = ("polish.json", "trajectory.npz", "trajectory.csv", "robot.urdf", "polish_joints.png",
+                "polish_motion.png", "animation.html")
+
+
+def _feedback_trajectory(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Any:
+    """A motion under the polish's feedback as a ``simulate.Trajectory``: no PSC is in force, so
+    ``active`` is all −1 and ``genes`` empty."""
+    from ..simulate import Trajectory
+
+    N = q.shape[0] - 1
+    return Trajectory(t=t, q=q, v=v, tau=tau, active=np.full(N + 1, -1, dtype=np.intp), tip=arm.tip_position(q),
+                      genes=np.zeros(0, dtype=np.intp), diverged=not bool(np.all(np.isfinite(q))),
+                      singular=False, singular_events=0, saturated_events=0, stop=N)
+
+
+def as_trajectory(polished: Polished, arm: Arm) -> Any:
+    """The replayed motion as a ``simulate.Trajectory`` (for figures and metrics): no PSC is in
+    force, so ``active`` is all −1 and ``genes`` empty."""
+    return _feedback_trajectory(arm, polished.t, polished.q, polished.v, polished.tau)
+
+
+def both_motions(result: Any, polished: Polished) -> Any:
+    """The switching motion, then the polished one, as one ``simulate.Trajectory`` for the
+    viewer: t runs on through both (the polished samples start one dt after T), ``active`` is the
+    switching motion's PSCs, then −1 (no PSC: ``viz`` labels it as optimal-control feedback)."""
+    return _one_after_the_other(result.trajectory, as_trajectory(polished, result.scenario.arm))
+
+
+def _one_after_the_other(sw: Any, pol: Any) -> Any:
+    from dataclasses import replace
+
+    dt = float(sw.t[1] - sw.t[0]) if len(sw.t) > 1 else 0.0
+    return replace(sw, t=np.concatenate([sw.t, sw.t[-1] + dt + pol.t]), q=np.concatenate([sw.q, pol.q]),
+                   v=np.concatenate([sw.v, pol.v]), tau=np.concatenate([sw.tau, pol.tau]),
+                   active=np.concatenate([sw.active, pol.active]),
+                   tip=None if sw.tip is None or pol.tip is None else np.concatenate([sw.tip, pol.tip]),
+                   stop=len(sw.t) + pol.stop)
+
+
+def load_both(out: Any) -> tuple[Any, Any]:
+    """The switching run and the combined motion (``both_motions``) of a polished directory
+    written by ``save_polished``: (``Result`` of its ``source_run``, or of the parent folder when
+    that is gone; ``simulate.Trajectory``). Needs no crocoddyl."""
+    import json
+    from pathlib import Path
+
+    from ..results import load_result
+
+    out = Path(out)
+    try:
+        doc = json.loads((out / "polish.json").read_text())
+        with np.load(out / "trajectory.npz") as z:
+            arrays = {k: z[k] for k in ("t", "q", "v", "tau")}
+    except (OSError, ValueError, KeyError) as exc:
+        raise PolishError(f"{out} is not a polished directory (polish.json and trajectory.npz of "
+                          f"'underactuated polish'): {exc}") from exc
+    source = doc.get("source_run")
+    run = Path(source) if source and (Path(source) / "result.json").exists() else out.parent
+    result = load_result(run)
+    pol = _feedback_trajectory(result.scenario.arm, arrays["t"], arrays["q"], arrays["v"], arrays["tau"])
+    return result, _one_after_the_other(result.trajectory, pol)
+
+
+def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
+    import dataclasses
+    import json
+
+    from ..results import FORMAT_VERSION, UNITS, versions
+    from ..search import finite_or_null
+
+    sc = result.scenario
+    doc = {
+        "format_version": FORMAT_VERSION,
+        "kind": "polish",
+        "scenario": sc.name,
+        "config": sc.to_dict(),
+        "seed": result.seed,
+        "source_run": source,
+        "genes": np.asarray(result.genes).tolist(),
+        "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
+        "versions": versions("crocoddyl"),
+        "joints": {"names": list(sc.arm.joint_names), "active": [sc.arm.joint_names[i] for i in polished.active],
+                   "passive": [sc.arm.joint_names[i] for i in sc.arm.passive]},
+        "units": {**UNITS, "u": "N m", "K": "N m per state unit (rad, rad/s)"},
+        "converged": polished.converged,
+        "iterations": polished.iterations,
+        "wall_time_s": polished.wall_time_s,
+        "stages": [{**dataclasses.asdict(s), "converged": s.converged} for s in polished.stages],
+        "settings": dataclasses.asdict(polished.settings),
+        "metrics": finite_or_null(polished.metrics),
+        "switching_metrics": {k: result.metrics.get(k) for k in (
+            "final_error", "final_velocity_max", "min_clearance", "max_path_deviation", "peak_torque", "objective")},
+    }
+    return (json.dumps(doc, indent=2, allow_nan=False, default=_plain) + "\n").encode()
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, tuple):
+        return list(x)
+    raise TypeError(f"{type(x).__name__} is not JSON data")
+
+
+def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = False, figures: bool = True,
+                  html: bool = False, source: str | None = None) -> Any:
+    """Write a polished motion beside its switching run into the directory ``out``:
+    ``polish.json`` (solver stages, iterations, wall time, settings, the replay's metrics and the
+    switching run's for comparison), ``trajectory.npz`` (t, q, v, tau of the replay at dt, the
+    controller u, K, xs, the active joints), ``trajectory.csv`` (t, q, v, tau), ``robot.urdf`` and,
+    with ``figures``, ``polish_joints.png`` and ``polish_motion.png`` comparing both motions, with
+    ``html``, ``animation.html`` (``viz.static_html``: the switching motion, then the polished one).
+    Every file is rendered first and written through a temporary file; ``polish.json`` last.
+    An existing ``polish.json`` is refused unless ``force``. Returns the directory."""
+    import io
+    from pathlib import Path
+
+    from ..rundir import check_marker, write_marked
+
+    out = Path(out)
+    check_marker(out, "polish.json", force)
+    arm = result.scenario.arm
+    doc = _polish_json(polished, result, source)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, t=polished.t, q=polished.q, v=polished.v, tau=polished.tau, u=polished.u, K=polished.K,
+                        xs=polished.xs, active=np.asarray(polished.active, dtype=np.int64))
+    names = [f"{k}_{j}" for k in ("q", "v", "tau") for j in arm.joint_names]
+    rows = np.column_stack([polished.t, polished.q, polished.v, polished.tau])
+    csv = io.StringIO()
+    np.savetxt(csv, rows, delimiter=",", header=",".join(["t", *names]), comments="", fmt="%.17g")
+    files = {"trajectory.npz": buf.getvalue(), "trajectory.csv": csv.getvalue().encode(),
+             "robot.urdf": (arm.urdf or "").encode()}
+    if figures:
+        from ..plots import render_polish_figures
+
+        files.update(render_polish_figures(result, as_trajectory(polished, arm)))
+    if html:
+        from ..viz import static_html
+
+        T = result.scenario.T
+        title = (f"{result.scenario.name} (seed {result.seed}): the switching motion (0-{T:g} s), then its "
+                 f"optimal-control polish (from {T + result.scenario.dt:g} s); polished final error "
+                 f"{polished.metrics['final_error']:.2g} rad")
+        files["animation.html"] = static_html(both_motions(result, polished), result.scenario, title=title).encode()
+    return write_marked(out, "polish.json", doc, files, POLISH_FILES)

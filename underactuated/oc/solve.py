@@ -1,0 +1,303 @@
+"""The solver of the optimal-control polish and its result: FDDP over the continuation stages
+(``_solve_stage``), the replay of the controller in the toolkit's own simulator (``replay``), the
+metrics of a motion as a run has them (``motion_metrics``) and ``polish``, which returns a
+``Polished`` (with one ``StageInfo`` per stage).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import PolishError
+from ..model import Arm
+from ..objectives import RawScores, evaluate, state_cost
+from .problem import build_problem, check_inputs
+from .settings import PolishSettings, require_crocoddyl
+
+log = logging.getLogger("underactuated.polish")  # the name of its log lines before the re-cut
+
+#: Largest difference (rad or rad/s) between the replays at dt and at dt/substeps that passes
+#: without a warning.
+INTEGRATION_WARNING = 1e-3
+
+
+# ---------------------------------------------------------------------------------- output
+@dataclass(frozen=True)
+class StageInfo:
+    """One continuation stage.
+
+    Attributes:
+        terminal_weight: its weight of the terminal goal cost.
+        iterations: FDDP iterations.
+        cost: final cost of the problem.
+        gap: largest dynamics gap ‖f(x_k, u_k) − x_k+1‖∞ at the end (``solver.ffeas``).
+        stop: FDDP's stopping criterion Σ_k ‖Q_u,k‖² at the end.
+        wall_time_s: its wall time, s.
+        reason: why it ended: ``"stop"`` (FDDP's criterion), ``"cost"`` (cost stationary within
+            ``cost_tolerance``), ``"iterations"`` (``max_iterations`` reached) or ``"failed"``
+            (FDDP gave up: regularisation at its maximum).
+    """
+
+    terminal_weight: float
+    iterations: int
+    cost: float
+    gap: float
+    stop: float
+    wall_time_s: float
+    reason: str
+
+    @property
+    def converged(self) -> bool:
+        return self.reason in ("stop", "cost")
+
+
+@dataclass(frozen=True, eq=False)
+class Polished:
+    """A polished motion: the controller and its replay in the toolkit's simulator.
+
+    Attributes:
+        t: sample times ``(N+1,)``, s.
+        q, v: replayed joint positions and velocities at dt ``(N+1, n)``, rad and rad/s.
+        tau: applied joint torques ``(N+1, n)``, N m: row k is held on [t_k, t_k+1) (the last row
+            repeats row N−1); zero on the passive joints.
+        u: feedforward torques of the active joints ``(N, m)``, N m (``active`` gives the joints).
+        K: feedback gains ``(N, m, 2n)``: τ_A = u_k + K_k (xs_k − x), x = [q; v].
+        xs: the solver's states ``(N+1, 2n)``.
+        active: the active joints (0-based).
+        metrics: the replay's metrics at dt (``final_error``, ``final_velocity_max``,
+            ``min_clearance``, ``max_path_deviation``, ``peak_torque``, ``E``, ``feasible``, ...),
+            ``replay_gap`` (max |x − xs| of the replay at dt), ``fine`` (the same metrics of the
+            replay at dt / substeps) and ``integration_gap`` (max |x_dt − x_fine| at the samples).
+        stages: one ``StageInfo`` per continuation stage.
+        converged: the last stage ended converged (``StageInfo.reason`` ``"stop"`` or ``"cost"``);
+            else the controller is FDDP's last accepted iterate, the best it found.
+        wall_time_s: the whole polish (problem, solves, replays), s.
+        settings: the settings used.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    u: np.ndarray
+    K: np.ndarray
+    xs: np.ndarray
+    active: tuple[int, ...]
+    metrics: dict[str, Any]
+    stages: tuple[StageInfo, ...]
+    converged: bool
+    wall_time_s: float
+    settings: PolishSettings = field(repr=False)
+
+    @property
+    def iterations(self) -> int:
+        """FDDP iterations over all stages."""
+        return sum(s.iterations for s in self.stages)
+
+
+# ---------------------------------------------------------------------------------- replay
+def replay(arm: Arm, x0: np.ndarray, u: np.ndarray, K: np.ndarray, xs: np.ndarray, dt: float,
+           substeps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Integrate the arm under the sampled feedback controller (u_k, K_k, xs_k).
+
+    On [t_k, t_k+1) the active torques τ_A = u_k + K_k (xs_k − x(t_k)) are computed at t_k and
+    held; τ_P = 0. RK4 with step dt / substeps through ``Arm.forward_dynamics`` (Pinocchio ABA
+    with the toolkit's joint friction).
+
+    Args:
+        arm: the arm (n joints, m active).
+        x0: initial state ``(2n,)`` = [q; v], rad and rad/s.
+        u: feedforward torques ``(N, m)``, N m; K: gains ``(N, m, 2n)``; xs: states ``(N+1, 2n)``.
+        dt: sample period, s; substeps: RK4 steps per sample period.
+
+    Returns:
+        q, v ``(N+1, n)`` at t_k = k dt, and the applied torques tau ``(N+1, n)`` (row N repeats
+        row N−1).
+    """
+    n, act = arm.n, list(arm.active)
+    N = u.shape[0]
+    q = np.empty((N + 1, n))
+    v = np.empty((N + 1, n))
+    tau = np.zeros((N + 1, n))
+    q[0], v[0] = x0[:n], x0[n:]
+    h = dt / substeps
+    fd = arm.forward_dynamics
+    for k in range(N):
+        qk, vk = q[k], v[k]
+        tau[k, act] = u[k] + K[k] @ (xs[k] - np.concatenate([qk, vk]))
+        t = tau[k]
+        for _ in range(substeps):
+            a1 = fd(qk, vk, t)
+            v2 = vk + 0.5 * h * a1
+            a2 = fd(qk + 0.5 * h * vk, v2, t)
+            v3 = vk + 0.5 * h * a2
+            a3 = fd(qk + 0.5 * h * v2, v3, t)
+            v4 = vk + h * a3
+            a4 = fd(qk + h * v3, v4, t)
+            qk = qk + h / 6.0 * (vk + 2 * v2 + 2 * v3 + v4)
+            vk = vk + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        q[k + 1], v[k + 1] = qk, vk
+    tau[N] = tau[N - 1]
+    return q, v, tau
+
+
+def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray, genes: np.ndarray) -> dict[str, Any]:
+    """Metrics of a motion ``q, v, tau (N+1, n)`` of ``scenario``'s task, as a run's
+    ``result.json`` has them (``search.result_metrics`` of the raw scores ``objectives.evaluate``
+    makes under the scenario's objective): ``final_error`` (rad), ``final_velocity_max`` (rad/s),
+    ``min_clearance`` (coal, m; None without obstacles), ``max_path_deviation`` (m; None without a
+    path), ``peak_torque`` per joint (N m), ``E``, ``terminal_cost``, ``objective``, ``feasible``
+    (collision-free, on the path, within the final and rest tolerances)."""
+    from ..search import result_metrics
+    from ..simulate import Trajectory
+
+    task, arm = scenario.task, scenario.arm
+    n, N = arm.n, q.shape[0] - 1
+    goal = task.goal
+    E, terminal = state_cost(q[None], v[None], goal, task.weights)
+    clearance = scenario.scene.clearance(q).min() if task.has_obstacles else np.inf
+    tip = arm.tip_position(q)
+    deviation = task.path_deviation(tip[None])[0] if task.path_points is not None else 0.0
+    raw = RawScores(
+        E=E, terminal=terminal, clearance=np.array([clearance]), deviation=np.array([deviation]),
+        final_error=np.array([np.abs(q[-1] - goal[:n]).max()]), final_q=q[-1:].copy(), final_v=v[-1:].copy(),
+        diverged=np.array([not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)))]), singular=np.array([False]),
+        stop=np.array([N]), singular_events=np.array([0]), saturated_events=np.array([0]))
+    tr = Trajectory(t=np.arange(N + 1) * task.dt, q=q, v=v, tau=tau, active=np.zeros(N + 1, dtype=np.intp), tip=tip,
+                    genes=np.asarray(genes), diverged=bool(raw.diverged[0]), singular=False, singular_events=0,
+                    saturated_events=0, stop=N)
+    m = result_metrics(scenario, np.asarray(genes), evaluate(raw, scenario.objective), tr, 0.0, 0, 0,
+                       backend=("polish", ""))
+    keep = ("final_q", "final_qd", "final_error", "final_velocity_max", "min_clearance", "max_path_deviation",
+            "peak_torque", "effort_limit", "effort_exceeded", "E", "terminal_cost", "objective", "feasible",
+            "infeasible_reasons")
+    return {k: m[k] for k in keep}
+
+
+# ---------------------------------------------------------------------------------- the solver
+def _solve_stage(crocoddyl: Any, solver: Any, xs: list[np.ndarray], us: list[np.ndarray], weight: float, reg: float,
+                 settings: PolishSettings, feasible: bool) -> tuple[StageInfo, float]:
+    """Run FDDP from (xs, us) (a rollout if ``feasible``) in chunks of ``cost_window``
+    iterations until a criterion of ``StageInfo.reason`` ends the stage; return its record and
+    the regularisation reached."""
+
+    class Count(crocoddyl.CallbackAbstract):
+        def __init__(self) -> None:
+            crocoddyl.CallbackAbstract.__init__(self)
+            self.n = 0
+
+        def __call__(self, _solver: Any) -> None:
+            self.n += 1
+
+    count = Count()
+    solver.setCallbacks([count])
+    t0 = time.perf_counter()
+    last = float(solver.problem.calc(xs, us)) if feasible else None
+    reason = "iterations"
+    while count.n < settings.max_iterations:
+        chunk = min(settings.cost_window, settings.max_iterations - count.n)
+        before = count.n
+        ok = bool(solver.solve(xs, us, chunk, False, reg))
+        xs, us = list(solver.xs), list(solver.us)
+        reg = max(float(solver.preg), settings.init_reg)
+        cost, gap = float(solver.cost), float(solver.ffeas)
+        if ok:
+            reason = "stop"
+            break
+        if count.n - before < chunk:  # FDDP returned early without converging: it gave up
+            reason = "failed"
+            break
+        closed = gap <= 1e-12
+        if closed and last is not None and last - cost <= settings.cost_tolerance * abs(cost):
+            reason = "cost"
+            break
+        last = cost if closed else None
+    solver.setCallbacks([])
+    info = StageInfo(float(weight), count.n, float(solver.cost), float(solver.ffeas), float(solver.stop),
+                     time.perf_counter() - t0, reason)
+    return info, reg
+
+
+# ---------------------------------------------------------------------------------- polish
+def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
+    """Polish a switching motion by optimal control (the ``oc`` package doc) and replay the controller.
+
+    Args:
+        result: a ``Result`` of ``optimize`` (or ``Result.load``) with its trajectory.
+        settings: weights, tolerances and budgets (default ``PolishSettings()``).
+
+    Returns:
+        A ``Polished``: the controller (u, K, xs), its replay at dt (t, q, v, tau), the metrics
+        of the replays at dt and dt / substeps, and the solver's stages. ``converged`` is False
+        when the last stage ended by its iteration budget or a failure of FDDP (its last
+        accepted iterate is returned, the best it found).
+
+    Raises:
+        PolishUnavailable: crocoddyl is missing or does not run with this Pinocchio.
+        PolishError: a bad setting or result, or a scenario setting the polish cannot express;
+            all raised before the solver starts.
+    """
+    start = time.perf_counter()
+    settings = PolishSettings() if settings is None else settings
+    if not isinstance(settings, PolishSettings):
+        raise PolishError(f"settings must be a PolishSettings, got {type(settings).__name__}")
+    crocoddyl = require_crocoddyl()
+    check_inputs(result, settings)  # before the problem is built
+    problem, costs, inputs = build_problem(result, settings)
+    arm, task, sc = inputs["arm"], inputs["task"], inputs["scenario"]
+    N, dt = task.N, task.dt
+    solver = crocoddyl.SolverFDDP(problem)
+    solver.th_stop = settings.stop_tolerance
+    solver.alphas = list(settings.line_search)
+    solver.th_stepInc = settings.reg_raise_below
+    xs = [np.array(x) for x in inputs["x_warm"]]
+    xs[0] = np.asarray(task.x0, dtype=float)
+    us = [np.array(u) for u in inputs["u_warm"]]
+    stages: list[StageInfo] = []
+    reg = settings.init_reg
+    path = task.path_points is not None
+    for w, wp in zip(settings.terminal_weights, settings.path_weights):
+        costs["terminal"].costs["goal"].weight = w
+        if path:
+            costs["running"].costs["path"].weight = wp
+            costs["terminal"].costs["path"].weight = wp * dt
+        stage, reg = _solve_stage(crocoddyl, solver, xs, us, w, reg, settings,
+                                  feasible=bool(stages) and stages[-1].gap <= 1e-12)
+        xs, us = [np.array(x) for x in solver.xs], [np.array(u) for u in solver.us]
+        stages.append(stage)
+        log.info("polish stage w=%.3g: %d iterations, cost %.6g, gap %.1e, %.1f s, ended by %s", w, stage.iterations,
+                 stage.cost, stage.gap, stage.wall_time_s, stage.reason)
+    try:  # the gains of the final iterate (those of the last iteration belong to the one before)
+        solver.computeDirection(True)
+    except Exception as exc:  # noqa: BLE001 - crocoddyl raises a plain RuntimeError
+        log.warning("polish: the gains of the last iterate could not be recomputed (%s); using the last ones", exc)
+    X = np.array(xs)
+    U = np.array(us)
+    K = np.array([np.array(k) for k in solver.K])
+    x0 = np.asarray(task.x0, dtype=float)
+    q, v, tau = replay(arm, x0, U, K, X, dt)
+    qf, vf, tauf = replay(arm, x0, U, K, X, dt, settings.substeps)
+    metrics = motion_metrics(sc, q, v, tau, result.genes)
+    metrics["replay_gap"] = float(np.abs(np.concatenate([q, v], axis=1) - X).max())
+    metrics["fine"] = motion_metrics(sc, qf, vf, tauf, result.genes)
+    metrics["integration_gap"] = float(max(np.abs(q - qf).max(), np.abs(v - vf).max()))
+    if not metrics["integration_gap"] <= INTEGRATION_WARNING:
+        log.warning("polish: the replay at dt/%d differs from the one at dt by %.3g (rad or rad/s): the controller "
+                    "relies on the integration error of dt; check metrics['fine'] before using it",
+                    settings.substeps, metrics["integration_gap"])
+    metrics["substeps"] = settings.substeps
+    metrics["clearance_points"] = inputs["points"]
+    metrics["state_weight"] = inputs["state_weight"]
+    converged = stages[-1].converged
+    wall_total = time.perf_counter() - start
+    metrics["wall_time_s"] = wall_total
+    metrics["iterations"] = [s.iterations for s in stages]
+    metrics["converged"] = converged
+    return Polished(t=np.arange(N + 1) * dt, q=q, v=v, tau=tau, u=U, K=K, xs=X, active=arm.active, metrics=metrics,
+                    stages=tuple(stages), converged=converged, wall_time_s=wall_total, settings=settings)
+

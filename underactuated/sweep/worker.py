@@ -1,0 +1,189 @@
+"""The Dask task: ``run_cell`` runs one cell into its run directory (under the cell's lock, one
+cell at a time per process) and returns its row; ``prepare_worker`` warms a worker up."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import socket
+import threading
+import time
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..exceptions import EngineMismatch, UnderactuatedError
+from ..rundir import LOCK_FILE, RunLock, atomic_write
+from ..scenario import Scenario, ScenarioConfig
+from ..search import optimize
+from ..search.checkpoint import FILE as CHECKPOINT
+from .cells import Cell
+from .spec import SWEEP_FILE
+
+
+# ------------------------------------------------------------------------------------- rows
+def cell_row(cell: Cell, run_dir: Path, doc: Mapping[str, Any] | None, **info: Any) -> dict[str, Any]:
+    row: dict[str, Any] = {"cell": cell.dirname, "index": cell.index, "status": "failed", "error": None,
+                           "worker": None, "cell_time_s": None, "started": None, "finished": None,
+                           "reused": False, "resumed": False, "run_dir": str(run_dir),
+                           "seed": cell.seed, "n_joints": None}
+    row.update({f"axis.{k}": v for k, v in cell.values})
+    row.update(info)
+    if doc is not None:
+        metrics = doc.get("metrics", {})
+        row["n_joints"] = len(metrics.get("final_q") or []) or None
+        row["genes"] = doc.get("genes")
+        row["real_genes"] = doc.get("real_genes")
+        row.update(metrics)
+    return row
+
+
+def complete(run_dir: Path, cell: Cell) -> dict[str, Any] | None:
+    """The ``result.json`` of this cell if the directory holds its complete result, else None."""
+    try:
+        mark = json.loads((run_dir / "cell.json").read_text(encoding="utf-8"))
+        doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not (isinstance(mark, dict) and mark.get("key") == cell.key and isinstance(doc, dict)):
+        return None
+    if doc.get("seed") != cell.seed or not isinstance(doc.get("metrics"), dict):
+        return None
+    if not (run_dir / "trajectory.npz").is_file():
+        return None
+    if (doc["metrics"].get("cross_check") or {}).get("agree") is False:  # kept by a failed run: rerun it
+        return None
+    return doc
+
+
+_CELL_LOCK = threading.Lock()  # one cell at a time per process: the compiled kernel's threads are its own
+
+
+def _worker_name() -> tuple[str, int]:
+    """The Dask worker's address and thread count (the process when not on a worker)."""
+    try:
+        from distributed import get_worker  # the optional [sweep] extra, on a worker only
+
+        w = get_worker()
+        return str(w.address), int(w.state.nthreads)
+    except (ImportError, ValueError):
+        return f"{socket.gethostname()}:{os.getpid()}", 0
+
+
+def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]:
+    """Run one cell into ``out/cells/<cell.dirname>`` (the Dask task; ``sweep`` module doc) and
+    return its row. A complete result already there is returned as it is (``reused``); a
+    checkpoint is resumed; an error of the cell itself is returned in the row (``status``
+    ``"failed"``), not raised."""
+    start = time.perf_counter()
+    worker, nthreads = _worker_name()
+    root = Path(out)
+    run_dir = root / "cells" / cell.dirname
+    if version is not None and version != __version__:
+        return cell_row(cell, run_dir, None, worker=worker, error=(
+            f"this worker has underactuated {__version__}, the sweep {version}: install the same version on every "
+            "worker"))
+    if not (root / SWEEP_FILE).is_file():
+        return cell_row(cell, run_dir, None, worker=worker, error=(
+            f"the sweep folder {str(root)!r} is not visible on worker {worker}: workers need the folder on a "
+            "shared file system"))
+    done = complete(run_dir, cell)
+    if done is not None:
+        return cell_row(cell, run_dir, done, status="ok", reused=True, worker=worker,
+                        cell_time_s=time.perf_counter() - start)
+    with _CELL_LOCK:
+        if nthreads:  # on a worker: its threads for the kernel, one cell at a time (else the caller's)
+            import numba  # loaded with the kernel on first use, not by import underactuated(.sweep)
+
+            numba.set_num_threads(max(1, min(nthreads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
+        began = time.time()
+        try:
+            with _take(run_dir, worker):
+                mark = {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed}
+                atomic_write(run_dir / "cell.json", (json.dumps({**mark, "running_on": worker}, indent=2)
+                                                     + "\n").encode())
+                base_dir = None
+                if cell.urdf is not None:
+                    atomic_write(run_dir / "arm.urdf", cell.urdf.encode())
+                    base_dir = str(run_dir.resolve())
+                scenario = Scenario.from_config(ScenarioConfig.from_dict(dict(cell.config), base_dir=base_dir))
+                resume = (run_dir / CHECKPOINT).is_file()
+                try:
+                    result = optimize(scenario, seed=cell.seed, checkpoint_dir=run_dir, resume=resume,
+                                      progress=False)
+                except EngineMismatch as exc:  # kept for inspection, as `run` keeps it (and run again later)
+                    if exc.result is not None:
+                        exc.result.save(run_dir, force=True, figures=False)
+                    raise
+                result.save(run_dir, force=True, figures=cell.figures)
+                doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
+                took = time.perf_counter() - start
+                info = {"worker": worker, "cell_time_s": took, "started": began, "finished": time.time(),
+                        "resumed": resume}
+                atomic_write(run_dir / "cell.json", (json.dumps({**mark, **info}, indent=2) + "\n").encode())
+            return cell_row(cell, run_dir, doc, status="ok", **info)
+        except CellBusy:
+            raise  # not the cell's failure: the sweep submits it again
+        except Exception as exc:  # noqa: BLE001 - a cell's own failure is its row, the sweep goes on
+            return cell_row(cell, run_dir, None, worker=worker, error=f"{type(exc).__name__}: {exc}",
+                            cell_time_s=time.perf_counter() - start, started=began, finished=time.time())
+
+
+class CellBusy(UnderactuatedError):
+    """A cell's directory is locked by a run that may still be going on (another worker the
+    scheduler still knows); the sweep submits the cell again later."""
+
+
+#: Seconds a task waits for a busy cell's lock before it gives the cell back to the sweep.
+BUSY_WAIT = 10.0
+
+
+@contextlib.contextmanager
+def _take(run_dir: Path, worker: str) -> Iterator[Any]:
+    """The cell's ``RunLock``, taken. A lock of a dead process on this host is stale (``RunLock``);
+    one from another host is stale when the worker that wrote it (``cell.json``'s ``running_on``)
+    is no longer one of the scheduler's workers. Otherwise wait ``BUSY_WAIT`` s, then ``CellBusy``."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    end = time.monotonic() + BUSY_WAIT
+    while True:
+        lock = RunLock(run_dir)
+        try:
+            lock.acquire()
+            break
+        except UnderactuatedError as exc:
+            if "in use" not in str(exc):
+                raise
+            try:
+                holder = json.loads((run_dir / "cell.json").read_text(encoding="utf-8")).get("running_on")
+            except (OSError, ValueError, AttributeError):
+                holder = None
+            live = _live_workers()
+            if holder and holder != worker and live is not None and holder not in live:
+                os.unlink(run_dir / LOCK_FILE)  # its worker is gone from the cluster: nobody runs it
+                continue
+            if time.monotonic() > end:
+                raise CellBusy(f"cell {run_dir.name}: {exc}") from None
+            time.sleep(0.5)
+    try:
+        yield lock
+    finally:
+        lock.release()
+
+
+def _live_workers() -> set[str] | None:
+    """Addresses of the scheduler's workers (None when not on a Dask worker)."""
+    try:
+        from distributed import get_client, get_worker  # the optional [sweep] extra, on a worker only
+
+        get_worker()
+    except (ImportError, ValueError):
+        return None
+    return set(get_client().nthreads())  # every worker's address
+
+
+def prepare_worker() -> None:
+    """Import what a cell needs (Pinocchio, pymoo, the kernel) on a worker ahead of its first cell."""
+    from .. import kernel, search  # noqa: F401 - deferred: these imports are the call's job
+
