@@ -366,9 +366,9 @@ def _cli_child(out: str, overrides: list[str]) -> None:
     from underactuated.search import check_work, optimize
     t["import scenario, search (cli._run)"] = time.perf_counter() - t0
 
-    import underactuated.checkpoint as checkpoint
+    import underactuated.search.checkpoint as checkpoint
     import underactuated.plots as plots
-    from underactuated.engines import PinocchioEngine
+    from underactuated.sim.engines import PinocchioEngine
     from underactuated.kernel import CompiledEngine
 
     inner: dict[str, float] = {"checkpoint.save": 0.0, "final trajectory (Pinocchio)": 0.0, "figures": 0.0}

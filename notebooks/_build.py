@@ -316,7 +316,7 @@ plots.plot_history(result.history)"""),
     md("Fig. 11: the motion, the desired path (dashed) and the tip's trace."),
     code("plots.plot_motion(scenario.arm, result.trajectory, scenario.obstacles, scenario.path_points)"),
     code("""\
-from underactuated.collision import path_deviation
+from underactuated.robot.collision import path_deviation
 
 deviation = path_deviation(result.trajectory.tip, scenario.path_points)
 print(f"max deviation {deviation.max():.4f} m at t = {result.trajectory.t[deviation.argmax()]:.2f} s")"""),

@@ -221,7 +221,7 @@ def test_ur5_with_one_passive_joint():
     assert len(arm.active) == 5 and arm.n_psc == 6
     assert not arm.planar
     # (indices: chain order, 0-based; checked cheaply against the parsed chain, no second mesh load)
-    from underactuated.spec import resolve_joints
+    from underactuated.robot.spec import resolve_joints
 
     assert resolve_joints([2], arm.joint_names) == arm.passive
     # UR5 has a <transmission> for every joint and effort > 0: nothing is passive by itself

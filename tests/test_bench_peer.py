@@ -34,7 +34,7 @@ from underactuated import bench_peer
 from underactuated.exceptions import ScenarioError
 from underactuated.kernel import CompiledEngine, planar_chain
 from underactuated.scenario import load_scenario
-from underactuated.task import Task
+from underactuated.sim.task import Task
 
 #: The compared quantities: name -> the scale a difference is measured in ("rel": relative to
 #: max(1, |kernel value|) per row; "abs": absolute).
@@ -205,7 +205,7 @@ def test_other_scenarios_are_refused(name):
 
 
 def test_other_policies_and_limits_are_refused(task):
-    from underactuated.controllers import partly_stable_controllers
+    from underactuated.sim.controllers import partly_stable_controllers
 
     for kwargs in ({"singular_policy": "collocated"}, {"torque_limit": [1.0, 1.0, 0.0]}):
         family = partly_stable_controllers(task.arm, task.controllers.kp, task.controllers.kv, **kwargs)

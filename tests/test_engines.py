@@ -27,11 +27,11 @@ from underactuated import (
     partly_stable_controllers,
     robots,
 )
-from underactuated.collision import Scene
+from underactuated.robot.collision import Scene
 from underactuated.exceptions import SimulationError
 from underactuated.kernel import CompiledEngine
-from underactuated.objectives import RawScores
-from underactuated.task import Schedule
+from underactuated.sim.objectives import RawScores
+from underactuated.sim.task import Schedule
 
 #: name -> factory(task). The reference of "pinocchio" is "pinocchio-serial"; of the others, "pinocchio".
 ENGINES = {

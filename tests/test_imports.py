@@ -122,7 +122,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_graph_is_found():
     graph = _graph()
     assert "underactuated.scenario" in graph["underactuated.search.optimize"]
-    assert "underactuated.objectives" in graph["underactuated.engines"]
+    assert "underactuated.sim.objectives" in graph["underactuated.sim.engines"]
     assert len(MODULES) >= 20
 
 

@@ -24,13 +24,13 @@ import numpy as np
 import pytest
 
 from underactuated import Arm, ArmSpec, kernel, partly_stable_controllers, robots
-from underactuated.collision import Obstacle, Scene
+from underactuated.robot.collision import Obstacle, Scene
 from underactuated.exceptions import FastPathUnavailable, SimulationError
 from underactuated.kernel import CompiledEngine
 from underactuated.kernel import engine as kernel_engine
-from underactuated.objectives import RawScores
+from underactuated.sim.objectives import RawScores
 from underactuated.scenario import load_scenario
-from underactuated.task import Task
+from underactuated.sim.task import Task
 
 
 def task_of(sc) -> Task:
@@ -270,9 +270,9 @@ def test_numba_cache_is_used_across_processes():
     code = (
         "import numpy as np\n"
         "from underactuated import partly_stable_controllers, robots\n"
-        "from underactuated.collision import Obstacle, Scene\n"
+        "from underactuated.robot.collision import Obstacle, Scene\n"
         "from underactuated.kernel import CompiledEngine, rollout\n"
-        "from underactuated.task import Task\n"
+        "from underactuated.sim.task import Task\n"
         "arm = robots.load('paper-3r')\n"
         "scene = Scene.build(arm, [Obstacle('circle', (0.5, 0.5), radius=0.06)])\n"
         "task = Task(arm, partly_stable_controllers(arm), np.zeros(6), np.r_[1.0, 1, 1, 0, 0, 0], np.ones(6),\n"

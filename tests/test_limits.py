@@ -14,12 +14,12 @@ import pytest
 
 from underactuated import robots
 from underactuated.cli import main
-from underactuated.collision import OBSTACLE_MAX, Obstacle
-from underactuated.controllers import MAX_PSCS, partly_stable_controllers
+from underactuated.robot.collision import OBSTACLE_MAX, Obstacle
+from underactuated.sim.controllers import MAX_PSCS, partly_stable_controllers
 from underactuated.exceptions import ScenarioError, SimulationError, SpecError, URDFError
-from underactuated.model import Arm, joint_axis
-from underactuated.spec import INERTIA_MAX, MAX_LINKS, ArmSpec
-from underactuated.urdf import MAX_URDF_BYTES, MAX_URDF_ELEMENTS, MAX_URDF_JOINTS
+from underactuated.robot.model import Arm, joint_axis
+from underactuated.robot.spec import INERTIA_MAX, MAX_LINKS, ArmSpec
+from underactuated.robot.urdf import MAX_URDF_BYTES, MAX_URDF_ELEMENTS, MAX_URDF_JOINTS
 
 #: Peak resident memory a Python process with the toolkit imported may reach while loading
 #: (or refusing) an arm, bytes: imports take about 250 MB; one Pinocchio data of 100 joints ~70 MB.
@@ -60,8 +60,8 @@ def _peak_rss(code: str) -> tuple[int, str]:
 # ------------------------------------------------------------------------------ link count
 def test_an_arm_of_max_links_loads_in_bounded_memory():
     rss, out = _peak_rss(f"""
-        from underactuated.model import Arm
-        from underactuated.spec import ArmSpec
+        from underactuated.robot.model import Arm
+        from underactuated.robot.spec import ArmSpec
         arm = Arm.from_spec(ArmSpec(lengths=[0.05] * {MAX_LINKS}, masses=0.1, coms=0.025, passive=[1]))
         print("n", arm.n, arm.planar)
     """)
@@ -75,7 +75,7 @@ def test_an_arm_beyond_max_links_is_refused_in_bounded_memory(n, tmp_path):
     path.write_text(_chain_xml(n))
     rss, out = _peak_rss(f"""
         from underactuated.exceptions import URDFError
-        from underactuated.model import Arm
+        from underactuated.robot.model import Arm
         try:
             Arm.from_urdf({str(path)!r})
         except URDFError as exc:

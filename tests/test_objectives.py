@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from underactuated import robots
-from underactuated.collision import Obstacle, Scene, path_deviation
+from underactuated.robot.collision import Obstacle, Scene, path_deviation
 from underactuated.exceptions import ScenarioError
-from underactuated.objectives import INFEASIBLE, ObjectiveSettings, RawScores, evaluate, state_cost
+from underactuated.sim.objectives import INFEASIBLE, ObjectiveSettings, RawScores, evaluate, state_cost
 
 
 def _segment_point_distance(p, a, b):

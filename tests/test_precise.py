@@ -12,7 +12,7 @@ import pytest
 from underactuated import load_scenario
 from underactuated.exceptions import ScenarioError, UnderactuatedError
 from underactuated.kernel import CompiledEngine
-from underactuated.objectives import evaluate
+from underactuated.sim.objectives import evaluate
 from underactuated.results import load_result
 from underactuated.scenario import parse_overrides
 from underactuated.search import optimize

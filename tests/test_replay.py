@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from underactuated import load_scenario, optimize, simulate
-from underactuated.replay import fine_engine, fine_task, replay_check
+from underactuated.search.replay import fine_engine, fine_task, replay_check
 from underactuated.search import result_metrics
-from underactuated.task import Schedule
+from underactuated.sim.task import Schedule
 
 #: A sequence that near-singular steps of PSCs 1 and 2 make a time-step artefact (found by a
 #: search over random sequences of this scenario; kept as data, its effect is measured below).

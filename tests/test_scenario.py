@@ -202,7 +202,7 @@ def test_a_toml_may_not_give_a_ga_setting_twice(tmp_path):
 
 # ------------------------------------------------------------------ the cross-check itself
 def _ev(settings, **changes):
-    from underactuated.objectives import RawScores, evaluate
+    from underactuated.sim.objectives import RawScores, evaluate
 
     raw = dict(E=[4.5e6], terminal=[2.0], clearance=[0.003], deviation=[0.0], final_error=[0.02],
                final_q=[[1.0, 1.0, 1.0]], final_v=[[0.0, 0.01, 0.0]], diverged=[False], singular=[False],
@@ -212,7 +212,7 @@ def _ev(settings, **changes):
 
 
 def test_cross_check_rules():
-    from underactuated.objectives import ObjectiveSettings
+    from underactuated.sim.objectives import ObjectiveSettings
     from underactuated.search import cross_check
 
     s = ObjectiveSettings(has_obstacles=True)

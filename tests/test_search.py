@@ -12,7 +12,7 @@ import pytest
 
 from underactuated import Result, load_scenario, optimize
 from underactuated.exceptions import ScenarioError, UnderactuatedError, UnknownName
-from underactuated.objectives import INFEASIBLE
+from underactuated.sim.objectives import INFEASIBLE
 
 
 @pytest.fixture(scope="module")

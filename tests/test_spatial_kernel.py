@@ -16,7 +16,7 @@ import pytest
 from arms import spatial_urdf
 
 from underactuated import Arm, Obstacle, Task, kernel, make_engine, partly_stable_controllers
-from underactuated.collision import Scene
+from underactuated.robot.collision import Scene
 from underactuated.exceptions import FastPathUnavailable, SimulationError, UnderactuatedError
 from underactuated.kernel import CompiledEngine
 

@@ -20,7 +20,7 @@ import pytest
 import yourdfpy
 
 from underactuated import Arm, ArmSpec, URDFError, generate_urdf
-from underactuated.urdf import parse_urdf
+from underactuated.robot.urdf import parse_urdf
 
 SPEC_KWARGS = dict(
     lengths=(0.5, 0.4, 0.3, 0.25),
@@ -379,7 +379,7 @@ def test_nasty_urdfs_never_crash_the_interpreter(tmp_path):
         """
         import json, sys
         from underactuated import Arm, URDFError
-        from underactuated.urdf import parse_urdf
+        from underactuated.robot.urdf import parse_urdf
         for name, xml in json.load(open(sys.argv[1])).items():
             for load in (parse_urdf, lambda x: Arm.from_urdf(x, passive=[0])):
                 try:
@@ -460,7 +460,7 @@ def test_xml_checks_agree_with_pinocchio_on_example_robot_data():
     from example_robot_data.robots_loader import ROBOTS
     from lxml import etree
 
-    from underactuated.urdf import _check_xml
+    from underactuated.robot.urdf import _check_xml
 
     folder = Path(ROBOTS["ur5"]().model_path)
     files = sorted(folder.rglob("*.urdf"))
@@ -539,7 +539,7 @@ def test_spatial_joints_links_and_inertias_follow_axes_and_directions():
 
 
 def test_spatial_capsules_are_recognised_along_the_links():
-    from underactuated.collision import Scene
+    from underactuated.robot.collision import Scene
 
     arm = Arm.from_spec(SPATIAL)
     scene = Scene.build(arm, [])
@@ -560,7 +560,7 @@ def test_pinocchio_sees_the_spatial_inertias_and_axes():
         np.testing.assert_allclose(inertia.lever, np.multiply(SPATIAL.coms[i], SPATIAL.directions[i]), atol=1e-15)
         ixx, ixy, ixz, iyy, iyz, izz = SPATIAL.inertias[i]
         np.testing.assert_allclose(inertia.inertia, [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], atol=1e-15)
-    from underactuated.model import joint_axis
+    from underactuated.robot.model import joint_axis
 
     for j, axis in enumerate(SPATIAL.axes, start=1):
         np.testing.assert_allclose(joint_axis(model, j), axis, atol=1e-15)

@@ -20,7 +20,7 @@ import pytest
 from underactuated import Arm, load_scenario, partly_stable_controllers, robots, simulate, viz
 from underactuated.results import Result
 from underactuated.search import result_metrics
-from underactuated.urdf import ACTIVE_RGBA, LINK_RGBA, PASSIVE_RGBA
+from underactuated.robot.urdf import ACTIVE_RGBA, LINK_RGBA, PASSIVE_RGBA
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = [

@@ -1,9 +1,6 @@
 """underactuated: plan and track motions of serial arms with passive joints by switching
 partly stable controllers chosen by a genetic algorithm."""
 
-from .collision import Obstacle
-from .controllers import PSC, PSCFamily, partly_stable_controllers
-from .engines import PinocchioEngine, make_engine
 from .exceptions import (
     EngineMismatch,
     FastPathUnavailable,
@@ -20,15 +17,18 @@ from .exceptions import (
     URDFError,
     ViewerError,
 )
-from .model import Arm
-from .objectives import Evaluation, ObjectiveSettings, RawScores, evaluate
 from .results import Generation, Result
+from .robot.collision import Obstacle
+from .robot.model import Arm
+from .robot.spec import ArmSpec
+from .robot.urdf import generate_urdf
 from .scenario import GASettings, Scenario, ScenarioConfig, load_scenario
 from .search import StopSearch, optimize
-from .simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
-from .spec import ArmSpec
-from .task import Task
-from .urdf import generate_urdf
+from .sim.controllers import PSC, PSCFamily, partly_stable_controllers
+from .sim.engines import PinocchioEngine, make_engine
+from .sim.objectives import Evaluation, ObjectiveSettings, RawScores, evaluate
+from .sim.simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
+from .sim.task import Task
 
 __version__ = "0.1.0"
 

@@ -32,11 +32,11 @@ from typing import Any
 import numpy as np
 
 from .bench_peer import full_length_population, side_by_side
-from .engines import Engine, PinocchioEngine
 from .kernel import CompiledEngine, chain_dynamics, chain_params
 from .scenario import Scenario, load_scenario
 from .search import optimize
-from .task import Task
+from .sim.engines import Engine, PinocchioEngine
+from .sim.task import Task
 
 #: The benchmark's scenario and seed.
 SCENARIO = "paper-4.1-obstacle"
@@ -97,7 +97,7 @@ def _cold_compile_seconds() -> float | None:
 
 def _spatial_spec(n: int) -> Any:
     """A uniform spatial n-link arm (axes cycling z, y, x; last joint passive; zero gravity)."""
-    from .spec import ArmSpec
+    from .robot.spec import ArmSpec
 
     axes = [("z", "y", "x")[i % 3] for i in range(n)]
     return ArmSpec(lengths=(0.3,) * n, masses=(0.3,) * n, coms=(0.15,) * n, passive=[n - 1], axes=axes,
@@ -105,10 +105,10 @@ def _spatial_spec(n: int) -> Any:
 
 
 def _uniform_task(n: int, T: float, spatial: bool) -> Task:
-    from .collision import Obstacle, Scene
-    from .controllers import partly_stable_controllers
-    from .model import Arm
-    from .spec import ArmSpec
+    from .robot.collision import Obstacle, Scene
+    from .robot.model import Arm
+    from .robot.spec import ArmSpec
+    from .sim.controllers import partly_stable_controllers
 
     arm = Arm.from_spec(_spatial_spec(n) if spatial else ArmSpec.uniform(n, passive=[n - 1]))
     family = partly_stable_controllers(arm, singular_policy="collocated" if spatial else "infeasible")
@@ -130,8 +130,8 @@ def _scaling_rate(n: int, T: float, B: int, repeat: int, rng: np.random.Generato
 def _dynamics_ns(n: int, spatial: bool, states: int = 2000, repeat: int = 3) -> float:
     """ns per state of the kernel's stage pieces (kinematics, M, h, PSC law, τ, LDLᵀ solve, tip) for
     a uniform n-link arm, one thread (``kernel.chain_dynamics``, which runs them all)."""
-    from .model import Arm
-    from .spec import ArmSpec
+    from .robot.model import Arm
+    from .robot.spec import ArmSpec
 
     arm = Arm.from_spec(_spatial_spec(n) if spatial else ArmSpec.uniform(n, passive=[n - 1]))
     chain = chain_params(arm)
@@ -147,8 +147,8 @@ def _ur5(T: float, B_comp: int, B_pin: int, repeat: int, rng: np.random.Generato
     on numba's thread count (Pinocchio's pool gets as many OpenMP threads)."""
     from numba import get_num_threads
 
-    from .controllers import partly_stable_controllers
-    from .model import Arm
+    from .robot.model import Arm
+    from .sim.controllers import partly_stable_controllers
 
     arm = Arm.from_example_robot_data("ur5", passive=["elbow_joint"])
     n = arm.n

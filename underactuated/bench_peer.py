@@ -50,8 +50,8 @@ from .exceptions import ScenarioError
 from .kernel import ChainParams, CompiledEngine, geometry_params, planar_chain
 from .kernel.params import KIND_SPHERE
 from .scenario import load_scenario
-from .simulate import DIVERGENCE_BOUND
-from .task import Task
+from .sim.simulate import DIVERGENCE_BOUND
+from .sim.task import Task
 
 __all__ = [
     "SCENARIO",

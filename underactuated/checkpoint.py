@@ -1,9 +1,9 @@
-"""Alias kept for one release: checkpoints moved to ``underactuated.search.checkpoint``; import
-that in new code."""
+"""Alias kept for one release: this module moved to ``underactuated.search.checkpoint``; import that
+in new code."""
 
+import importlib
 import sys
 
-from .search import checkpoint
 from .search.checkpoint import *  # noqa: F403 - the names, for type checkers
 
-sys.modules[__name__] = checkpoint
+sys.modules[__name__] = importlib.import_module("underactuated.search.checkpoint")

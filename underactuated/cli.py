@@ -50,8 +50,8 @@ def _joints(text: str) -> list[str | int]:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    from .spec import MAX_LINKS, ArmSpec
-    from .urdf import generate_urdf
+    from .robot.spec import MAX_LINKS, ArmSpec
+    from .robot.urdf import generate_urdf
 
     n = args.links
 
@@ -93,12 +93,12 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    from .model import Arm
+    from .robot.model import Arm
     from .scenario import ERD_PREFIX
 
     source = args.source
     if not source.startswith(ERD_PREFIX) and not Path(source).exists():
-        from .robots import names
+        from .robot.registry import names
 
         try:
             from example_robot_data.robots_loader import ROBOTS

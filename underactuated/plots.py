@@ -19,10 +19,10 @@ from .rundir import atomic_write
 if TYPE_CHECKING:
     from pathlib import Path
 
-    from .collision import Obstacle
-    from .model import Arm
     from .results import Generation, Result
-    from .simulate import Trajectory
+    from .robot.collision import Obstacle
+    from .robot.model import Arm
+    from .sim.simulate import Trajectory
 
 
 def plot_history(history: Sequence[Generation]) -> Figure:

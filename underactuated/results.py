@@ -57,7 +57,7 @@ from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directo
     write_marked,
 )
 from .scenario import Scenario, ScenarioConfig
-from .simulate import Trajectory
+from .sim.simulate import Trajectory
 
 
 @dataclass(frozen=True)

@@ -43,16 +43,16 @@ from typing import Any
 import numpy as np
 
 from ._toml import tomllib
-from .collision import Obstacle, Scene
-from .controllers import SINGULAR_POLICIES, PSCFamily, partly_stable_controllers
-from .engines import BACKENDS, Engine, PinocchioEngine, make_engine
 from .exceptions import ScenarioError, SimulationError, UnderactuatedError, UnknownName
-from .model import Arm, gravity_vector
-from .objectives import CONSTRAINTS, Evaluation, ObjectiveSettings, evaluate
-from .simulate import BatchTrajectory, Trajectory, time_grid
+from .robot.collision import Obstacle, Scene
+from .robot.model import Arm, gravity_vector
+from .robot.urdf import is_file
+from .sim.controllers import SINGULAR_POLICIES, PSCFamily, partly_stable_controllers
+from .sim.engines import BACKENDS, Engine, PinocchioEngine, make_engine
+from .sim.objectives import CONSTRAINTS, Evaluation, ObjectiveSettings, evaluate
+from .sim.simulate import BatchTrajectory, Trajectory, time_grid
+from .sim.task import Task
 from .space import SEARCH_KEYS, SearchSettings, SearchSpace
-from .task import Task
-from .urdf import is_file
 
 #: Settings that must be finite numbers (TOML integers are taken as floats).
 _FLOAT_KEYS = ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance", "clearance_margin",

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ScenarioError
-from .task import Schedule, Task
+from .sim.task import Schedule, Task
 
 GAIN_MODES = ("fixed", "global", "per-psc")
 DURATION_MODES = ("equal", "free")

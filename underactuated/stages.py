@@ -1,9 +1,9 @@
-"""Alias kept for one release: the stages' algorithms moved to ``underactuated.search.algorithms``
-(and the stage contract to ``underactuated.search.stages``); import those in new code."""
+"""Alias kept for one release: this module moved to ``underactuated.search.algorithms`` (the
+stage contract is ``underactuated.search.stages``); import that in new code."""
 
+import importlib
 import sys
 
-from .search import algorithms
 from .search.algorithms import *  # noqa: F403 - the names, for type checkers
 
-sys.modules[__name__] = algorithms
+sys.modules[__name__] = importlib.import_module("underactuated.search.algorithms")

@@ -13,10 +13,10 @@ import math
 
 import numpy as np
 
-from ..collision import COAL_BOX_TOLERANCE, Scene
-from ..controllers import PSCFamily
 from ..exceptions import FastPathUnavailable
-from ..model import Arm
+from ..robot.collision import COAL_BOX_TOLERANCE, Scene
+from ..robot.model import Arm
+from ..sim.controllers import PSCFamily
 from .params import (
     J_GQ,
     KIND_BOX,

@@ -11,9 +11,9 @@ import numpy as np
 from numba import get_num_threads
 
 from ..exceptions import FastPathUnavailable, SimulationError
-from ..objectives import RawScores
-from ..simulate import Trajectory
-from ..task import Schedule, Task
+from ..sim.objectives import RawScores
+from ..sim.simulate import Trajectory
+from ..sim.task import Schedule, Task
 from .cache import ReuseCache
 from .checks import chain_dynamics, chain_geometry, self_check
 from .params import (

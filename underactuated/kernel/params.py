@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from ..collision import PRISM_DEPTH, Scene
-from ..controllers import PSCFamily
 from ..exceptions import FastPathUnavailable
-from ..model import Arm, joint_axis
+from ..robot.collision import PRISM_DEPTH, Scene
+from ..robot.model import Arm, joint_axis
+from ..sim.controllers import PSCFamily
 
 __all__ = [
     "ChainParams",

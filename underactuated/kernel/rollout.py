@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..simulate import DIVERGENCE_BOUND
+from ..sim.simulate import DIVERGENCE_BOUND
 from .dynamics import bias, is_singular, kinematics, mass_matrix, psc_accelerations, torque_and_forward
 from .geometry import min_clearance, path_distance, tip_point
 from .params import (

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import PolishError
-from ..model import Arm
+from ..robot.model import Arm
 from .solve import Polished
 
 #: The files of a polished run directory (``save_polished``); ``polish.json`` is written last.
@@ -22,7 +22,7 @@ POLISH_FILES = ("polish.json", "trajectory.npz", "trajectory.csv", "robot.urdf",
 def _feedback_trajectory(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Any:
     """A motion under the polish's feedback as a ``simulate.Trajectory``: no PSC is in force, so
     ``active`` is all −1 and ``genes`` empty."""
-    from ..simulate import Trajectory
+    from ..sim.simulate import Trajectory
 
     N = q.shape[0] - 1
     return Trajectory(t=t, q=q, v=v, tau=tau, active=np.full(N + 1, -1, dtype=np.intp), tip=arm.tip_position(q),

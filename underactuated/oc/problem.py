@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..collision import Obstacle
 from ..exceptions import PolishError
-from ..model import Arm
+from ..robot.collision import Obstacle
+from ..robot.model import Arm
 from .settings import PolishSettings, require_crocoddyl
 
 

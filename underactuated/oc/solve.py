@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import PolishError
-from ..model import Arm
-from ..objectives import RawScores, evaluate, state_cost
+from ..robot.model import Arm
+from ..sim.objectives import RawScores, evaluate, state_cost
 from .problem import build_problem, check_inputs
 from .settings import PolishSettings, require_crocoddyl
 
@@ -154,7 +154,7 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
     path), ``peak_torque`` per joint (N m), ``E``, ``terminal_cost``, ``objective``, ``feasible``
     (collision-free, on the path, within the final and rest tolerances)."""
     from ..search import result_metrics
-    from ..simulate import Trajectory
+    from ..sim.simulate import Trajectory
 
     task, arm = scenario.task, scenario.arm
     n, N = arm.n, q.shape[0] - 1

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..objectives import Evaluation
+from ..sim.objectives import Evaluation
 
 #: Scores rows of genes: ``(genes (B, K) int, reals (B, D) or None) -> Evaluation``.
 Scorer = Callable[[np.ndarray, np.ndarray | None], Evaluation]

@@ -16,10 +16,10 @@ from typing import Any
 
 from pymoo.algorithms.soo.nonconvex.ga import GA
 
-from ..engines import Engine
 from ..exceptions import RunInterrupted, UnderactuatedError
 from ..results import Generation
 from ..scenario import Scenario
+from ..sim.engines import Engine
 from . import checkpoint
 from .problem import SwitchingProblem, build_algorithm, history_line
 from .progress import Progress

@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from ..collision import COAL_BOX_TOLERANCE
-from ..objectives import Evaluation, ObjectiveSettings
-from ..replay import violations
+from ..robot.collision import COAL_BOX_TOLERANCE
 from ..scenario import Scenario
-from ..simulate import Trajectory
+from ..sim.objectives import Evaluation, ObjectiveSettings
+from ..sim.simulate import Trajectory
+from .replay import violations
 
 #: Largest difference allowed between the search engine's and the reference engine's metrics of
 #: the best sequence (relative above 1, absolute below: |a − b| / max(|a|, |b|, 1)).

@@ -16,17 +16,17 @@ from typing import Any
 
 import numpy as np
 
-from ..engines import Engine
 from ..exceptions import EngineMismatch, UnderactuatedError
-from ..objectives import evaluate
-from ..replay import replay_check
 from ..results import Generation, Result
 from ..scenario import Scenario
+from ..sim.engines import Engine
+from ..sim.objectives import evaluate
 from . import checkpoint
 from .ga import RunState, run_ga
 from .limits import MAX_MEMORY, MAX_RK4_STEPS, check_seed, check_work
 from .metrics import cross_check, result_metrics
 from .progress import in_jupyter
+from .replay import replay_check
 from .stages import run_stages
 from .stop import Signals, StopRules
 

@@ -28,10 +28,10 @@ from pymoo.operators.mutation.pm import mut_pm
 from pymoo.operators.sampling.rnd import IntegerRandomSampling
 from pymoo.operators.selection.tournament import TournamentSelection
 
-from ..engines import Engine
-from ..objectives import Evaluation, ObjectiveSettings, evaluate
 from ..results import Generation
 from ..scenario import Scenario
+from ..sim.engines import Engine
+from ..sim.objectives import Evaluation, ObjectiveSettings, evaluate
 
 
 class CategoricalMutation(Mutation):

@@ -26,9 +26,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..exceptions import RunInterrupted
-from ..objectives import Evaluation
 from ..results import Generation
 from ..scenario import Scenario
+from ..sim.objectives import Evaluation
 from ..space import SearchSettings
 from . import algorithms
 from .problem import SwitchingProblem

@@ -15,11 +15,11 @@ from typing import Any
 
 from .. import __version__
 from ..exceptions import ScenarioError, UnderactuatedError, UnknownName
-from ..model import Arm
+from ..robot.model import Arm
+from ..robot.spec import DEFAULT_GRAVITY, ArmSpec
+from ..robot.urdf import generate_urdf
 from ..scenario import Runtime, Scenario, load_scenario
 from ..search import check_seed, check_work
-from ..spec import DEFAULT_GRAVITY, ArmSpec
-from ..urdf import generate_urdf
 from .spec import ARM_TABLE_KEYS, MAX_CELLS, SPECIAL_AXES, SweepSpec, canonical, digest, flat
 
 #: Per-joint settings that an arm of another size adapts or drops (package doc).

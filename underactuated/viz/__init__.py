@@ -7,7 +7,7 @@ the motion with no server. Layout: ``api`` (this public API), ``scene`` (what is
 """
 
 from ..exceptions import ViewerError
-from ..urdf import ACTIVE_RGBA, LINK_RGBA, PASSIVE_RGBA
+from ..robot.urdf import ACTIVE_RGBA, LINK_RGBA, PASSIVE_RGBA
 from .api import Playback, Viewer, animate, export_html, html_cell, show, static_html
 from .scene import MAX_FRAMES, REGULATED_RGBA, check_playback, hex_color
 

@@ -37,11 +37,11 @@ from .scene import NO_PSC, Scene, SceneContent
 from .server import ServerWindow, require_meshcat, start_server, stop_server
 
 if TYPE_CHECKING:
-    from ..controllers import PSCFamily
-    from ..model import Arm
     from ..results import Result
+    from ..robot.model import Arm
     from ..scenario import Scenario
-    from ..simulate import Trajectory
+    from ..sim.controllers import PSCFamily
+    from ..sim.simulate import Trajectory
 
 
 # ------------------------------------------------------------------------------ what to draw
@@ -67,7 +67,7 @@ def _resolve(
     Raises:
         ViewerError: the pieces are missing or do not fit together (joint counts, PSC indices).
     """
-    from ..simulate import BatchTrajectory, Trajectory
+    from ..sim.simulate import BatchTrajectory, Trajectory
 
     title = ""
     trajectory = None
@@ -260,7 +260,7 @@ class Viewer:
             q: joint positions ``(n,)``, rad.
             scenario: also draw its obstacles and path (its arm is used when none is given).
         """
-        from ..model import Arm
+        from ..robot.model import Arm
 
         self._check()
         self._stop_playback()

@@ -24,16 +24,16 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ViewerError
-from ..model import joint_axis
-from ..urdf import ACTIVE_RGBA, PASSIVE_RGBA
+from ..robot.model import joint_axis
+from ..robot.urdf import ACTIVE_RGBA, PASSIVE_RGBA
 from .server import require_meshcat
 
 if TYPE_CHECKING:
-    from ..collision import Obstacle
-    from ..controllers import PSCFamily
-    from ..model import Arm
+    from ..robot.collision import Obstacle
+    from ..robot.model import Arm
     from ..scenario import Scenario
-    from ..simulate import Trajectory
+    from ..sim.controllers import PSCFamily
+    from ..sim.simulate import Trajectory
 
 #: The ``active`` index of samples where no PSC is in force (an optimal-control motion).
 NO_PSC = -1
@@ -107,7 +107,7 @@ class SceneContent:
         regulated sets do not depend on the gains)."""
         if self.controllers is not None:
             return self.controllers
-        from ..controllers import partly_stable_controllers
+        from ..sim.controllers import partly_stable_controllers
 
         return partly_stable_controllers(self.arm)
 

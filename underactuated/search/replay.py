@@ -34,14 +34,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .engines import Engine, PinocchioEngine
-from .exceptions import FastPathUnavailable
-from .objectives import Evaluation, evaluate, state_cost
-from .task import Schedule, Task
+from ..exceptions import FastPathUnavailable
+from ..sim.engines import Engine, PinocchioEngine
+from ..sim.objectives import Evaluation, evaluate, state_cost
+from ..sim.task import Schedule, Task
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .scenario import Scenario
-    from .simulate import Trajectory
+    from ..scenario import Scenario
+    from ..sim.simulate import Trajectory
 
 log = logging.getLogger("underactuated")
 
@@ -98,7 +98,7 @@ def fine_engine(task: Task, searched_with: str) -> Engine:
     the search used it (``searched_with == "compiled"``), else (or if the kernel refuses, with
     a warning) the reference."""
     if searched_with == "compiled":
-        from .kernel import CompiledEngine
+        from ..kernel import CompiledEngine
 
         try:
             return CompiledEngine(task, reuse=False)
