@@ -367,7 +367,7 @@ def _cli_child(out: str, overrides: list[str]) -> None:
     t["import scenario, search (cli._run)"] = time.perf_counter() - t0
 
     import underactuated.search.checkpoint as checkpoint
-    import underactuated.plots as plots
+    import underactuated.viz.plots as plots
     from underactuated.sim.engines import PinocchioEngine
     from underactuated.kernel import CompiledEngine
 

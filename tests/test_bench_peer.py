@@ -1,4 +1,4 @@
-"""The closed-form benchmark peer (``underactuated.bench_peer``) against the compiled kernel.
+"""The closed-form benchmark peer (``underactuated.bench.peer``) against the compiled kernel.
 
 The peer and ``CompiledEngine(task, reuse=False)`` compute the same mathematics with different
 rounding (closed-form M, h and LDLᵀ against CRBA, RNEA and a generic LDLᵀ). Many random
@@ -30,7 +30,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from underactuated import bench_peer
+from underactuated.bench import peer as bench_peer
 from underactuated.exceptions import ScenarioError
 from underactuated.kernel import CompiledEngine, planar_chain
 from underactuated.scenario import load_scenario

@@ -239,4 +239,26 @@ def test_license_and_citation_ship():
     assert meta["license"] == "BSD-3-Clause"
     cff = (REPO / "CITATION.cff").read_text(encoding="utf-8")
     assert "Motion Planning and Trajectory Tracking of Underactuated Three-link Robots" in cff
-    assert f"version: {meta['version']}" in cff
+    import underactuated
+
+    assert meta["dynamic"] == ["version"]  # the one version string is underactuated.__version__
+    assert f"version: {underactuated.__version__}" in cff
+
+
+def test_the_module_map_names_every_module():
+    """docs/architecture.md's module map has a row for every module of the package (a subpackage's
+    files as `folder/file`), and its "What moved" table every alias kept for old import paths."""
+    text = (REPO / "docs" / "architecture.md").read_text(encoding="utf-8")
+    section = text.split("## Module map", 1)[1].split("\n## ", 1)[0]
+    rows = {line.split("|")[1].strip() for line in section.splitlines() if line.startswith("| `")}
+    named = {name.strip("` ") for row in rows for name in row.split(",")}
+    package = REPO / "underactuated"
+    missing = []
+    for path in sorted(package.rglob("*.py")):
+        rel = path.relative_to(package).with_suffix("").as_posix()
+        if rel.startswith("kernel/") or rel == "__main__":  # the kernel's files are named in its row
+            continue
+        name = rel[: -len("/__init__")] + "/" if rel.endswith("/__init__") else rel
+        if name not in named and rel not in named:
+            missing.append(name)
+    assert not missing, f"docs/architecture.md's module map lacks {missing}"

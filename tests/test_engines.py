@@ -27,9 +27,9 @@ from underactuated import (
     partly_stable_controllers,
     robots,
 )
-from underactuated.robot.collision import Scene
 from underactuated.exceptions import SimulationError
 from underactuated.kernel import CompiledEngine
+from underactuated.robot.collision import Scene
 from underactuated.sim.objectives import RawScores
 from underactuated.sim.task import Schedule
 

@@ -1,8 +1,11 @@
 """The package's import graph, checked mechanically from the source (no import is executed).
 
-- No cycles: module A imports B (at the top or inside a function) and B never imports A back,
-  directly or through others. Imports under ``if TYPE_CHECKING:`` are type annotations only and
-  do not count; the implicit import of a package's ``__init__`` by its submodules does not either.
+- No cycles: module A imports B (at the top, inside a function or under ``if TYPE_CHECKING:``)
+  and B never imports A back, directly or through others. A type-only import is a dependency too
+  (A cannot be read, checked or moved without B), so it counts; the implicit import of a
+  package's ``__init__`` by its submodules does not.
+- The views never import the run record: nothing under ``viz/`` imports ``results``, not even
+  for types (they type what they draw by ``viz.protocol``).
 - No private name crosses modules: ``from .x import _name`` and ``x._name`` on an imported
   module are refused (package-internal modules such as ``_resources`` may be imported; their
   names are public to the package).
@@ -55,10 +58,11 @@ def _type_checking_nodes(tree: ast.AST) -> set[int]:
     return skip
 
 
-def _imports(module: str) -> list[tuple[str, list[str], int]]:
-    """(target module, imported names, line) of every runtime import of ``module``."""
+def _imports(module: str, type_checking: bool = False) -> list[tuple[str, list[str], int]]:
+    """(target module, imported names, line) of every runtime import of ``module``, and with
+    ``type_checking`` also of those under ``if TYPE_CHECKING:``."""
     tree = ast.parse(MODULES[module].read_text())
-    skip = _type_checking_nodes(tree)
+    skip = set() if type_checking else _type_checking_nodes(tree)
     out = []
     for node in ast.walk(tree):
         if id(node) in skip:
@@ -75,7 +79,7 @@ def _imports(module: str) -> list[tuple[str, list[str], int]]:
 def _graph() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {m: set() for m in MODULES}
     for module in MODULES:
-        for target, names, _ in _imports(module):
+        for target, names, _ in _imports(module, type_checking=True):
             subs = [f"{target}.{n}" for n in names if f"{target}.{n}" in MODULES]
             targets = subs if subs and len(subs) == len(names) else [target] + subs
             for t in targets:
@@ -123,11 +127,19 @@ def test_the_graph_is_found():
     graph = _graph()
     assert "underactuated.scenario" in graph["underactuated.search.optimize"]
     assert "underactuated.sim.objectives" in graph["underactuated.sim.engines"]
+    assert "underactuated.viz.protocol" in graph["underactuated.viz.api"]  # under TYPE_CHECKING only
     assert len(MODULES) >= 20
 
 
 def test_no_import_cycle():
     assert _cycles(_graph()) == []
+
+
+def test_the_views_never_import_the_run_record():
+    graph = _graph()
+    views = [m for m in MODULES if m == "underactuated.viz" or m.startswith("underactuated.viz.")]
+    assert "underactuated.viz.plots" in views
+    assert [m for m in views if "underactuated.results" in graph[m]] == []
 
 
 def test_the_cycle_check_can_fail():

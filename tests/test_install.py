@@ -107,6 +107,8 @@ def test_wheel_is_pure_python_with_robots_inside(wheel):
                 )
         assert not any(n.endswith((".so", ".pyd", ".dll")) for n in names)
         assert not any(n.startswith("robots/") for n in names)  # inside the package, not top level
+        assert not any(n.startswith("underactuated/bench/") for n in names)  # the benchmark is the checkout's
+        assert "underactuated/oc/solve.py" in names and "underactuated/search/optimize.py" in names
         entry_points = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
         assert "underactuated = underactuated.cli:main" in zf.read(entry_points).decode()
         metadata_file = next(n for n in names if n.endswith(".dist-info/METADATA"))
@@ -127,6 +129,10 @@ def test_wheel_install_resolves_package_data(wheel, tmp_path):
     assert resolved(out["robots_dir"]) == (target / "underactuated" / "_robots").resolve()
     assert out["names"] == SHIPPED
     assert (out["n"], out["passive"]) == (3, [2])
+    env = {**os.environ, "PYTHONPATH": str(target)}
+    bench = subprocess.run([sys.executable, "-m", "underactuated", "bench", "--quick"], cwd=work, env=env,
+                           capture_output=True, text=True, timeout=120)
+    assert bench.returncode == 2 and "measures a source checkout" in bench.stderr, bench.stderr
 
 
 # ---------------------------------------------------------------- editable / source tree
@@ -286,3 +292,14 @@ def test_the_package_needs_no_python_above_requires_python():
     out = subprocess.run([vermin, f"-t={low[2:]}-", "--no-tips", "--violations", "--eval-annotations",
                           str(REPO / "underactuated")], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_one_version_string():
+    """The version is written once (``underactuated.__version__``): the built distribution and the
+    citation file say the same."""
+    import underactuated
+
+    text = (REPO / "pyproject.toml").read_text()
+    assert 'dynamic = ["version"]' in text and 'path = "underactuated/__init__.py"' in text
+    cff = (REPO / "CITATION.cff").read_text()
+    assert f"\nversion: {underactuated.__version__}\n" in cff

@@ -24,12 +24,12 @@ import numpy as np
 import pytest
 
 from underactuated import Arm, ArmSpec, kernel, partly_stable_controllers, robots
-from underactuated.robot.collision import Obstacle, Scene
 from underactuated.exceptions import FastPathUnavailable, SimulationError
 from underactuated.kernel import CompiledEngine
 from underactuated.kernel import engine as kernel_engine
-from underactuated.sim.objectives import RawScores
+from underactuated.robot.collision import Obstacle, Scene
 from underactuated.scenario import load_scenario
+from underactuated.sim.objectives import RawScores
 from underactuated.sim.task import Task
 
 

@@ -14,12 +14,12 @@ import pytest
 
 from underactuated import robots
 from underactuated.cli import main
-from underactuated.robot.collision import OBSTACLE_MAX, Obstacle
-from underactuated.sim.controllers import MAX_PSCS, partly_stable_controllers
 from underactuated.exceptions import ScenarioError, SimulationError, SpecError, URDFError
+from underactuated.robot.collision import OBSTACLE_MAX, Obstacle
 from underactuated.robot.model import Arm, joint_axis
 from underactuated.robot.spec import INERTIA_MAX, MAX_LINKS, ArmSpec
 from underactuated.robot.urdf import MAX_URDF_BYTES, MAX_URDF_ELEMENTS, MAX_URDF_JOINTS
+from underactuated.sim.controllers import MAX_PSCS, partly_stable_controllers
 
 #: Peak resident memory a Python process with the toolkit imported may reach while loading
 #: (or refusing) an arm, bytes: imports take about 250 MB; one Pinocchio data of 100 joints ~70 MB.

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from underactuated import robots
-from underactuated.robot.collision import Obstacle, Scene, path_deviation
 from underactuated.exceptions import ScenarioError
+from underactuated.robot.collision import Obstacle, Scene, path_deviation
 from underactuated.sim.objectives import INFEASIBLE, ObjectiveSettings, RawScores, evaluate, state_cost
 
 

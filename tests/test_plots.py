@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from underactuated import load_scenario
-from underactuated.plots import plot_history, plot_joints, plot_timeline, psc_labels, render_figures
 from underactuated.results import Generation, Result
 from underactuated.search import result_metrics
+from underactuated.viz.plots import plot_history, plot_joints, plot_timeline, psc_labels, render_figures
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,7 @@ def test_figures_render_in_each_format(result, fmt, magic):
 def test_a_gif_of_the_motion_without_a_browser(result, tmp_path):
     from PIL import Image
 
-    from underactuated.plots import animate_motion
+    from underactuated.viz.plots import animate_motion
 
     out = animate_motion(result, tmp_path / "m.gif", fps=10, speed=1.0)
     with Image.open(out) as im:
@@ -92,10 +92,18 @@ def test_show_movie_writes_a_gif_beside_the_run_but_never_over_its_files(result,
 
 def test_a_spatial_arm_is_drawn_in_3d_with_labelled_axes():
     from underactuated import Scenario
-    from underactuated.plots import plot_motion
+    from underactuated.viz.plots import plot_motion
 
     sc = Scenario(robot="example-robot-data:ur5", passive=["elbow_joint"], x0=[0] * 12, goal=[0.5] * 6 + [0] * 6,
                   weights=[1] * 12, T=0.2, segments=2, backend="pinocchio")
     tr = sc.trajectory(np.array([0, 1]))
     ax = plot_motion(sc.arm, tr).axes[0]
     assert ax.name == "3d" and (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x [m]", "y [m]", "z [m]")
+
+
+def test_the_old_import_path_is_the_same_module():
+    import underactuated.plots
+    import underactuated.viz.plots
+    from underactuated.plots import render_figures as old
+
+    assert underactuated.plots is underactuated.viz.plots and old is render_figures

@@ -32,10 +32,10 @@ import pytest
 import underactuated
 from underactuated import Arm, ArmSpec, Obstacle, Scenario, load_scenario, optimize, robots
 from underactuated import oc as P
-from underactuated.robot.collision import path_deviation
 from underactuated.oc import problem as oc_problem
 from underactuated.oc import settings as oc_settings
 from underactuated.oc import solve as oc_solve
+from underactuated.robot.collision import path_deviation
 
 try:
     crocoddyl = P.require_crocoddyl()

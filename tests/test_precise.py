@@ -12,10 +12,10 @@ import pytest
 from underactuated import load_scenario
 from underactuated.exceptions import ScenarioError, UnderactuatedError
 from underactuated.kernel import CompiledEngine
-from underactuated.sim.objectives import evaluate
 from underactuated.results import load_result
 from underactuated.scenario import parse_overrides
 from underactuated.search import optimize
+from underactuated.sim.objectives import evaluate
 from underactuated.stages import neighbours, polish
 
 SMALL = dict(T=2.0, segments=8, population=12, generations=4, clearance_margin=0.01, final_tolerance=0.05,

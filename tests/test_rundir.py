@@ -115,7 +115,7 @@ def test_every_output_symlinked_at_once_on_a_forced_rerun(result, other, run, tm
 
 
 def test_save_figures_replaces_a_symlinked_figure(result, tmp_path):
-    from underactuated.plots import save_figures
+    from underactuated.viz.plots import save_figures
 
     outside = tmp_path / "outside.png"
     outside.write_bytes(b"not yours")

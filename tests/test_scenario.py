@@ -212,8 +212,8 @@ def _ev(settings, **changes):
 
 
 def test_cross_check_rules():
-    from underactuated.sim.objectives import ObjectiveSettings
     from underactuated.search import cross_check
+    from underactuated.sim.objectives import ObjectiveSettings
 
     s = ObjectiveSettings(has_obstacles=True)
     ref = _ev(s)

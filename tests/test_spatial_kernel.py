@@ -16,9 +16,9 @@ import pytest
 from arms import spatial_urdf
 
 from underactuated import Arm, Obstacle, Task, kernel, make_engine, partly_stable_controllers
-from underactuated.robot.collision import Scene
 from underactuated.exceptions import FastPathUnavailable, SimulationError, UnderactuatedError
 from underactuated.kernel import CompiledEngine
+from underactuated.robot.collision import Scene
 
 
 def spatial_arm(seed: int, n: int, turn_frames: bool = True) -> Arm:

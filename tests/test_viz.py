@@ -19,8 +19,8 @@ import pytest
 
 from underactuated import Arm, load_scenario, partly_stable_controllers, robots, simulate, viz
 from underactuated.results import Result
-from underactuated.search import result_metrics
 from underactuated.robot.urdf import ACTIVE_RGBA, LINK_RGBA, PASSIVE_RGBA
+from underactuated.search import result_metrics
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = [
@@ -301,3 +301,11 @@ def test_live_viewer_page_draws_the_arm_in_headless_chromium(scenario, trajector
         done = _chromium_screenshot(viewer.url, png, budget_ms=4000)
     assert done.returncode == 0 and png.exists(), done.stderr.decode(errors="replace")[-2000:]
     _check_arm_drawn(png)
+
+
+def test_the_meshcat_drawing_is_not_called_scene_any_more():
+    from underactuated.robot.collision import Scene as CollisionScene
+    from underactuated.viz import scene
+
+    assert scene.Scene is scene.Drawing and scene.SceneContent is scene.DrawingContent  # old names, one release
+    assert scene.Drawing is not CollisionScene

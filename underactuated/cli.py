@@ -156,9 +156,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .rundir import RunLock, check_output_dir, safe_run_name
+    from .rundir import check_output_dir, safe_run_name
+    from .runner import run_into
     from .scenario import load_scenario, parse_overrides
-    from .search import MAX_MEMORY, MAX_RK4_STEPS, check_work, optimize
+    from .search import MAX_MEMORY, MAX_RK4_STEPS, check_work
 
     scenario = load_scenario(args.scenario, **parse_overrides(args.set))
     if not args.no_limits:
@@ -175,25 +176,23 @@ def _run(args: argparse.Namespace) -> int:
         f"running {scenario.name}: {scenario.arm.n} joints, {scenario.n_psc} PSCs, K = {scenario.segments}, "
         f"population {scenario.population} x {scenario.generations} generations, seed {seed} -> {out}"
     )
-    with RunLock(out):  # one run per directory, for the whole run
-        try:
-            result = optimize(scenario, seed=seed, checkpoint_dir=out, resume=args.resume, progress=show,
-                              limits=None if args.no_limits else (MAX_RK4_STEPS, MAX_MEMORY),
-                              time_limit=args.time_limit, stagnation=args.stagnation)
-        except RunInterrupted as exc:  # one line: where the checkpoint is and how to go on
-            again = ["underactuated", "run", args.scenario, "--out", str(out), "--resume"]
-            again += ["--seed", str(args.seed)] if args.seed is not None else []
-            for item in args.set:
-                again += ["--set", item]
-            hint = f"; resume with: {shlex.join(again)}" if exc.checkpoint is not None else ""
-            print(f"underactuated run: {exc}{hint}", file=sys.stderr)
-            return exc.exit_code
-        except EngineMismatch as exc:  # keep the finished run for inspection, then fail
-            if exc.result is not None:
-                exc.result.save(out, force=True, figures=False)
-                print(f"wrote {out / 'result.json'} (its cross_check failed)", file=sys.stderr)
-            raise
-        result.save(out, force=True, figures=not args.no_figures, html=args.html)
+    try:  # under RunLock(out): one run per directory, for the whole run
+        result = run_into(scenario, out, seed=seed, resume=args.resume, progress=show,
+                          limits=None if args.no_limits else (MAX_RK4_STEPS, MAX_MEMORY),
+                          time_limit=args.time_limit, stagnation=args.stagnation,
+                          figures=not args.no_figures, html=args.html)
+    except RunInterrupted as exc:  # one line: where the checkpoint is and how to go on
+        again = ["underactuated", "run", args.scenario, "--out", str(out), "--resume"]
+        again += ["--seed", str(args.seed)] if args.seed is not None else []
+        for item in args.set:
+            again += ["--set", item]
+        hint = f"; resume with: {shlex.join(again)}" if exc.checkpoint is not None else ""
+        print(f"underactuated run: {exc}{hint}", file=sys.stderr)
+        return exc.exit_code
+    except EngineMismatch as exc:  # run_into kept the finished run for inspection; then fail
+        if exc.result is not None:
+            print(f"wrote {out / 'result.json'} (its cross_check failed)", file=sys.stderr)
+        raise
     m, arm = result.metrics, result.scenario.arm
     fmt = lambda x: "null" if x is None else f"{x:.4g}"  # noqa: E731
     print(
@@ -310,8 +309,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     import json
+    from importlib import util
 
-    from . import bench
+    if util.find_spec("underactuated.bench") is None:  # the wheel leaves the benchmark out
+        raise UnderactuatedError("underactuated bench measures a source checkout: the installed package has no "
+                                 "benchmark; run it from a clone of the repository (python -m pip install -e . "
+                                 "there, then underactuated bench)")
+    from . import bench  # the numba, Pinocchio and closed-form paths: loaded only for this command
 
     report = bench.run(quick=args.quick)
     print(json.dumps(report, indent=2) if args.json else bench.format_report(report))
@@ -334,7 +338,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
         return _show_polished(args)
     result = load_result(args.result_dir)
     if args.movie is not None:  # no browser, no server: a GIF or MP4 file
-        from .plots import animate_motion
+        from .viz.plots import animate_motion
 
         print(f"wrote {animate_motion(result, args.movie, fps=args.fps, speed=args.speed)}")
         return 0

@@ -58,6 +58,7 @@ from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directo
 )
 from .scenario import Scenario, ScenarioConfig
 from .sim.simulate import Trajectory
+from .viz import static_html
 
 
 @dataclass(frozen=True)
@@ -240,8 +241,8 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
     is written last. An existing ``result.json`` is refused unless ``force``. A run directory that
     is a symlink is refused.
 
-    This does not take ``RunLock(out)``: the caller holds it for the whole run (``run`` does), so
-    that a second run cannot interleave its checkpoints and results with this one.
+    This does not take ``RunLock(out)``: the caller holds it for the whole run (``runner.run_into``
+    does), so that a second run cannot interleave its checkpoints and results with this one.
     """
     out = Path(out)
     if not result.scenario.arm.urdf:
@@ -253,12 +254,10 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
     files = {"trajectory.npz": _trajectory_npz(result), "trajectory.csv": _trajectory_csv(result),
              "robot.urdf": result.scenario.arm.urdf.encode()}
     if figures:
-        from .plots import render_figures
+        from .viz.plots import render_figures  # here, not at the top: keeps matplotlib out of `import underactuated`
 
         files.update(render_figures(result))
     if html:
-        from .viz import static_html
-
         files[VIEW_FILES[0]] = static_html(result).encode()
     return write_marked(out, "result.json", doc, files, (*RESULT_FILES, *VIEW_FILES))
 

@@ -346,4 +346,3 @@ def torque_and_forward(J, M, L, passive, has_limit, S):
         S[S_B, i] = S[S_TAU, i] - S[S_H, i]
     ldl_solve(M, L, S)
     return saturated
-

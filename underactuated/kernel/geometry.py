@@ -240,4 +240,3 @@ def path_distance(px, py, path):
         if d < best:
             best = d
     return best
-

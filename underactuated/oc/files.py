@@ -150,7 +150,7 @@ def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = Fa
     files = {"trajectory.npz": buf.getvalue(), "trajectory.csv": csv.getvalue().encode(),
              "robot.urdf": (arm.urdf or "").encode()}
     if figures:
-        from ..plots import render_polish_figures
+        from ..viz.plots import render_polish_figures
 
         files.update(render_polish_figures(result, as_trajectory(polished, arm)))
     if html:

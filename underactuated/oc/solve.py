@@ -300,4 +300,3 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
     metrics["converged"] = converged
     return Polished(t=np.arange(N + 1) * dt, q=q, v=v, tau=tau, u=U, K=K, xs=X, active=arm.active, metrics=metrics,
                     stages=tuple(stages), converged=converged, wall_time_s=wall_total, settings=settings)
-

@@ -33,7 +33,7 @@ from ..exceptions import UnderactuatedError
 from ..results import Generation
 from ..rundir import atomic_write
 from ..scenario import Scenario, ScenarioConfig
-from ..space import STAGES
+from ..scenario.space import STAGES
 
 FILE = "checkpoint.json"
 #: The pickled checkpoint of versions before data-only checkpoints (never loaded).

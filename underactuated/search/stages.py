@@ -28,8 +28,8 @@ import numpy as np
 from ..exceptions import RunInterrupted
 from ..results import Generation
 from ..scenario import Scenario
+from ..scenario.space import SearchSettings
 from ..sim.objectives import Evaluation
-from ..space import SearchSettings
 from . import algorithms
 from .problem import SwitchingProblem
 from .stop import Signals

@@ -290,4 +290,3 @@ def _build(base: Any, over: dict[str, Any], arm: _Arm | None, previous: Any) -> 
         made = previous.arm if previous is not None else Arm.from_urdf(arm.urdf, gravity=config.gravity)
         return Scenario(config, Runtime.build(config, previous, arm=made))
     return Scenario.from_config(config, previous=previous)
-

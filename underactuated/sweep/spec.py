@@ -140,4 +140,3 @@ def load_sweep(source: SweepSpec | str | Path | Mapping[str, Any], base_dir: str
         return SweepSpec.from_dict(data, str(path.resolve().parent), name=path.stem)
     except ScenarioError as exc:
         raise ScenarioError(f"sweep file {str(path)!r}: {exc}") from exc
-

@@ -163,4 +163,3 @@ def _isnum(s: str) -> bool:
         return math.isfinite(float(s))
     except ValueError:
         return False
-

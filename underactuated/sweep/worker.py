@@ -14,10 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..exceptions import EngineMismatch, UnderactuatedError
+from ..exceptions import UnderactuatedError
 from ..rundir import LOCK_FILE, RunLock, atomic_write
+from ..runner import run_into
 from ..scenario import Scenario, ScenarioConfig
-from ..search import optimize
 from ..search.checkpoint import FILE as CHECKPOINT
 from .cells import Cell
 from .spec import SWEEP_FILE
@@ -100,7 +100,7 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
             numba.set_num_threads(max(1, min(nthreads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
         began = time.time()
         try:
-            with _take(run_dir, worker):
+            with _take(run_dir, worker) as lock:
                 mark = {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed}
                 atomic_write(run_dir / "cell.json", (json.dumps({**mark, "running_on": worker}, indent=2)
                                                      + "\n").encode())
@@ -110,14 +110,9 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
                     base_dir = str(run_dir.resolve())
                 scenario = Scenario.from_config(ScenarioConfig.from_dict(dict(cell.config), base_dir=base_dir))
                 resume = (run_dir / CHECKPOINT).is_file()
-                try:
-                    result = optimize(scenario, seed=cell.seed, checkpoint_dir=run_dir, resume=resume,
-                                      progress=False)
-                except EngineMismatch as exc:  # kept for inspection, as `run` keeps it (and run again later)
-                    if exc.result is not None:
-                        exc.result.save(run_dir, force=True, figures=False)
-                    raise
-                result.save(run_dir, force=True, figures=cell.figures)
+                # an EngineMismatch run is kept for inspection, as `run` keeps it (and run again later)
+                run_into(scenario, run_dir, seed=cell.seed, resume=resume, progress=False, figures=cell.figures,
+                         lock=lock)
                 doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
                 took = time.perf_counter() - start
                 info = {"worker": worker, "cell_time_s": took, "started": began, "finished": time.time(),
@@ -186,4 +181,3 @@ def _live_workers() -> set[str] | None:
 def prepare_worker() -> None:
     """Import what a cell needs (Pinocchio, pymoo, the kernel) on a worker ahead of its first cell."""
     from .. import kernel, search  # noqa: F401 - deferred: these imports are the call's job
-

@@ -33,30 +33,30 @@ import numpy as np
 from ..exceptions import ViewerError
 from ..rundir import atomic_write
 from .recording import RecordingWindow
-from .scene import NO_PSC, Scene, SceneContent
+from .scene import NO_PSC, Drawing, DrawingContent
 from .server import ServerWindow, require_meshcat, start_server, stop_server
 
 if TYPE_CHECKING:
-    from ..results import Result
     from ..robot.model import Arm
     from ..scenario import Scenario
     from ..sim.controllers import PSCFamily
     from ..sim.simulate import Trajectory
+    from .protocol import RunLike
 
 
 # ------------------------------------------------------------------------------ what to draw
 def _is_result(source: Any) -> bool:
-    """Whether ``source`` is an ``optimize`` result (duck-typed: ``Result`` is not imported at run time)."""
+    """Whether ``source`` is a run (duck-typed as a ``protocol.RunLike``: the views never import ``results``)."""
     return all(hasattr(source, a) for a in ("scenario", "seed", "genes", "metrics", "trajectory"))
 
 
 def _resolve(
-    source: Result | Trajectory | None,
+    source: RunLike | Trajectory | None,
     arm: Arm | None,
     scenario: Scenario | None,
     controllers: PSCFamily | None = None,
-) -> tuple[SceneContent, Trajectory | None]:
-    """Resolve what to draw into the scene content and a trajectory (None for a still view).
+) -> tuple[DrawingContent, Trajectory | None]:
+    """Resolve what to draw into the drawing content and a trajectory (None for a still view).
 
     Args:
         source: a ``Result``, a ``Trajectory`` or None.
@@ -95,11 +95,11 @@ def _resolve(
             raise ViewerError(f"arm has {arm.n} joints but the scenario's arm has {scenario.arm.n}")
         arm = arm or scenario.arm
         title = title or scenario.name
-        content = SceneContent(
+        content = DrawingContent(
             arm, tuple(scenario.obstacles), scenario.path_points, scenario.controllers, title, scenario
         )
     elif arm is not None:
-        content = SceneContent(arm, title=title or arm.name)
+        content = DrawingContent(arm, title=title or arm.name)
     else:
         raise ViewerError("a Trajectory does not know its arm: pass arm=... or scenario=...")
     if controllers is not None:
@@ -184,7 +184,7 @@ class Viewer:
         # runs on close(), on garbage collection and at interpreter exit
         self._finalizer = weakref.finalize(self, stop_server, self._proc, self._log, self._window)
         self.vis = mc.Visualizer(window=self._window)
-        self._scene: Scene | None = None
+        self._drawing: Drawing | None = None
         self._playback: Playback | None = None
         if open:
             import webbrowser
@@ -248,7 +248,7 @@ class Viewer:
         self._stop_playback()
         content, _ = _resolve(None, arm, scenario)
         self.vis.set_animation(require_meshcat().animation.Animation(), play=False)  # drop any old clip
-        self._scene = Scene(self.vis, content, trajectory)
+        self._drawing = Drawing(self.vis, content, trajectory)
         return self
 
     def show(self, arm_or_q: Arm | Sequence[float] | np.ndarray, q: Sequence[float] | np.ndarray | None = None,
@@ -269,24 +269,24 @@ class Viewer:
             q = arm_or_q  # type: ignore[assignment]
         if q is None:
             raise ViewerError("show(arm, q): the configuration q is missing")
-        if arm is None and scenario is None and self._scene is None:
+        if arm is None and scenario is None and self._drawing is None:
             raise ViewerError("no arm loaded yet: call show(arm, q)")
-        if (self._scene is None or (arm is not None and self._scene.arm is not arm)
-                or (scenario is not None and self._scene.content.scenario is not scenario)):
+        if (self._drawing is None or (arm is not None and self._drawing.arm is not arm)
+                or (scenario is not None and self._drawing.content.scenario is not scenario)):
             self.load(arm, scenario=scenario)
-        scene = self._scene
-        assert scene is not None
+        drawing = self._drawing
+        assert drawing is not None
         qa = np.asarray(q, dtype=float)
-        if qa.shape != (scene.arm.n,) or not np.all(np.isfinite(qa)):
-            raise ViewerError(f"q must be {scene.arm.n} finite joint positions (rad), got {np.asarray(q).tolist()}")
+        if qa.shape != (drawing.arm.n,) or not np.all(np.isfinite(qa)):
+            raise ViewerError(f"q must be {drawing.arm.n} finite joint positions (rad), got {np.asarray(q).tolist()}")
         self.vis.set_animation(require_meshcat().animation.Animation(), play=False)
-        scene.place(qa)
-        scene.show_psc(None)
+        drawing.place(qa)
+        drawing.show_psc(None)
         return self
 
     def animate(
         self,
-        source: Result | Trajectory,
+        source: RunLike | Trajectory,
         speed: float = 1.0,
         *,
         arm: Arm | None = None,
@@ -319,17 +319,17 @@ class Viewer:
         content, tr = _resolve(source, arm, scenario, controllers)
         if tr is None:
             raise ViewerError("animate needs a Result or a Trajectory; use show(arm, q) for a still pose")
-        scene = Scene(self.vis, content, tr)
-        self._scene = scene
-        play, idx = scene.frames(tr, speed, fps)
-        scene.place(tr.q[idx[0]])
+        drawing = Drawing(self.vis, content, tr)
+        self._drawing = drawing
+        play, idx = drawing.frames(tr, speed, fps)
+        drawing.place(tr.q[idx[0]])
         if not stream:
-            scene.show_psc(None)
-            anim = scene.animation(tr, speed, fps)
+            drawing.show_psc(None)
+            anim = drawing.animation(tr, speed, fps)
             self.vis.set_animation(anim, play=True, repetitions=10**9 if loop else 1)
             return None
         self.vis.set_animation(require_meshcat().animation.Animation(), play=False)
-        switches = scene.switches(tr, speed)
+        switches = drawing.switches(tr, speed)
 
         def run(stop: threading.Event) -> None:
             start = time.monotonic()
@@ -342,9 +342,9 @@ class Viewer:
                     return
                 psc = [k for tp, k in switches if tp <= play[f] + 1e-9][-1]
                 if psc != current:
-                    scene.show_psc(psc)
+                    drawing.show_psc(psc)
                     current = psc
-                scene.place(tr.q[i])
+                drawing.place(tr.q[i])
 
         self._playback = Playback(run)
         return self._playback
@@ -383,7 +383,7 @@ def show(arm: Arm, q: Sequence[float] | np.ndarray, *, viewer: Viewer | None = N
     return viewer.show(arm, q, scenario=scenario)
 
 
-def animate(source: Result | Trajectory, speed: float = 1.0, *, viewer: Viewer | None = None,
+def animate(source: RunLike | Trajectory, speed: float = 1.0, *, viewer: Viewer | None = None,
             **kwargs: Any) -> Viewer:
     """Play ``source`` in ``viewer`` (a new ``Viewer`` if None); see ``Viewer.animate``."""
     viewer = viewer or Viewer()
@@ -392,7 +392,7 @@ def animate(source: Result | Trajectory, speed: float = 1.0, *, viewer: Viewer |
 
 
 def static_html(
-    source: Result | Trajectory | None = None,
+    source: RunLike | Trajectory | None = None,
     scenario: Scenario | None = None,
     *,
     arm: Arm | None = None,
@@ -422,22 +422,22 @@ def static_html(
         content = dataclasses.replace(content, title=title)
     window = RecordingWindow(title=content.title or "underactuated")
     vis = mc.Visualizer(window=window)
-    scene = Scene(vis, content, tr)
+    drawing = Drawing(vis, content, tr)
     if tr is not None:
-        _, idx = scene.frames(tr, speed, fps)
-        scene.place(tr.q[idx[0]] if q is None else np.asarray(q, dtype=float))
-        vis.set_animation(scene.animation(tr, speed, fps), play=True, repetitions=10**9 if loop else 1)
+        _, idx = drawing.frames(tr, speed, fps)
+        drawing.place(tr.q[idx[0]] if q is None else np.asarray(q, dtype=float))
+        vis.set_animation(drawing.animation(tr, speed, fps), play=True, repetitions=10**9 if loop else 1)
     else:
         qa = np.zeros(content.arm.n) if q is None else np.asarray(q, dtype=float)
         if qa.shape != (content.arm.n,):
             raise ViewerError(f"q must have {content.arm.n} entries, got {qa.shape}")
-        scene.place(qa)
-    window.caption = scene.caption(tr, speed)
+        drawing.place(qa)
+    window.caption = drawing.caption(tr, speed)
     return vis.static_html()
 
 
 def export_html(
-    source: Result | Trajectory | None,
+    source: RunLike | Trajectory | None,
     path: str | Path,
     scenario: Scenario | None = None,
     **kwargs: Any,
@@ -454,7 +454,7 @@ def export_html(
     return atomic_write(out, text.encode("utf-8"))
 
 
-def html_cell(source: Result | Trajectory | None, scenario: Scenario | None = None, *, height: int = 400,
+def html_cell(source: RunLike | Trajectory | None, scenario: Scenario | None = None, *, height: int = 400,
               **kwargs: Any):
     """An IPython ``HTML`` iframe holding ``static_html(...)``: works with no server, e.g.
     with a remote kernel or in a notebook saved with its outputs."""

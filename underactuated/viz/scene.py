@@ -1,4 +1,7 @@
-"""The scene drawn in meshcat: an arm, its task and its motion under the ``ROOT`` node.
+"""The drawing in meshcat (``Drawing``, of ``DrawingContent``): an arm, its task and its motion
+under the ``ROOT`` node. (Not ``robot.collision.Scene``, the link-obstacle distances; the old
+names ``Scene`` and ``SceneContent`` here stay aliases of ``Drawing`` and ``DrawingContent`` for
+one release.)
 
 What is drawn: the arm's URDF visuals (generated arms colour their joints: passive
 ``urdf.PASSIVE_RGBA`` red, active ``urdf.ACTIVE_RGBA`` blue; arms whose URDF does not are given
@@ -83,7 +86,7 @@ def check_playback(motion: float, speed: float = 1.0, fps: float = 30.0) -> None
             f"{motion * fps / (MAX_FRAMES - 1):.3g} or a lower fps")
 
 @dataclass(frozen=True)
-class SceneContent:
+class DrawingContent:
     """What is drawn with the arm.
 
     Attributes:
@@ -168,8 +171,8 @@ def _text_object(text: str, size: float, font_px: int = 40):
     return mg.Mesh(_Plane(), material)
 
 
-# ------------------------------------------------------------------------------ the scene
-class Scene:
+# ------------------------------------------------------------------------------ the drawing
+class Drawing:
     """The meshcat nodes of one arm and its task under ``ROOT``, and their poses.
 
     Building one deletes ``ROOT`` and draws everything afresh in ``vis``.
@@ -180,7 +183,7 @@ class Scene:
         trajectory: the motion to frame and trace; None for a still view.
     """
 
-    def __init__(self, vis, content: SceneContent, trajectory: Trajectory | None):
+    def __init__(self, vis, content: DrawingContent, trajectory: Trajectory | None):
         from pinocchio.visualize import MeshcatVisualizer
 
         mg = require_meshcat().geometry
@@ -483,3 +486,8 @@ class Scene:
         legend = "red joint: passive, blue: active, green ring: regulated by the active PSC"
         head = "\n".join(x for x in (self.content.title, legend) if x)
         return {"title": head, "labels": labels, "speed": speed}
+
+
+#: Old names, kept for one release: the meshcat drawing was ``Scene``, like ``robot.collision.Scene``.
+Scene = Drawing
+SceneContent = DrawingContent

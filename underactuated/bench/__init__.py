@@ -1,6 +1,6 @@
 """Benchmark: the naive per-individual Pinocchio loop, the batched Pinocchio path and the compiled
 kernel, side by side in one process for the paper arm (``paper-4.1-obstacle``); the kernel against
-a closed-form peer of the same rollout (``bench_peer``); a spatial arm (example-robot-data's ur5,
+a closed-form peer of the same rollout (``bench.peer``); a spatial arm (example-robot-data's ur5,
 elbow passive) compiled against batched Pinocchio; and the kernel's cost growth with n for planar
 and spatial chains.
 
@@ -31,12 +31,12 @@ from typing import Any
 
 import numpy as np
 
-from .bench_peer import full_length_population, side_by_side
-from .kernel import CompiledEngine, chain_dynamics, chain_params
-from .scenario import Scenario, load_scenario
-from .search import optimize
-from .sim.engines import Engine, PinocchioEngine
-from .sim.task import Task
+from ..kernel import CompiledEngine, chain_dynamics, chain_params
+from ..scenario import Scenario, load_scenario
+from ..search import optimize
+from ..sim.engines import Engine, PinocchioEngine
+from ..sim.task import Task
+from .peer import full_length_population, side_by_side
 
 #: The benchmark's scenario and seed.
 SCENARIO = "paper-4.1-obstacle"
@@ -97,7 +97,7 @@ def _cold_compile_seconds() -> float | None:
 
 def _spatial_spec(n: int) -> Any:
     """A uniform spatial n-link arm (axes cycling z, y, x; last joint passive; zero gravity)."""
-    from .robot.spec import ArmSpec
+    from ..robot.spec import ArmSpec
 
     axes = [("z", "y", "x")[i % 3] for i in range(n)]
     return ArmSpec(lengths=(0.3,) * n, masses=(0.3,) * n, coms=(0.15,) * n, passive=[n - 1], axes=axes,
@@ -105,10 +105,10 @@ def _spatial_spec(n: int) -> Any:
 
 
 def _uniform_task(n: int, T: float, spatial: bool) -> Task:
-    from .robot.collision import Obstacle, Scene
-    from .robot.model import Arm
-    from .robot.spec import ArmSpec
-    from .sim.controllers import partly_stable_controllers
+    from ..robot.collision import Obstacle, Scene
+    from ..robot.model import Arm
+    from ..robot.spec import ArmSpec
+    from ..sim.controllers import partly_stable_controllers
 
     arm = Arm.from_spec(_spatial_spec(n) if spatial else ArmSpec.uniform(n, passive=[n - 1]))
     family = partly_stable_controllers(arm, singular_policy="collocated" if spatial else "infeasible")
@@ -130,8 +130,8 @@ def _scaling_rate(n: int, T: float, B: int, repeat: int, rng: np.random.Generato
 def _dynamics_ns(n: int, spatial: bool, states: int = 2000, repeat: int = 3) -> float:
     """ns per state of the kernel's stage pieces (kinematics, M, h, PSC law, τ, LDLᵀ solve, tip) for
     a uniform n-link arm, one thread (``kernel.chain_dynamics``, which runs them all)."""
-    from .robot.model import Arm
-    from .robot.spec import ArmSpec
+    from ..robot.model import Arm
+    from ..robot.spec import ArmSpec
 
     arm = Arm.from_spec(_spatial_spec(n) if spatial else ArmSpec.uniform(n, passive=[n - 1]))
     chain = chain_params(arm)
@@ -147,8 +147,8 @@ def _ur5(T: float, B_comp: int, B_pin: int, repeat: int, rng: np.random.Generato
     on numba's thread count (Pinocchio's pool gets as many OpenMP threads)."""
     from numba import get_num_threads
 
-    from .robot.model import Arm
-    from .sim.controllers import partly_stable_controllers
+    from ..robot.model import Arm
+    from ..sim.controllers import partly_stable_controllers
 
     arm = Arm.from_example_robot_data("ur5", passive=["elbow_joint"])
     n = arm.n
@@ -188,7 +188,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         ``first_call_s`` (this process's first call: compile or numba-cache load), ``scaling``
         {3, 6, 12: compiled rollouts/s}, ``scaling_spatial`` (the same for a spatial chain),
         ``dynamics_ns`` {"planar", "spatial": {3, 6, 12, 24: ns per state of a stage's pieces}},
-        ``closed_form`` (``bench_peer.side_by_side``: kernel and peer rollouts/s, ratio),
+        ``closed_form`` (``peer.side_by_side``: kernel and peer rollouts/s, ratio),
         ``ur5`` (compiled and batched Pinocchio rollouts/s, ratio, the time of a paper-sized run),
         ``T``, ``samples`` and ``machine``.
     """
@@ -291,7 +291,7 @@ def format_report(d: dict[str, Any]) -> str:
                  f"first call in this process: {d.get('first_call_s', float('nan')):.2f} s")
     cf = d.get("closed_form")
     if cf:
-        lines.append(f"closed-form 3R peer (bench_peer, B = {cf['B']}): kernel {cf['kernel']:.4g}/s, peer "
+        lines.append(f"closed-form 3R peer (bench.peer, B = {cf['B']}): kernel {cf['kernel']:.4g}/s, peer "
                      f"{cf['peer']:.4g}/s: kernel / peer = {cf['ratio']:.2f}")
     ur5 = d.get("ur5")
     if ur5:

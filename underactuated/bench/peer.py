@@ -31,8 +31,8 @@ the kernel and the peer on the same population, alternating the timings (best of
 each), and reports the ratio kernel / peer. Measured agreement with ``CompiledEngine(task,
 reuse=False).score``: tests/test_bench_peer.py.
 
-    >>> from underactuated import bench_peer
-    >>> bench_peer.side_by_side(400, 3)["ratio"]          # doctest: +SKIP
+    >>> from underactuated.bench import peer
+    >>> peer.side_by_side(400, 3)["ratio"]          # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -46,12 +46,12 @@ from typing import Any
 import numpy as np
 from numba import get_num_threads, njit, prange
 
-from .exceptions import ScenarioError
-from .kernel import ChainParams, CompiledEngine, geometry_params, planar_chain
-from .kernel.params import KIND_SPHERE
-from .scenario import load_scenario
-from .sim.simulate import DIVERGENCE_BOUND
-from .sim.task import Task
+from ..exceptions import ScenarioError
+from ..kernel import ChainParams, CompiledEngine, geometry_params, planar_chain
+from ..kernel.params import KIND_SPHERE
+from ..scenario import load_scenario
+from ..sim.simulate import DIVERGENCE_BOUND
+from ..sim.task import Task
 
 __all__ = [
     "SCENARIO",
@@ -557,10 +557,10 @@ def side_by_side(B: int = 400, repeat: int = 3, seed: int = SEED) -> dict[str, A
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m underactuated.bench_peer [--B 400] [--repeat 3]``: print ``side_by_side``."""
+    """``python -m underactuated.bench.peer [--B 400] [--repeat 3]``: print ``side_by_side``."""
     import argparse
 
-    parser = argparse.ArgumentParser(prog="python -m underactuated.bench_peer", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m underactuated.bench.peer", description=__doc__.splitlines()[0])
     parser.add_argument("--B", type=int, default=400, help="population size")
     parser.add_argument("--repeat", type=int, default=3, help="timings per engine (best of)")
     args = parser.parse_args(argv)

@@ -1,0 +1,455 @@
+"""The scenario's settings: ``GASettings`` (the ``[ga]`` table) and ``ScenarioConfig`` (a
+scenario file as a frozen, validated record that needs no robot to exist), with the references
+``"module:function"`` of its cost terms.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ScenarioError, SimulationError, UnderactuatedError, UnknownName
+from ..robot.collision import Obstacle
+from ..robot.model import gravity_vector
+from ..robot.urdf import is_file
+from ..sim.controllers import SINGULAR_POLICIES
+from ..sim.engines import BACKENDS
+from ..sim.objectives import CONSTRAINTS, ObjectiveSettings
+from ..sim.simulate import time_grid
+from .space import SEARCH_KEYS, SearchSettings
+
+#: Settings that must be finite numbers (TOML integers are taken as floats).
+_FLOAT_KEYS = ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance", "clearance_margin",
+               "singular_tol", "replay_tolerance")
+#: Keys of the ``[ga]`` table.
+GA_KEYS = ("population", "generations", "mutation", "crossover", "checkpoint_every")
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _as_float(value: Any) -> Any:
+    """TOML integers as floats; anything else unchanged (validated by the caller)."""
+    if not _is_int(value):
+        return value
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf  # refused as not finite by the caller
+
+
+def _is_real(value: Any) -> bool:
+    """An int or a float, not a bool (finite or not: the caller checks)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+#: Largest number of RK4 steps T / dt of one rollout (a scenario beyond it is refused).
+MAX_STEPS = 1_000_000
+
+
+def _numbers(key: str, values: tuple[Any, ...], depth: int = 1) -> tuple[Any, ...]:
+    """``values`` as floats, each a finite number (or, at depth 2, a list of them)."""
+    out = []
+    for v in values:
+        if depth == 2:
+            if isinstance(v, (str, bytes, Mapping)) or not isinstance(v, (list, tuple)):
+                raise ScenarioError(f"{key} must be a list of points (lists of numbers), got the entry {v!r}")
+            out.append(_numbers(key, tuple(v)))
+            continue
+        f = _as_float(v) if _is_real(v) else None
+        if f is None or not math.isfinite(f):
+            raise ScenarioError(f"{key} entries must be finite numbers (m, rad, s), got {v!r}")
+        out.append(f)
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class GASettings:
+    """The ``[ga]`` table: population size, generations, per-gene mutation probability (None:
+    1/K), crossover probability and the checkpoint period in generations."""
+
+    population: int = 100
+    generations: int = 300
+    mutation: float | None = None
+    crossover: float = 0.9
+    checkpoint_every: int = 10
+
+    def __post_init__(self) -> None:
+        for key in ("population", "generations", "checkpoint_every"):
+            value = getattr(self, key)
+            if not _is_int(value) or value < 1:
+                raise ScenarioError(f"{key} = {value!r}: must be an integer >= 1")
+        if self.population < 2:
+            raise ScenarioError(f"population = {self.population}: must be >= 2")
+        for key in ("mutation", "crossover"):
+            object.__setattr__(self, key, _as_float(getattr(self, key)))
+        if not isinstance(self.crossover, float) or not math.isfinite(self.crossover):
+            raise ScenarioError(f"crossover = {self.crossover!r}: must be a finite number")
+        if self.mutation is not None and not (isinstance(self.mutation, float) and 0 < self.mutation <= 1):
+            raise ScenarioError(f"mutation = {self.mutation}: a per-gene probability in (0, 1]")
+        if not 0 <= self.crossover <= 1:
+            raise ScenarioError(f"crossover = {self.crossover}: a probability in [0, 1]")
+
+    def mutation_rate(self, segments: int) -> float:
+        """The per-gene mutation probability for K = ``segments`` genes."""
+        return self.mutation or 1.0 / segments
+
+
+def _reference(fn: Any) -> str:
+    """``"module:function"`` of a module-level function (what a saved run can import again)."""
+    ref = f"{getattr(fn, '__module__', None)}:{getattr(fn, '__qualname__', None)}"
+    if ref.startswith("__main__:"):
+        raise ScenarioError(f"cost term {fn!r} is defined in the script being run (__main__): no other process "
+                            "can import it; put it in a module and give \"module:function\"")
+    try:
+        same = _cost_term(ref) is fn
+    except ScenarioError:
+        same = False
+    if not same:
+        raise ScenarioError(f"cost term {fn!r} cannot be kept with the scenario (a lambda, a local function or "
+                            "an object): define it at module level and give it, or \"module:function\"")
+    return ref
+
+
+def _split_reference(ref: Any) -> tuple[str, str]:
+    """``(module, function)`` of a ``cost_terms`` entry, or a ScenarioError naming the form."""
+    import re
+
+    if not isinstance(ref, str) or not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", ref) or ref.startswith(
+            "__main__:"):
+        raise ScenarioError(f"cost_terms entry {ref!r}: a reference \"package.module:function\" to a function "
+                            "term(raw: RawScores) -> (B,) added to the objective (not in __main__)")
+    module, name = ref.split(":")
+    return module, name
+
+
+def _cost_term(ref: Any) -> Any:
+    """The callable a ``cost_terms`` entry ``"package.module:function"`` names (imported now)."""
+    import importlib
+
+    module, name = _split_reference(ref)
+    try:
+        fn = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ScenarioError(f"cost_terms entry {ref!r} cannot be imported ({type(exc).__name__}: {exc}); it must "
+                            "be importable wherever the scenario runs (its workers and later loads too)") from None
+    if not callable(fn):
+        raise ScenarioError(f"cost_terms entry {ref!r} is not callable")
+    return fn
+
+
+def _gravity(value: Any) -> float | tuple[float, ...]:
+    """The ``gravity`` key: a magnitude (m/s², along −z) as a float or a world vector as a tuple."""
+    try:
+        gravity_vector(value)  # the checks, with the bad value named
+    except UnderactuatedError as exc:
+        raise ScenarioError(str(exc)) from None
+    return float(value) if np.ndim(value) == 0 else tuple(float(x) for x in value)
+
+
+def _tuple(key: str, value: Any) -> Any:
+    if value is None or isinstance(value, tuple):
+        return value
+    if isinstance(value, str) and key == "passive":
+        return (value,)
+    if np.isscalar(value) or isinstance(value, Mapping):
+        raise ScenarioError(f"{key} must be a list, got {value!r}")
+    return tuple(value)
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """A scenario's settings, nested as in its TOML (``underactuated.scenario``'s doc; SI units, radians).
+
+    Sequences are stored as tuples; ``obstacles`` as ``collision.Obstacle``; ``ga`` as
+    ``GASettings``. ``base_dir`` is the folder of the TOML file (relative robot paths resolve
+    against it). Everything that can be checked without building the robot is checked here.
+    """
+
+    name: str
+    robot: str
+    x0: tuple[float, ...]
+    goal: tuple[float, ...]
+    weights: tuple[float, ...]
+    passive: tuple[str | int, ...] | None = None
+    kp: tuple[float, ...] | None = None
+    kv: tuple[float, ...] | None = None
+    T: float = 10.0
+    dt: float = 0.01
+    segments: int = 50
+    terminal_weight: float = ObjectiveSettings.terminal_weight
+    constraint: str = ObjectiveSettings.constraint
+    penalty: float = ObjectiveSettings.penalty
+    path_penalty: float = ObjectiveSettings.path_penalty
+    path_tolerance: float = ObjectiveSettings.path_tolerance
+    clearance_margin: float = ObjectiveSettings.clearance_margin
+    final_tolerance: float | None = ObjectiveSettings.final_tolerance
+    rest_tolerance: float | None = ObjectiveSettings.rest_tolerance
+    obstacles: tuple[Obstacle, ...] = ()
+    path: str | tuple[tuple[float, ...], ...] | None = None
+    singular_policy: str = "infeasible"
+    singular_tol: float = 1e-2
+    torque_limit: tuple[float, ...] | str | None = None
+    gravity: float | tuple[float, ...] | None = None
+    replay_tolerance: float = 0.01
+    backend: str = "auto"
+    seed: int = 0
+    description: str = ""
+    ga: GASettings = field(default_factory=GASettings)
+    search: SearchSettings = field(default_factory=SearchSettings)
+    cost_terms: tuple[str, ...] = ()
+    package_dirs: tuple[str, ...] | None = None
+    base_dir: str | None = field(default=None, repr=False, compare=False)
+    robot_file: str | None = field(default=None, repr=False, compare=False)
+    robot_urdf: str | None = field(default=None, repr=False, compare=False)  # an Arm's URDF (Scenario(robot=arm))
+    mesh_dirs: tuple[str, ...] | None = field(default=None, repr=False, compare=False)  # of a loaded run's copy
+    # the gravity of a loaded run's copy or of an Arm object (what a URDF cannot hold)
+    robot_gravity: tuple[float, ...] | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
+        _check_strings(self)
+        _check_sequences(self, put)
+        _check_world(self, put)
+        _check_tables(self, put)
+        steps = _check_numbers(self, put)
+        _check_ranges(self, steps)
+
+    # ------------------------------------------------------------------ derived settings
+    @property
+    def objective(self) -> ObjectiveSettings:
+        """How raw scores become objective, constraints and fitness."""
+        return ObjectiveSettings(
+            constraint=self.constraint, terminal_weight=self.terminal_weight, has_obstacles=bool(self.obstacles),
+            has_path=self.path is not None, penalty=self.penalty, path_penalty=self.path_penalty,
+            path_tolerance=self.path_tolerance, clearance_margin=self.clearance_margin,
+            final_tolerance=self.final_tolerance, rest_tolerance=self.rest_tolerance,
+            cost_terms=tuple(_cost_term(ref) for ref in self.cost_terms),
+        )
+
+    @property
+    def robot_source(self) -> str | Path:
+        """The robot as ``Arm.from_urdf`` takes it: a URDF file next to the TOML (a relative path
+        joined to ``base_dir``) if there is one, else ``robot`` as written, which
+        ``Arm.from_urdf`` resolves (a file, else a shipped robot name) like every other caller."""
+        if self.robot_file is not None:  # a run directory's own copy of the URDF (results.load_result)
+            return Path(self.robot_file)
+        p = Path(self.robot)
+        if self.base_dir and not p.is_absolute() and is_file(Path(self.base_dir) / p):
+            return Path(self.base_dir) / p
+        return self.robot
+
+    # ------------------------------------------------------------------ (de)serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data with the TOML's nesting (``ga`` a table); ``from_dict`` reads it back."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name in _INTERNAL or (f.name in ("cost_terms", "package_dirs") and not v) or (
+                    f.name == "gravity" and v is None) or (f.name == "replay_tolerance" and v == _REPLAY_TOLERANCE):
+                continue  # (defaults left out: the config of the paper's scenarios as before)
+            if f.name == "obstacles":
+                v = [o.to_dict() for o in v]
+            elif f.name == "ga":
+                v = dataclasses.asdict(v)
+            elif f.name == "search":
+                v = v.to_dict()
+            elif f.name == "robot" and self.robot_file is None and isinstance(self.robot_source, Path):
+                v = str(self.robot_source)  # a file next to the TOML: keep it findable
+            elif isinstance(v, tuple):
+                v = [list(x) if isinstance(x, tuple) else x for x in v]
+            out[f.name] = v
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], base_dir: str | None = None) -> ScenarioConfig:
+        """A config from plain data (``to_dict``, a parsed TOML, or the flat ``config`` of a
+        ``result.json`` written before ``[ga]`` was kept as a table)."""
+        d = dict(data)
+        ga = d.pop("ga", None) or {}
+        if not isinstance(ga, (Mapping, GASettings)):
+            raise ScenarioError(f"ga must be a [ga] table, got {ga!r}")
+        ga = dataclasses.asdict(ga) if isinstance(ga, GASettings) else dict(ga)
+        for key in GA_KEYS:  # the flat layout
+            if key in d:
+                if key in ga:
+                    raise ScenarioError(f"{key} is given twice, at the top level and in [ga]: keep one")
+                ga[key] = d.pop(key)
+        search = d.pop("search", None) or {}
+        if not isinstance(search, (Mapping, SearchSettings)):
+            raise ScenarioError(f"search must be a [search] table, got {search!r}")
+        unknown = sorted(set(d) - SCENARIO_KEYS)
+        if unknown:
+            raise ScenarioError(f"unknown scenario keys {unknown}; allowed: {sorted(SCENARIO_KEYS | {'ga', 'search'})}")
+        for key in ("name", "robot", "x0", "goal", "weights"):
+            if key not in d:
+                raise ScenarioError(f"{key!r} is missing (required: name, robot, x0, goal, weights)")
+        try:
+            return cls(**d, ga=ga, search=search, base_dir=base_dir)  # type: ignore[arg-type]
+        except TypeError as exc:
+            raise ScenarioError(f"bad scenario settings: {exc}") from exc
+
+    def replace(self, **overrides: Any) -> ScenarioConfig:
+        """A copy with some settings changed: field names (``segments=8``), GA settings by name
+        or as ``ga.population`` (``population=20`` works too), search settings as
+        ``search.gains``. Unknown names raise ``UnknownName`` listing the valid ones."""
+        top: dict[str, Any] = {}
+        ga: dict[str, Any] = {}
+        search: dict[str, Any] = {}
+        valid = sorted((SCENARIO_KEYS - {"name"}) | {f"ga.{k}" for k in GA_KEYS} | set(GA_KEYS)
+                       | {f"search.{k}" for k in SEARCH_KEYS})
+        for key, value in overrides.items():
+            k = key[3:] if key.startswith("ga.") else key
+            if key.startswith("search.") and key[7:] in SEARCH_KEYS:
+                search[key[7:]] = tuple(value) if isinstance(value, list) else value
+            elif k in GA_KEYS:
+                ga[k] = value
+            elif k in SCENARIO_KEYS and k != "name" and not key.startswith("ga."):
+                top[k] = value
+            else:
+                raise UnknownName("scenario setting", key, valid)
+        if ga:
+            top["ga"] = dataclasses.replace(self.ga, **ga)
+        if search:
+            top["search"] = dataclasses.replace(self.search, **search)
+        if "robot" in top or "package_dirs" in top:  # another robot: not the loaded run's copy or Arm
+            top.update(robot_file=None, robot_urdf=None, mesh_dirs=None, robot_gravity=None)
+        return dataclasses.replace(self, **top)
+
+
+#: Fields the loaders set (not scenario file keys; not compared, not written).
+_INTERNAL = ("base_dir", "robot_file", "robot_urdf", "mesh_dirs", "robot_gravity")
+#: The default ``replay_tolerance``, rad (left out of ``to_dict`` when unchanged).
+_REPLAY_TOLERANCE = 0.01
+#: The top-level settings of a scenario (its file's keys outside the ``[ga]`` and ``[search]`` tables).
+SCENARIO_KEYS = frozenset({f.name for f in dataclasses.fields(ScenarioConfig)} - {*_INTERNAL, "ga", "search"})
+
+
+# ---------------------------------------------------------------------------------- the checks
+# ``ScenarioConfig.__post_init__`` runs them in this order; those given ``put`` also store the
+# normalised values (tuples, floats, ``Obstacle``, ``GASettings``, ``SearchSettings``).
+def _check_strings(c: ScenarioConfig) -> None:
+    """The settings that must be strings."""
+    for key in ("name", "robot", "description", "constraint", "backend", "singular_policy"):
+        if not isinstance(getattr(c, key), str):
+            raise ScenarioError(f"{key} = {getattr(c, key)!r}: must be a string")
+
+
+def _check_sequences(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:
+    """The lists as tuples: the states, weights and gains as finite floats, the cost terms as
+    references of the right form, the passive joints as names or indices."""
+    if callable(c.cost_terms):
+        put("cost_terms", (c.cost_terms,))
+    if isinstance(c.package_dirs, str):
+        put("package_dirs", (c.package_dirs,))
+    for key in ("x0", "goal", "weights", "kp", "kv", "passive", "cost_terms", "package_dirs"):
+        put(key, _tuple(key, getattr(c, key)))
+    put("cost_terms", tuple(_reference(t) if callable(t) else t for t in c.cost_terms))
+    for ref in c.cost_terms:  # the form only: a reference is imported when the scenario scores
+        _split_reference(ref)      # (loading a run never runs code it names)
+    for key in ("x0", "goal", "weights"):
+        if getattr(c, key) is None:
+            raise ScenarioError(f"{key} is required: a list of 2n numbers ([q; v])")
+    for key in ("x0", "goal", "weights", "kp", "kv"):
+        if getattr(c, key) is not None:
+            put(key, _numbers(key, getattr(c, key)))
+    if c.passive is not None and not all(isinstance(j, str) or _is_int(j) for j in c.passive):
+        raise ScenarioError(f"passive = {list(c.passive)!r}: joint names or 0-based indices")
+
+
+def _check_world(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:
+    """The obstacles as ``Obstacle`` objects, the torque limit and the path as finite floats,
+    the gravity as a magnitude or a vector."""
+    if isinstance(c.obstacles, (str, bytes, Mapping)) or not isinstance(c.obstacles, (list, tuple)):
+        raise ScenarioError(f"obstacles must be a list of [[obstacles]] tables, got {c.obstacles!r}")
+    for o in c.obstacles:
+        if not isinstance(o, (Obstacle, Mapping)):
+            raise ScenarioError(f"each obstacle must be a table (shape, center, ...), got {o!r}")
+    put("obstacles", tuple(o if isinstance(o, Obstacle) else Obstacle.from_dict(o) for o in c.obstacles))
+    if c.torque_limit is not None and not isinstance(c.torque_limit, str):
+        put("torque_limit", _numbers("torque_limit", tuple(_tuple("torque_limit", c.torque_limit))))
+    if c.path is not None and not isinstance(c.path, str):
+        put("path", _numbers("path", _tuple("path", c.path), depth=2))
+    if c.gravity is not None:
+        put("gravity", _gravity(c.gravity))
+
+
+def _check_tables(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:
+    """The ``[ga]`` and ``[search]`` tables as ``GASettings`` and ``SearchSettings``."""
+    if isinstance(c.ga, Mapping):
+        unknown = sorted(set(c.ga) - set(GA_KEYS))
+        if unknown:
+            raise ScenarioError(f"unknown [ga] keys {unknown}; allowed: {list(GA_KEYS)}")
+        put("ga", GASettings(**c.ga))
+    elif not isinstance(c.ga, GASettings):
+        raise ScenarioError(f"ga must be a [ga] table, got {c.ga!r}")
+    if isinstance(c.search, Mapping):
+        unknown = sorted(set(c.search) - set(SEARCH_KEYS))
+        if unknown:
+            raise ScenarioError(f"unknown [search] keys {unknown}; allowed: {list(SEARCH_KEYS)}")
+        put("search", SearchSettings(**{k: tuple(v) if isinstance(v, list) else v  # type: ignore[arg-type]
+                                        for k, v in c.search.items()}))
+    elif not isinstance(c.search, SearchSettings):
+        raise ScenarioError(f"search must be a [search] table, got {c.search!r}")
+
+
+def _check_numbers(c: ScenarioConfig, put: Callable[[str, Any], None]) -> int:
+    """The real settings as finite floats, the time grid, the integer settings; the number of
+    RK4 steps T / dt."""
+    for key in (*_FLOAT_KEYS, "final_tolerance", "rest_tolerance"):
+        put(key, _as_float(getattr(c, key)))
+    for key in _FLOAT_KEYS:
+        value = getattr(c, key)
+        if not isinstance(value, float) or not math.isfinite(value):
+            raise ScenarioError(f"{key} = {value!r}: must be a finite number")
+    try:
+        steps = time_grid(c.T, c.dt)
+    except (SimulationError, OverflowError) as exc:
+        raise ScenarioError(f"T = {c.T}, dt = {c.dt}: {exc}") from exc
+    if steps > MAX_STEPS:
+        raise ScenarioError(f"T / dt = {steps} RK4 steps per rollout; at most {MAX_STEPS} are allowed")
+    for key, low in (("segments", 1), ("seed", 0)):
+        value = getattr(c, key)
+        if not _is_int(value) or value < low:
+            raise ScenarioError(f"{key} = {value!r}: must be an integer >= {low}")
+    return steps
+
+
+def _check_ranges(c: ScenarioConfig, steps: int) -> None:
+    """The choices among names, the signs and tolerances, and what must fit in the ``steps``
+    time steps."""
+    if c.constraint not in CONSTRAINTS:
+        raise ScenarioError(f"constraint = {c.constraint!r}; allowed: {', '.join(CONSTRAINTS)}")
+    if c.backend not in BACKENDS:
+        raise ScenarioError(f"backend = {c.backend!r}; allowed: {', '.join(BACKENDS)}")
+    if c.singular_policy not in SINGULAR_POLICIES:
+        raise ScenarioError(f"singular_policy = {c.singular_policy!r}; allowed: {', '.join(SINGULAR_POLICIES)}")
+    if c.replay_tolerance <= 0:
+        raise ScenarioError(f"replay_tolerance = {c.replay_tolerance}: must be > 0 rad")
+    for key in ("terminal_weight", "penalty", "path_penalty", "path_tolerance"):
+        if getattr(c, key) < 0:
+            raise ScenarioError(f"{key} = {getattr(c, key)}: must be >= 0")
+    ft = c.final_tolerance
+    if ft is not None and not (isinstance(ft, float) and math.isfinite(ft) and ft > 0):
+        raise ScenarioError(f"final_tolerance = {ft!r}: must be > 0 rad (or absent)")
+    rt = c.rest_tolerance
+    if rt is not None and not (isinstance(rt, float) and math.isfinite(rt) and rt > 0):
+        raise ScenarioError(f"rest_tolerance = {rt!r}: must be > 0 rad/s (or absent)")
+    md = c.search.min_duration
+    if md is not None and c.search.durations == "free" and c.segments * max(
+            1, math.ceil(md / c.dt - 1e-9)) > steps:
+        raise ScenarioError(f"search.min_duration = {md} s: K = {c.segments} segments of at least that "
+                            f"exceed T = {c.T} s; at most {steps // c.segments * c.dt:g} s "
+                            "(whole steps of dt)")
+    if c.segments > round(c.T / c.dt):
+        raise ScenarioError(f"segments = {c.segments} exceed the {round(c.T / c.dt)} time steps")
+    if isinstance(c.path, str) and c.path != "tip-line":
+        raise ScenarioError(f"path = {c.path!r}; allowed: 'tip-line' or a list of 2-D/3-D points")
