@@ -40,12 +40,24 @@ def targets(task: str, m: dict, wall: float) -> str:
     return "all" if not miss else "misses " + ", ".join(miss)
 
 
-def _row(task: str, seed: int, label: str, m: dict, geo_key: str, iterations: str, wall: float, converged: str,
-         fine: str, met: str) -> str:
+def _row(
+    task: str,
+    seed: int,
+    label: str,
+    m: dict,
+    geo_key: str,
+    iterations: str,
+    wall: float,
+    converged: str,
+    fine: str,
+    met: str,
+) -> str:
     geo = m[geo_key]
-    return (f"| {task} | {seed} | {label} | {m['final_error']:.2e} | {m['final_velocity_max']:.2e} | "
-            f"{'n/a' if geo is None else f'{geo:.5f}'} | {max(m['peak_torque']):.4g} | {iterations} | {wall:.1f} | "
-            f"{converged} | {fine} | {met} |")
+    return (
+        f"| {task} | {seed} | {label} | {m['final_error']:.2e} | {m['final_velocity_max']:.2e} | "
+        f"{'n/a' if geo is None else f'{geo:.5f}'} | {max(m['peak_torque']):.4g} | {iterations} | {wall:.1f} | "
+        f"{converged} | {fine} | {met} |"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,9 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     settings = PolishSettings(**parse_overrides(a.polish))
     lo, _, hi = a.seeds.partition("-")
     seeds = range(int(lo), int(hi or lo) + 1)
-    print("| task | seed | motion | final error (rad) | max abs qd(T) (rad/s) | clearance / deviation (m) "
-          "| peak abs tau (N m) | FDDP iterations | wall (s) | converged | dt/10: final error, max abs qd(T) "
-          "| targets |")
+    print(
+        "| task | seed | motion | final error (rad) | max abs qd(T) (rad/s) | clearance / deviation (m) "
+        "| peak abs tau (N m) | FDDP iterations | wall (s) | converged | dt/10: final error, max abs qd(T) "
+        "| targets |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for task in a.tasks.split(","):
         if task not in TASKS:
@@ -80,15 +94,38 @@ def main(argv: list[str] | None = None) -> int:
             pm, fine = pol.metrics, pol.metrics["fine"]
             its = " + ".join(str(s.iterations) for s in pol.stages)
             ended = "yes" if pol.converged else "no (" + pol.stages[-1].reason + ")"
-            print(_row(task, seed, "polished", pm, geo_key, its, pol.wall_time_s, ended,
-                       f"{fine['final_error']:.2e}, {fine['final_velocity_max']:.2e}",
-                       targets(task, pm, pol.wall_time_s)), flush=True)
+            print(
+                _row(
+                    task,
+                    seed,
+                    "polished",
+                    pm,
+                    geo_key,
+                    its,
+                    pol.wall_time_s,
+                    ended,
+                    f"{fine['final_error']:.2e}, {fine['final_velocity_max']:.2e}",
+                    targets(task, pm, pol.wall_time_s),
+                ),
+                flush=True,
+            )
             if a.json:
                 with open(a.json, "a") as fh:
-                    fh.write(json.dumps({"task": task, "seed": seed, "scenario": sc.config.name, "overrides": overrides,
-                                         "switching": m, "polished": pm,
-                                         "stages": [s.__dict__ | {"converged": s.converged} for s in pol.stages]},
-                                        default=float) + "\n")
+                    fh.write(
+                        json.dumps(
+                            {
+                                "task": task,
+                                "seed": seed,
+                                "scenario": sc.config.name,
+                                "overrides": overrides,
+                                "switching": m,
+                                "polished": pm,
+                                "stages": [s.__dict__ | {"converged": s.converged} for s in pol.stages],
+                            },
+                            default=float,
+                        )
+                        + "\n"
+                    )
     return 0
 
 

@@ -25,8 +25,10 @@ import sys
 from underactuated import load_scenario, optimize
 from underactuated.scenario import parse_overrides
 
-TASKS = {"obstacle": ("paper-4.1-obstacle", "paper-4.1-obstacle-precise"),
-         "tracking": ("paper-4.2-tracking", "paper-4.2-tracking-precise")}
+TASKS = {
+    "obstacle": ("paper-4.1-obstacle", "paper-4.1-obstacle-precise"),
+    "tracking": ("paper-4.2-tracking", "paper-4.2-tracking-precise"),
+}
 BUDGET = 60_000
 
 
@@ -57,8 +59,10 @@ def main(argv=None) -> int:
     overrides = parse_overrides(a.set)
     lo, _, hi = a.seeds.partition("-")
     seeds = range(int(lo), int(hi or lo) + 1)
-    print("| task | seed | search | final error (rad) | max abs qd(T) (rad/s) | clearance / deviation (m) | E "
-          "| E ratio | rollouts (per stage) | wall (s) | wall ratio | feasible | targets |")
+    print(
+        "| task | seed | search | final error (rad) | max abs qd(T) (rad/s) | clearance / deviation (m) | E "
+        "| E ratio | rollouts (per stage) | wall (s) | wall ratio | feasible | targets |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for task in a.tasks.split(","):
         paper, precise = load_scenario(TASKS[task][0]), load_scenario(TASKS[task][1], **overrides)
@@ -76,8 +80,11 @@ def main(argv=None) -> int:
                         if m["E"] != runs[label]["E"] or m["final_q"] != runs[label]["final_q"]:
                             print(f"error: {label} seed {seed} gave another answer on a repeat", file=sys.stderr)
                             return 1
-                        m = {**runs[label], "wall_time_s": min(runs[label]["wall_time_s"], m["wall_time_s"]),
-                             "wall_times_s": runs[label]["wall_times_s"] + [m["wall_time_s"]]}
+                        m = {
+                            **runs[label],
+                            "wall_time_s": min(runs[label]["wall_time_s"], m["wall_time_s"]),
+                            "wall_times_s": runs[label]["wall_times_s"] + [m["wall_time_s"]],
+                        }
                     else:
                         m = {**m, "wall_times_s": [m["wall_time_s"]]}
                     runs[label] = m
@@ -88,13 +95,18 @@ def main(argv=None) -> int:
                 geo = m["min_clearance"] if task == "obstacle" else m["max_path_deviation"]
                 per = " + ".join(f"{s['rollouts']}" + (" (skipped)" if s["skipped"] else "") for s in m["stages"])
                 met = targets(task, m, e_ratio, wall_ratio) if label == "precise" else ""
-                print(f"| {task} | {seed} | {label} | {m['final_error']:.2e} | {m['final_velocity_max']:.2e} | "
-                      f"{geo:.5f} | {m['E']:.4g} | {e_ratio:.3f} | {m['rollouts']} = {per} | {m['wall_time_s']:.1f} | "
-                      f"{wall_ratio:.2f} | {m['feasible']} | {met} |", flush=True)
+                print(
+                    f"| {task} | {seed} | {label} | {m['final_error']:.2e} | {m['final_velocity_max']:.2e} | "
+                    f"{geo:.5f} | {m['E']:.4g} | {e_ratio:.3f} | {m['rollouts']} = {per} | {m['wall_time_s']:.1f} | "
+                    f"{wall_ratio:.2f} | {m['feasible']} | {met} |",
+                    flush=True,
+                )
             if a.json:
                 with open(a.json, "a") as fh:
-                    fh.write(json.dumps({"task": task, "seed": seed, "overrides": overrides, "runs": runs},
-                                        default=float) + "\n")
+                    fh.write(
+                        json.dumps({"task": task, "seed": seed, "overrides": overrides, "runs": runs}, default=float)
+                        + "\n"
+                    )
     return 0
 
 

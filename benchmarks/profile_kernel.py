@@ -156,8 +156,22 @@ def _build_drivers():
         recs_b = np.empty((recs.shape[1], recs.shape[2]))
         record = grid.N < 0
         for b in range(genes.shape[0]):
-            rollout_row(genes[b], segs[0], KPs[0], KVs[0], starts[b], i0s[b], grid, chain, scene, res_b, recs_b,
-                        store, record, out)
+            rollout_row(
+                genes[b],
+                segs[0],
+                KPs[0],
+                KVs[0],
+                starts[b],
+                i0s[b],
+                grid,
+                chain,
+                scene,
+                res_b,
+                recs_b,
+                store,
+                record,
+                out,
+            )
             res[b] = res_b
 
     return drive, serial
@@ -175,17 +189,18 @@ def _states(engine, genes):
         Q.append(tr.q)
         V.append(tr.v)
         G.append(np.where(i == N, g[K - 1], g[np.minimum((i * K) // N, K - 1)]))
-    return (np.ascontiguousarray(np.concatenate(Q)), np.ascontiguousarray(np.concatenate(V)),
-            np.ascontiguousarray(np.concatenate(G), dtype=np.int64))
+    return (
+        np.ascontiguousarray(np.concatenate(Q)),
+        np.ascontiguousarray(np.concatenate(V)),
+        np.ascontiguousarray(np.concatenate(G), dtype=np.int64),
+    )
 
 
 def _population(engine, scenario, B, seed):
     import numpy as np
-
     from underactuated.bench_peer import full_length_population
 
-    return full_length_population(engine, B, scenario.segments, len(scenario.controllers),
-                                  np.random.default_rng(seed))
+    return full_length_population(engine, B, scenario.segments, len(scenario.controllers), np.random.default_rng(seed))
 
 
 def _batch_args(engine, genes):
@@ -201,8 +216,20 @@ def _batch_args(engine, genes):
     res = np.empty((B, NRES + 2 * n))
     recs = np.empty((B, 1, 2 * n + NREC))
     KP, KV = engine._gains
-    return (np.ascontiguousarray(genes, dtype=np.int64), grid.boundaries[None, :], KP, KV, starts,
-            np.zeros(B, dtype=np.int64), grid, engine._kchain, engine._kscene, res, recs, False)
+    return (
+        np.ascontiguousarray(genes, dtype=np.int64),
+        grid.boundaries[None, :],
+        KP,
+        KV,
+        starts,
+        np.zeros(B, dtype=np.int64),
+        grid,
+        engine._kchain,
+        engine._kscene,
+        res,
+        recs,
+        False,
+    )
 
 
 # ---------------------------------------------------------------------------------- 1. pieces
@@ -261,18 +288,29 @@ def profile_pieces(repeat: int) -> dict:
         ns = max(0.0, best[(which, with_)] - best[(which, inputs)])
         rows.append((name, ns, per_step))
     non_colloc = float(np.mean(engine._kchain.ctrl[G, 0] == 0))
-    return {"rows": rows, "per_stage_ns": per_stage, "driver_stage_ns": best[("obstacle", STAGE)] -
-            best[("obstacle", 0)], "driver_base_ns": best[("obstacle", 0)], "compile_s": compile_s,
-            "states": int(Q.shape[0]), "rollouts": int(genes.shape[0]), "rollout_us": t_batch / genes.shape[0] * 1e6,
-            "non_collocated": non_colloc}
+    return {
+        "rows": rows,
+        "per_stage_ns": per_stage,
+        "driver_stage_ns": best[("obstacle", STAGE)] - best[("obstacle", 0)],
+        "driver_base_ns": best[("obstacle", 0)],
+        "compile_s": compile_s,
+        "states": int(Q.shape[0]),
+        "rollouts": int(genes.shape[0]),
+        "rollout_us": t_batch / genes.shape[0] * 1e6,
+        "non_collocated": non_colloc,
+    }
 
 
 def print_pieces(d: dict) -> None:
     st = d["per_stage_ns"]
-    print(f"1. pieces of a stage ({SCENARIO}; path_distance on {TRACKING}), one thread, "
-          f"{d['states']} states of real rollouts (drivers compiled in {d['compile_s']:.1f} s)")
-    print(f"   rollout_row: {d['rollout_us']:.1f} us per full-length rollout ({d['rollouts']} rollouts), "
-          f"{st:.1f} ns per RK4 stage (4 per step)")
+    print(
+        f"1. pieces of a stage ({SCENARIO}; path_distance on {TRACKING}), one thread, "
+        f"{d['states']} states of real rollouts (drivers compiled in {d['compile_s']:.1f} s)"
+    )
+    print(
+        f"   rollout_row: {d['rollout_us']:.1f} us per full-length rollout ({d['rollouts']} rollouts), "
+        f"{st:.1f} ns per RK4 stage (4 per step)"
+    )
     print(f"   {'piece':<22} {'ns/call':>8} {'x stage':>8} {'calls/step':>10} {'ns/step':>8} {'of a step':>9}")
     stage_sum = 0.0
     for name, ns, per_step in d["rows"]:
@@ -280,14 +318,20 @@ def print_pieces(d: dict) -> None:
             stage_sum += ns
         step = ns * per_step
         print(f"   {name:<22} {ns:8.1f} {ns / st:8.1%} {per_step:10d} {step:8.1f} {step / (4 * st):9.1%}")
-    print(f"   is_singular: averaged over the genes of the states ({d['non_collocated']:.0%} non-collocated, "
-          f"{d['rows'][3][1] / max(d['non_collocated'], 1e-9):.1f} ns per non-collocated call); kinematics: 3 stages "
-          "+ 1 sample per step")
-    print(f"   sum of a stage's pieces  {stage_sum:8.1f} ns = {stage_sum / st:.1%} of rollout_row's stage; "
-          f"the driver's own full stage {d['driver_stage_ns']:.1f} ns ({d['driver_stage_ns'] / st:.1%}), "
-          f"its loop and state copy {d['driver_base_ns']:.1f} ns")
-    print(f"   rest of rollout_row's stage (RK4 bookkeeping, stage copies, per-sample work / 4): "
-          f"{st - d['driver_stage_ns']:.1f} ns ({1 - d['driver_stage_ns'] / st:.1%})")
+    print(
+        f"   is_singular: averaged over the genes of the states ({d['non_collocated']:.0%} non-collocated, "
+        f"{d['rows'][3][1] / max(d['non_collocated'], 1e-9):.1f} ns per non-collocated call); kinematics: 3 stages "
+        "+ 1 sample per step"
+    )
+    print(
+        f"   sum of a stage's pieces  {stage_sum:8.1f} ns = {stage_sum / st:.1%} of rollout_row's stage; "
+        f"the driver's own full stage {d['driver_stage_ns']:.1f} ns ({d['driver_stage_ns'] / st:.1%}), "
+        f"its loop and state copy {d['driver_base_ns']:.1f} ns"
+    )
+    print(
+        f"   rest of rollout_row's stage (RK4 bookkeeping, stage copies, per-sample work / 4): "
+        f"{st - d['driver_stage_ns']:.1f} ns ({1 - d['driver_stage_ns'] / st:.1%})"
+    )
 
 
 # ---------------------------------------------------------------------------------- 2. around the kernel
@@ -325,8 +369,14 @@ def profile_overhead(repeat: int) -> dict:
         t_one = min(t_one, _best(lambda: score_batch(*args, 1), 1))
         numba.set_num_threads(two)
         t_two = min(t_two, _best(lambda: score_batch(*args, two), 1))
-    out.update(B=int(genes.shape[0]), serial=t_serial, one=t_one, two=t_two, threads=two,
-               load=os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"))
+    out.update(
+        B=int(genes.shape[0]),
+        serial=t_serial,
+        one=t_one,
+        two=t_two,
+        threads=two,
+        load=os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"),
+    )
     return out
 
 
@@ -335,12 +385,16 @@ def print_overhead(d: dict) -> None:
     print(f"   {'B':>5} {'engine.score':>13} {'score_batch':>12} {'overhead':>10} {'overhead/row':>13} {'share':>7}")
     for B, te, tb in d["sizes"]:
         over = te - tb
-        print(f"   {B:5d} {te * 1e3:10.3f} ms {tb * 1e3:9.3f} ms {over * 1e6:7.1f} us {over / B * 1e6:10.2f} us "
-              f"{over / te:7.1%}")
-    print(f"   B = {d['B']}: serial @njit loop of rollout_row {d['serial'] * 1e3:.1f} ms, score_batch 1 thread "
-          f"{d['one'] * 1e3:.1f} ms (prange and private copies: {d['one'] / d['serial'] - 1:+.2%}), "
-          f"{d['threads']} threads {d['two'] * 1e3:.1f} ms (speed-up x{d['one'] / d['two']:.2f}; load average "
-          f"{d['load']:.2f})")
+        print(
+            f"   {B:5d} {te * 1e3:10.3f} ms {tb * 1e3:9.3f} ms {over * 1e6:7.1f} us {over / B * 1e6:10.2f} us "
+            f"{over / te:7.1%}"
+        )
+    print(
+        f"   B = {d['B']}: serial @njit loop of rollout_row {d['serial'] * 1e3:.1f} ms, score_batch 1 thread "
+        f"{d['one'] * 1e3:.1f} ms (prange and private copies: {d['one'] / d['serial'] - 1:+.2%}), "
+        f"{d['threads']} threads {d['two'] * 1e3:.1f} ms (speed-up x{d['one'] / d['two']:.2f}; load average "
+        f"{d['load']:.2f})"
+    )
 
 
 # ---------------------------------------------------------------------------------- 3. the CLI's fixed cost
@@ -350,26 +404,31 @@ def _cli_child(out: str, overrides: list[str]) -> None:
     t: dict[str, float] = {}
     t0 = time.perf_counter()
     import numpy  # noqa: F401 - the imports in the order the package makes them, each timed
+
     t["import numpy"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     import pinocchio  # noqa: F401
+
     t["import pinocchio"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     import numba  # noqa: F401
+
     t["import numba"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     import underactuated.cli  # noqa: F401 - the entry point's own import (the package and the rest)
+
     t["import underactuated.cli (the rest)"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     from underactuated.rundir import RunLock, check_output_dir
     from underactuated.scenario import load_scenario, parse_overrides
     from underactuated.search import check_work, optimize
+
     t["import scenario, search (cli._run)"] = time.perf_counter() - t0
 
     import underactuated.search.checkpoint as checkpoint
     import underactuated.viz.plots as plots
-    from underactuated.sim.engines import PinocchioEngine
     from underactuated.kernel import CompiledEngine
+    from underactuated.sim.engines import PinocchioEngine
 
     inner: dict[str, float] = {"checkpoint.save": 0.0, "final trajectory (Pinocchio)": 0.0, "figures": 0.0}
 
@@ -380,6 +439,7 @@ def _cli_child(out: str, overrides: list[str]) -> None:
                 return fn(*a, **k)
             finally:
                 inner[key] += time.perf_counter() - s
+
         return wrapper
 
     checkpoint.save = timed("checkpoint.save", checkpoint.save)
@@ -417,8 +477,16 @@ def _cli_child(out: str, overrides: list[str]) -> None:
         saved = time.perf_counter() - t0
     t["saving (result.json, npz, csv)"] = saved - inner["figures"]
     t["figures"] = inner["figures"]
-    print(json.dumps({"parts": t, "rollouts": result.metrics["rollouts"], "setup_s": result.metrics["setup_s"],
-                      "wall_time_s": result.metrics["wall_time_s"]}))
+    print(
+        json.dumps(
+            {
+                "parts": t,
+                "rollouts": result.metrics["rollouts"],
+                "setup_s": result.metrics["setup_s"],
+                "wall_time_s": result.metrics["wall_time_s"],
+            }
+        )
+    )
 
 
 def profile_cli(overrides: list[str], repeat: int) -> dict:
@@ -433,13 +501,27 @@ def profile_cli(overrides: list[str], repeat: int) -> dict:
         for k in range(max(1, repeat)):
             t_python = min(t_python, _best(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), 1))
             out = os.path.join(tmp, f"child{k}")
-            proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--cli-child", out, *sets],
-                                  check=True, capture_output=True, text=True, env=env)
+            proc = subprocess.run(
+                [sys.executable, os.path.abspath(__file__), "--cli-child", out, *sets],
+                check=True,
+                capture_output=True,
+                text=True,
+                env=env,
+            )
             child = json.loads(proc.stdout.strip().splitlines()[-1])
             if best_child is None or sum(child["parts"].values()) < sum(best_child["parts"].values()):
                 best_child = child
-            cmd = [sys.executable, "-m", "underactuated", "run", SCENARIO, "--out", os.path.join(tmp, f"cli{k}"),
-                   "--quiet", *sets]
+            cmd = [
+                sys.executable,
+                "-m",
+                "underactuated",
+                "run",
+                SCENARIO,
+                "--out",
+                os.path.join(tmp, f"cli{k}"),
+                "--quiet",
+                *sets,
+            ]
             t_cli = min(t_cli, _best(lambda cmd=cmd: subprocess.run(cmd, check=True, capture_output=True, env=env), 1))
     assert best_child is not None
     return {"child": best_child, "python": t_python, "cli": t_cli, "overrides": overrides}
@@ -451,17 +533,23 @@ def print_cli(d: dict) -> None:
     ga = parts["GA (incl. checkpoints)"]
     fixed = total - ga
     sets = " ".join(f"--set {x}" for x in d["overrides"])
-    print(f"\n3. underactuated run {SCENARIO} --out DIR {sets}(fresh interpreter, warm numba cache; "
-          f"{d['child']['rollouts']} rollouts)")
+    print(
+        f"\n3. underactuated run {SCENARIO} --out DIR {sets}(fresh interpreter, warm numba cache; "
+        f"{d['child']['rollouts']} rollouts)"
+    )
     print(f"   {'part':<40} {'s':>8} {'of the run':>10} {'of the fixed cost':>17}")
     print(f"   {'interpreter start (python -c pass)':<40} {d['python']:8.3f}")
     for k, v in parts.items():
         fix = "" if k.startswith("GA") or k.startswith("  ") else f"{v / fixed:17.1%}"
         print(f"   {k:<40} {v:8.3f} {v / total:10.1%} {fix}")
-    print(f"   {'sum (in-process)':<40} {total:8.3f}; fixed cost (all but the GA) {fixed:.3f} s = {fixed / total:.1%}"
-          f" of the run; the GA {ga / d['child']['rollouts'] * 1e6:.1f} us per rollout")
-    print(f"   the CLI command itself: {d['cli']:.3f} s wall (in-process sum + interpreter start "
-          f"{total + d['python']:.3f} s; the rest is argparse, logging, the lock and the prints)")
+    print(
+        f"   {'sum (in-process)':<40} {total:8.3f}; fixed cost (all but the GA) {fixed:.3f} s = {fixed / total:.1%}"
+        f" of the run; the GA {ga / d['child']['rollouts'] * 1e6:.1f} us per rollout"
+    )
+    print(
+        f"   the CLI command itself: {d['cli']:.3f} s wall (in-process sum + interpreter start "
+        f"{total + d['python']:.3f} s; the rest is argparse, logging, the lock and the prints)"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -469,8 +557,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=7, help="timings per figure (best of)")
     parser.add_argument("--cli-repeat", type=int, default=1, help="CLI runs (best of)")
     parser.add_argument("--skip-cli", action="store_true", help="leave out part 3 (it runs the GA twice)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="scenario override for part 3, e.g. --set generations=50")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="scenario override for part 3, e.g. --set generations=50",
+    )
     parser.add_argument("--cli-child", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.cli_child is not None:

@@ -106,8 +106,10 @@ def main() -> None:
     genes = np.random.default_rng(args.seed).integers(0, len(fam), (args.batch, K))
     N = int(round(T / DT))
     print(f"paper arm, {args.batch} random gene sequences, K = {K}, T = {T} s, dt = {DT} s, seed {args.seed}")
-    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}, "
-          f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', '(unset)')}")
+    print(
+        f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}, "
+        f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', '(unset)')}"
+    )
 
     simulate_batch(arm, fam, genes[:2, :5], X0, GOAL, T=0.1, dt=DT)  # warm-up (imports, pools)
     t0 = time.perf_counter()
@@ -125,14 +127,20 @@ def main() -> None:
     rs, rb = args.single / t_single, args.batch / timings[None]
     ss, sb = steps_single / t_single, steps_batch / timings[None]
     print("\n== speed (same process, same sequences) ==")
-    print(f"simulate        : {args.single:4d} rollouts in {t_single:7.3f} s -> {rs:8.2f} rollouts/s, "
-          f"{ss:10.0f} steps/s (mean {steps_single / args.single:.0f} of {N} steps)")
-    print(f"simulate_batch  : {args.batch:4d} rollouts in {timings[None]:7.3f} s -> {rb:8.2f} rollouts/s, "
-          f"{sb:10.0f} steps/s (mean {steps_batch / args.batch:.0f} of {N} steps; default threads)")
+    print(
+        f"simulate        : {args.single:4d} rollouts in {t_single:7.3f} s -> {rs:8.2f} rollouts/s, "
+        f"{ss:10.0f} steps/s (mean {steps_single / args.single:.0f} of {N} steps)"
+    )
+    print(
+        f"simulate_batch  : {args.batch:4d} rollouts in {timings[None]:7.3f} s -> {rb:8.2f} rollouts/s, "
+        f"{sb:10.0f} steps/s (mean {steps_batch / args.batch:.0f} of {N} steps; default threads)"
+    )
     print(f"simulate_batch  : threads=1 took {timings[1]:.3f} s -> {args.batch / timings[1]:.2f} rollouts/s")
     print(f"ratio batch/single: {rb / rs:.1f}x rollouts/s, {sb / ss:.1f}x steps/s")
-    print(f"feasible in the population: {int((~batch.diverged & ~batch.singular).sum())}/{args.batch} "
-          f"(diverged {int(batch.diverged.sum())}, singular {int(batch.singular.sum())})")
+    print(
+        f"feasible in the population: {int((~batch.diverged & ~batch.singular).sum())}/{args.batch} "
+        f"(diverged {int(batch.diverged.sum())}, singular {int(batch.singular.sum())})"
+    )
 
     print("\n== batched vs single (sampled sequences) ==")
     worst_all, worst_ok = 0.0, 0.0
@@ -143,14 +151,18 @@ def main() -> None:
         if tr.feasible:
             worst_ok = max(worst_ok, d)
         status = "diverged" if tr.diverged else "singular" if tr.singular else "ok"
-        print(f"  seq {b}: stop {tr.stop:4d}/{batch.stop[b]:4d} {status:8s}"
-              f" same flags/stop: {same_stop}  max|dq|,|dv| = {d:.2e}")
+        print(
+            f"  seq {b}: stop {tr.stop:4d}/{batch.stop[b]:4d} {status:8s}"
+            f" same flags/stop: {same_stop}  max|dq|,|dv| = {d:.2e}"
+        )
     print(f"max difference: {worst_ok:.2e} on full-length rollouts, {worst_all:.2e} including stopped ones")
 
     print("\n== physics ==")
     drift = free_drift(arm, spec)
-    print(f"free arm, RK4 dt = {DT}, 10 s: max relative drift of kinetic energy {drift[0]:.2e}, "
-          f"of angular momentum about the base {drift[1]:.2e}")
+    print(
+        f"free arm, RK4 dt = {DT}, 10 s: max relative drift of kinetic energy {drift[0]:.2e}, "
+        f"of angular momentum about the base {drift[1]:.2e}"
+    )
     print(f"PD error dynamics residual (each PSC alone, 3 s): {pd_residual(arm):.2e} rad")
 
 

@@ -66,8 +66,13 @@ def main(argv=None) -> int:
             t = time.perf_counter()
             t0 = time.time()
             got: dict[str, float] = {}  # when the client had each row (Unix time, as the rows' stamps)
-            table = sweep(spec, client, out=Path(tmp) / "sweep", progress=False,
-                          on_row=lambda r: got.setdefault(r["cell"], time.time()))
+            table = sweep(
+                spec,
+                client,
+                out=Path(tmp) / "sweep",
+                progress=False,
+                on_row=lambda r: got.setdefault(r["cell"], time.time()),
+            )
             t_cells = time.perf_counter() - t
         finally:
             client.close()
@@ -91,15 +96,24 @@ def main(argv=None) -> int:
     alone = sum(r["cell_time_s"] for r in rows_one) / len(rows_one)
     together = busy / len(table.rows)
     report = {
-        "cells": a.cells, "workers": a.workers, "scenario": a.scenario, "set": a.set,
+        "cells": a.cells,
+        "workers": a.workers,
+        "scenario": a.scenario,
+        "set": a.set,
         "numba_threads_serial": numba.get_num_threads(),
-        "serial_s": t_serial, "serial_1thread_s": t_one, "sweep_s": t_sweep,
-        "speedup_vs_serial": t_serial / t_sweep, "speedup_vs_serial_1thread": t_one / t_sweep,
-        "startup_s": t_start, "speedup_vs_serial_after_startup": t_serial / t_cells,
+        "serial_s": t_serial,
+        "serial_1thread_s": t_one,
+        "sweep_s": t_sweep,
+        "speedup_vs_serial": t_serial / t_sweep,
+        "speedup_vs_serial_1thread": t_one / t_sweep,
+        "startup_s": t_start,
+        "speedup_vs_serial_after_startup": t_serial / t_cells,
         "idle_per_cell_s": (a.workers * t_cells - busy) / a.cells,
-        "dispatch_wait_mean_s": sum(waits) / len(waits), "collection_wait_mean_s": sum(collect) / len(collect),
+        "dispatch_wait_mean_s": sum(waits) / len(waits),
+        "collection_wait_mean_s": sum(collect) / len(collect),
         "overhead_per_cell_s": (sum(waits) + sum(collect)) / a.cells,
-        "cell_alone_1thread_s": alone, "cell_on_worker_s": together,
+        "cell_alone_1thread_s": alone,
+        "cell_on_worker_s": together,
         "ceiling_speedup_vs_serial_1thread": a.workers * alone / together,
         "same_genes": same,
     }
@@ -109,17 +123,25 @@ def main(argv=None) -> int:
         print(f"{a.cells} cells of {a.scenario} {' '.join(a.set)}")
         print(f"  serial, one process ({report['numba_threads_serial']} kernel threads): {t_serial:8.1f} s")
         print(f"  serial, one process (1 kernel thread):  {t_one:8.1f} s")
-        print(f"  sweep on {a.workers} local workers:            {t_sweep:8.1f} s "
-              f"(cluster start and worker imports {t_start:.1f} s, cells {t_cells:.1f} s)")
-        print(f"  speed-up: {report['speedup_vs_serial']:.2f}x vs serial, "
-              f"{report['speedup_vs_serial_1thread']:.2f}x vs serial on 1 thread "
-              f"({report['speedup_vs_serial_after_startup']:.2f}x vs serial after the cluster's start)")
-        print(f"  sweep overhead per cell: {report['overhead_per_cell_s']:.3f} s (waiting for dispatch "
-              f"{report['dispatch_wait_mean_s']:.3f} s, for collection {report['collection_wait_mean_s']:.3f} s on "
-              f"average); idle workers per cell, the last cells' imbalance included: {report['idle_per_cell_s']:.2f} s")
-        print(f"  a cell alone on 1 thread {alone:.2f} s, on a worker beside the others {together:.2f} s: "
-              f"this machine's ceiling for {a.workers} workers is {report['ceiling_speedup_vs_serial_1thread']:.2f}x "
-              "vs serial on 1 thread")
+        print(
+            f"  sweep on {a.workers} local workers:            {t_sweep:8.1f} s "
+            f"(cluster start and worker imports {t_start:.1f} s, cells {t_cells:.1f} s)"
+        )
+        print(
+            f"  speed-up: {report['speedup_vs_serial']:.2f}x vs serial, "
+            f"{report['speedup_vs_serial_1thread']:.2f}x vs serial on 1 thread "
+            f"({report['speedup_vs_serial_after_startup']:.2f}x vs serial after the cluster's start)"
+        )
+        print(
+            f"  sweep overhead per cell: {report['overhead_per_cell_s']:.3f} s (waiting for dispatch "
+            f"{report['dispatch_wait_mean_s']:.3f} s, for collection {report['collection_wait_mean_s']:.3f} s on "
+            f"average); idle workers per cell, the last cells' imbalance included: {report['idle_per_cell_s']:.2f} s"
+        )
+        print(
+            f"  a cell alone on 1 thread {alone:.2f} s, on a worker beside the others {together:.2f} s: "
+            f"this machine's ceiling for {a.workers} workers is {report['ceiling_speedup_vs_serial_1thread']:.2f}x "
+            "vs serial on 1 thread"
+        )
         print(f"  same genes in all three: {same}")
     return 0 if same else 1
 

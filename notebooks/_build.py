@@ -498,7 +498,8 @@ ur5 = Scenario(
     x0=[0.0] * 12, goal=[0.6, -0.6, 0.5, 0.0, 0.0, 0.0] + [0.0] * 6,
     weights=[1e3] * 6 + [10.0] * 6, kp=[8.0] * 6, kv=[4.0] * 6,
     T=2.0, segments=8,
-    **({"population": 30, "generations": 20} | {k: v for k, v in overrides.items() if k in ("population", "generations")}))
+    **({"population": 30, "generations": 20}
+       | {k: v for k, v in overrides.items() if k in ("population", "generations")}))
 print(ur5.arm.describe())
 print("scored by:", ur5.backend_used)
 for psc in ur5.controllers:
@@ -529,7 +530,8 @@ sc = Scenario(robot=arm, name="four-links-in-code", x0=[0.0] * 8, goal=[1.0, 0.5
               weights=[1e4] * 4 + [100.0] * 4, obstacles=[Obstacle("circle", (0.55, 0.45), radius=0.05)],
               **({"T": 6.0, "segments": 30, "population": 60, "generations": 80} | overrides))
 res4 = optimize(sc, seed=1)
-print("final error", round(res4.metrics["final_error"], 4), "rad, min clearance", round(res4.metrics["min_clearance"], 4), "m")
+m4 = res4.metrics
+print("final error", round(m4["final_error"], 4), "rad, min clearance", round(m4["min_clearance"], 4), "m")
 psc = sc.controllers[int(res4.genes[0])]
 print(psc, "-> torque at the start:", psc.torque(np.zeros(4), np.zeros(4), sc.goal).round(3), "N m")"""),
     code("plots.plot_motion(sc.arm, res4.trajectory, sc.obstacles)"),

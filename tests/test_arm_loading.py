@@ -121,9 +121,7 @@ def fully_actuated_xml() -> str:
 
 def test_no_passive_joint_detected_needs_argument():
     xml = fully_actuated_xml()
-    with pytest.raises(
-        PassiveJointError, match=r"marks no joint as passive.*\['joint1', 'joint2', 'joint3'\]"
-    ):
+    with pytest.raises(PassiveJointError, match=r"marks no joint as passive.*\['joint1', 'joint2', 'joint3'\]"):
         Arm.from_urdf(xml)
     assert Arm.from_urdf(xml, passive=["joint2"]).passive == (1,)
 

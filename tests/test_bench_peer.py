@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 
 from underactuated.bench import peer as bench_peer
+from underactuated.bench import rates
 from underactuated.exceptions import ScenarioError
 from underactuated.kernel import CompiledEngine, planar_chain
 from underactuated.scenario import load_scenario
@@ -38,16 +39,28 @@ from underactuated.sim.task import Task
 
 #: The compared quantities: name -> the scale a difference is measured in ("rel": relative to
 #: max(1, |kernel value|) per row; "abs": absolute).
-QUANTITIES = {"E": "rel", "terminal": "rel", "clearance": "abs", "final_error": "abs", "final_q": "rel",
-              "final_v": "rel"}
+QUANTITIES = {
+    "E": "rel",
+    "terminal": "rel",
+    "clearance": "abs",
+    "final_error": "abs",
+    "final_q": "rel",
+    "final_v": "rel",
+}
 FLAGS = ("diverged", "singular", "stop", "singular_events")
 #: Allowed disagreement: FACTOR x the row's rounding sensitivity + FLOOR (measured: <= 8x).
 FACTOR = 100.0
 FLOOR = {"E": 1e-13, "terminal": 1e-13, "clearance": 1e-14, "final_error": 1e-13, "final_q": 1e-13, "final_v": 1e-13}
 #: Rows whose sensitivity is below WELL (every quantity) must agree within WELL_TOLERANCE.
 WELL = 1e-12
-WELL_TOLERANCE = {"E": 1e-10, "terminal": 1e-10, "clearance": 1e-12, "final_error": 1e-11, "final_q": 1e-11,
-                  "final_v": 1e-10}
+WELL_TOLERANCE = {
+    "E": 1e-10,
+    "terminal": 1e-10,
+    "clearance": 1e-12,
+    "final_error": 1e-11,
+    "final_q": 1e-11,
+    "final_v": 1e-10,
+}
 PERTURBATION = 1e-15
 
 
@@ -220,8 +233,8 @@ def test_bad_genes_are_refused(peer):
 
 
 def test_side_by_side_measures_both_on_one_population():
-    d = bench_peer.side_by_side(B=8, repeat=1)
+    d = rates.side_by_side(B=8, repeat=1)
     assert d["B"] == 8 and d["kernel"] > 0 and d["peer"] > 0
     assert d["ratio"] == pytest.approx(d["kernel"] / d["peer"])
     assert d["max_abs_dE_rel"] < 1e-9
-    assert bench_peer.peer_rate(B=8, repeat=1) > 0
+    assert rates.peer_rate(B=8, repeat=1) > 0

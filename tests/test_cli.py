@@ -17,9 +17,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def joints(path: Path) -> dict[str, ET.Element]:
-    return {
-        j.get("name"): j for j in ET.parse(path).getroot().findall("joint") if j.get("type") == "revolute"
-    }
+    return {j.get("name"): j for j in ET.parse(path).getroot().findall("joint") if j.get("type") == "revolute"}
 
 
 def links(path: Path) -> dict[str, ET.Element]:
@@ -108,9 +106,7 @@ def test_generate_default_com_is_mid_link(tmp_path, capsys):
     assert [lk[f"link{i}"].find("inertial/origin").get("xyz").split()[0] for i in (1, 2)] == ["0.25", "0.1"]
 
 
-@pytest.mark.parametrize(
-    "plane, rpy", [("horizontal", "0.0 0.0 0.0"), ("vertical", "1.5707963267948966 0.0 0.0")]
-)
+@pytest.mark.parametrize("plane, rpy", [("horizontal", "0.0 0.0 0.0"), ("vertical", "1.5707963267948966 0.0 0.0")])
 def test_generate_plane(tmp_path, capsys, plane, rpy):
     out = generate(tmp_path, capsys, "--links", "2", "--passive", "joint1", "--plane", plane)
     assert joints(out)["joint1"].find("origin").get("rpy") == rpy
@@ -135,11 +131,25 @@ def test_generate_to_stdout_and_spec_out(tmp_path, capsys):
 )
 def test_generate_a_spatial_arm_round_trip(tmp_path, capsys, axes, directions):
     spec_file = tmp_path / "arm.json"
-    out = generate(tmp_path, capsys, "--links", "4", "--passive", "joint3", f"--axes={axes}",
-                   f"--directions={directions}", "--spec-out", str(spec_file))
+    out = generate(
+        tmp_path,
+        capsys,
+        "--links",
+        "4",
+        "--passive",
+        "joint3",
+        f"--axes={axes}",
+        f"--directions={directions}",
+        "--spec-out",
+        str(spec_file),
+    )
     j = joints(out)
     assert [[float(x) for x in j[f"joint{i}"].find("axis").get("xyz").split()] for i in range(1, 5)] == [
-        [0, 0, 1], [0, 1, 0], [0, 1, 0], [1, 0, 0]]
+        [0, 0, 1],
+        [0, 1, 0],
+        [0, 1, 0],
+        [1, 0, 0],
+    ]
     assert j["joint4"].find("origin").get("xyz") == "0.0 -0.3 0.0"  # link 3 along -y
     spec = ArmSpec.load(spec_file)
     assert spec.axes == ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0))
@@ -189,9 +199,7 @@ def test_unparsable_axes_exit_2_with_one_line(value, capsys):
 
 # ---------------------------------------------------------------- info
 def test_info_of_a_file(tmp_path, capsys):
-    out = generate(
-        tmp_path, capsys, "--links", "4", "--passive", "joint2,joint4", "--mass", "0.5,0.4,0.3,0.2"
-    )
+    out = generate(tmp_path, capsys, "--links", "4", "--passive", "joint2,joint4", "--mass", "0.5,0.4,0.3,0.2")
     assert main(["info", str(out)]) == 0
     text = capsys.readouterr().out
     for i, (mass, kind) in enumerate(zip([0.5, 0.4, 0.3, 0.2], ["active", "passive"] * 2, strict=True)):

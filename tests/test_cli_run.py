@@ -102,16 +102,40 @@ def test_run_html_and_show(tmp_path, capsys):
 def test_penalty_mode_does_not_call_a_collision_feasible(tmp_path, capsys):
     out = tmp_path / "run"
     # the paper's penalty at its weights lets the GA pass through the obstacle (docs/results.md)
-    code = main(["run", "paper-4.1-obstacle", "--out", str(out), "--set", "constraint=penalty", "--set",
-                 "population=30", "--set", "generations=30", "--quiet", "--no-figures"])
+    code = main(
+        [
+            "run",
+            "paper-4.1-obstacle",
+            "--out",
+            str(out),
+            "--set",
+            "constraint=penalty",
+            "--set",
+            "population=30",
+            "--set",
+            "generations=30",
+            "--quiet",
+            "--no-figures",
+        ]
+    )
     m = json.loads((out / "result.json").read_text())["metrics"]
     assert m["min_clearance"] < 0 and m["search_feasible"] and not m["feasible"]
     assert code == 1 and "no feasible sequence found" in capsys.readouterr().err
 
 
 def test_run_time_limit_and_stagnation_end_the_search_early(tmp_path, capsys):
-    base = ["--set", "T=2.0", "--set", "segments=4", "--set", "population=6", "--set", "generations=40", "--quiet",
-            "--no-figures"]
+    base = [
+        "--set",
+        "T=2.0",
+        "--set",
+        "segments=4",
+        "--set",
+        "population=6",
+        "--set",
+        "generations=40",
+        "--quiet",
+        "--no-figures",
+    ]
     main(["run", "paper-4.1-obstacle", "--out", str(tmp_path / "a"), "--time-limit", "1e-6", *base])
     doc = json.loads((tmp_path / "a" / "result.json").read_text())
     assert doc["metrics"]["stopped"] == "time_limit" and len(doc["history"]) == 1
@@ -126,16 +150,32 @@ def test_a_piped_run_says_its_backend_and_progress_in_plain_lines(tmp_path):
     import subprocess
     import sys
 
-    cmd = [sys.executable, "-m", "underactuated", "run", "paper-4.1-obstacle", "--out", str(tmp_path / "a"),
-           "--set", "T=2.0", "--set", "segments=4", "--set", "population=6", "--set", "generations=20",
-           "--no-figures"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "underactuated",
+        "run",
+        "paper-4.1-obstacle",
+        "--out",
+        str(tmp_path / "a"),
+        "--set",
+        "T=2.0",
+        "--set",
+        "segments=4",
+        "--set",
+        "population=6",
+        "--set",
+        "generations=20",
+        "--no-figures",
+    ]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)  # stderr is a pipe: no bar
     assert "backend: compiled (the numba kernel" in p.stderr
     lines = [x for x in p.stderr.splitlines() if x.startswith("GA ")]
     assert [x.split()[1] for x in lines] == [f"{g}/20" for g in range(2, 21, 2)]  # every tenth of the run
     assert "rollouts/s" in lines[-1] and "ETA" in lines[-1] and "\r" not in p.stderr
-    q = subprocess.run(cmd[:6] + [str(tmp_path / "b")] + cmd[7:] + ["--quiet"], capture_output=True, text=True,
-                       timeout=300)
+    q = subprocess.run(
+        cmd[:6] + [str(tmp_path / "b")] + cmd[7:] + ["--quiet"], capture_output=True, text=True, timeout=300
+    )
     assert "backend:" not in q.stderr and "GA " not in q.stderr
 
 

@@ -64,8 +64,17 @@ def well_conditioned(M, P, U, ratio=0.02):
 # -------------------------------------------------------------------------- family size
 @pytest.mark.parametrize(
     "n, passive, count",
-    [(2, [0], 2), (3, [2], 3), (3, [0, 1], 3), (4, [1, 3], 6), (4, [3], 4), (5, [1, 4], 10),
-     (5, [4], 5), (6, [0, 2, 4], 20), (7, [6], 7)],
+    [
+        (2, [0], 2),
+        (3, [2], 3),
+        (3, [0, 1], 3),
+        (4, [1, 3], 6),
+        (4, [3], 4),
+        (5, [1, 4], 10),
+        (5, [4], 5),
+        (6, [0, 2, 4], 20),
+        (7, [6], 7),
+    ],
 )
 def test_family_size_is_n_choose_m(n, passive, count):
     arm = Arm.from_spec(ArmSpec.uniform(n, passive=passive))
@@ -95,9 +104,7 @@ def test_four_link_two_passive_regulated_sets():
     fam = partly_stable_controllers(arm_4r2p())
     assert fam[0].regulated == (0, 2)
     assert sorted(c.regulated for c in fam) == [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
-    np.testing.assert_array_equal(
-        fam.regulated, [[c in fam[k].regulated for c in range(4)] for k in range(len(fam))]
-    )
+    np.testing.assert_array_equal(fam.regulated, [[c in fam[k].regulated for c in range(4)] for k in range(len(fam))])
 
 
 # -------------------------------------------------------------------- PSC equations
@@ -174,8 +181,12 @@ def test_paper_laws_equal_psc_accelerations():
             continue
         M, h = arm.mass_matrix(q), arm.bias(q, v)
         qdd, sing = fam.accelerations(
-            np.arange(3), np.tile(q, (3, 1)), np.tile(v, (3, 1)), np.tile(M[[2]], (3, 1, 1)),
-            np.tile(h[[2]], (3, 1)), qd,
+            np.arange(3),
+            np.tile(q, (3, 1)),
+            np.tile(v, (3, 1)),
+            np.tile(M[[2]], (3, 1, 1)),
+            np.tile(h[[2]], (3, 1)),
+            qd,
         )
         assert not sing.any()
         for k in range(3):

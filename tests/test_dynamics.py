@@ -54,8 +54,12 @@ def random_spec(rng, n, plane="horizontal", **kw):
     coms = lengths * rng.uniform(0.0, 1.0, n)
     passive = sorted(rng.choice(n, size=int(rng.integers(1, n)), replace=False).tolist())
     return ArmSpec(
-        lengths=tuple(lengths), masses=tuple(rng.uniform(0.1, 2.0, n)), coms=tuple(coms),
-        passive=passive, plane=plane, **kw,
+        lengths=tuple(lengths),
+        masses=tuple(rng.uniform(0.1, 2.0, n)),
+        coms=tuple(coms),
+        passive=passive,
+        plane=plane,
+        **kw,
     )
 
 
@@ -180,7 +184,9 @@ def test_joint_friction_sign_and_size():
     v = np.array([1.0, -1.0, 0.0, 2.0])
     np.testing.assert_allclose(
         arm.bias(np.zeros(4), v) - bare.bias(np.zeros(4), v),
-        [0.1 + 0.03, -0.25, 0.0, 0.8 + 0.07], rtol=0, atol=1e-12,
+        [0.1 + 0.03, -0.25, 0.0, 0.8 + 0.07],
+        rtol=0,
+        atol=1e-12,
     )
 
 
@@ -253,6 +259,7 @@ def x_onto(d):
 def random_spatial(rng, n, plane="horizontal"):
     """A random spatial chain: letters and raw (not unit) vectors for axes and directions, a
     full inertia tensor on some links. Returns the spec and the raw inputs the oracle reads."""
+
     def pick():
         if rng.random() < 0.4:
             return str(rng.choice(list(LETTERS)))
@@ -278,8 +285,15 @@ def random_spatial(rng, n, plane="horizontal"):
             inertias.append(None)
     passive = sorted(rng.choice(n, size=int(rng.integers(1, n)), replace=False).tolist())
     spec = ArmSpec(
-        lengths=tuple(lengths), masses=tuple(masses), coms=tuple(lengths * rng.uniform(0.0, 1.0, n)),
-        passive=passive, inertias=inertias, radius=tuple(radius), axes=axes, directions=directions, plane=plane,
+        lengths=tuple(lengths),
+        masses=tuple(masses),
+        coms=tuple(lengths * rng.uniform(0.0, 1.0, n)),
+        passive=passive,
+        inertias=inertias,
+        radius=tuple(radius),
+        axes=axes,
+        directions=directions,
+        plane=plane,
     )
     return spec, dict(axes=axes, directions=directions, inertias=inertias)
 
@@ -400,8 +414,14 @@ def test_parallel_axes_other_than_z_make_a_planar_arm(axis):
     # links normal to the axis (so that the planar oracle's geometry holds): x_onto a normal vector
     normal = np.cross(unit(axis), [0.0, 0.0, 1.0] if abs(unit(axis)[2]) < 0.9 else [1.0, 0.0, 0.0])
     normal /= np.linalg.norm(normal)
-    spec = ArmSpec(lengths=(0.3, 0.5, 0.2, 0.4), masses=(1.0, 0.5, 0.8, 0.3), coms=(0.1, 0.25, 0.2, 0.05),
-                   passive=[1], axes=axes, directions=[tuple(normal)] * n)
+    spec = ArmSpec(
+        lengths=(0.3, 0.5, 0.2, 0.4),
+        masses=(1.0, 0.5, 0.8, 0.3),
+        coms=(0.1, 0.25, 0.2, 0.05),
+        passive=[1],
+        axes=axes,
+        directions=[tuple(normal)] * n,
+    )
     arm = Arm.from_spec(spec)
     assert arm.planar
     np.testing.assert_allclose(np.abs(arm.plane_frame.rotation[:, 2] @ unit(axis)), 1.0, atol=1e-12)

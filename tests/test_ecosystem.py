@@ -18,19 +18,37 @@ from underactuated.cli import main
 
 
 def test_an_example_robot_data_robot_plans_and_its_run_loads_in_a_bare_shell(tmp_path):
-    sc = Scenario(robot="example-robot-data:double_pendulum", passive=["joint1"], x0=[0, 0, 0, 0],
-                  goal=[np.pi, 0, 0, 0], weights=[1e3, 1e3, 10, 10], T=1.0, segments=4, population=6,
-                  generations=2, backend="pinocchio")
+    sc = Scenario(
+        robot="example-robot-data:double_pendulum",
+        passive=["joint1"],
+        x0=[0, 0, 0, 0],
+        goal=[np.pi, 0, 0, 0],
+        weights=[1e3, 1e3, 10, 10],
+        T=1.0,
+        segments=4,
+        population=6,
+        generations=2,
+        backend="pinocchio",
+    )
     res = optimize(sc, seed=0, progress=False)
     res.save(tmp_path / "run", figures=False)
     doc = json.loads((tmp_path / "run" / "result.json").read_text())
-    assert doc["robot"]["loader"]["name"] == "example-robot-data" and doc["robot"]["loader"]["robot"] == \
-        "double_pendulum"
+    assert (
+        doc["robot"]["loader"]["name"] == "example-robot-data" and doc["robot"]["loader"]["robot"] == "double_pendulum"
+    )
     env = {k: v for k, v in os.environ.items() if k not in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")}
-    code = ("import sys; from underactuated import Result; r = Result.load(sys.argv[1]); "
-            "print(r.genes.tolist(), r.scenario.arm.passive)")
-    p = subprocess.run([sys.executable, "-c", code, str(tmp_path / "run")], capture_output=True, text=True, env=env,
-                       cwd=str(tmp_path), timeout=120)
+    code = (
+        "import sys; from underactuated import Result; r = Result.load(sys.argv[1]); "
+        "print(r.genes.tolist(), r.scenario.arm.passive)"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "run")],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=str(tmp_path),
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == f"{res.genes.tolist()} (0,)"
 
@@ -73,8 +91,9 @@ def test_an_arm_from_a_pinocchio_model_has_the_same_dynamics(tmp_path):
     assert arm.passive == (2,) and arm.tip_frame == "tip" and arm.planar
     ur5 = Arm.from_pinocchio(load("ur5"), passive=["elbow_joint"])  # a RobotWrapper
     assert ur5.n == 6 and ur5.passive == (2,)
-    sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4,
-                  population=4, generations=1)
+    sc = Scenario(
+        robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4, population=4, generations=1
+    )
     res = optimize(sc, seed=0, progress=False)
     with pytest.raises(UnderactuatedError, match="built from a Pinocchio model"):
         res.save(tmp_path / "run", figures=False)
@@ -99,13 +118,28 @@ def test_info_takes_package_dirs(tmp_path, capsys):
 
 def test_an_example_robot_data_arm_object_saves_a_run_that_loads_in_a_bare_shell(tmp_path):
     arm = Arm.from_example_robot_data("double_pendulum", passive=["joint1"])  # meshes from package://
-    sc = Scenario(robot=arm, x0=[0] * 4, goal=[np.pi, 0, 0, 0], weights=[1e3, 1e3, 10, 10], T=1.0, segments=4,
-                  population=4, generations=1, backend="pinocchio")
+    sc = Scenario(
+        robot=arm,
+        x0=[0] * 4,
+        goal=[np.pi, 0, 0, 0],
+        weights=[1e3, 1e3, 10, 10],
+        T=1.0,
+        segments=4,
+        population=4,
+        generations=1,
+        backend="pinocchio",
+    )
     optimize(sc, seed=0, progress=False).save(tmp_path / "run", figures=False)
     env = {k: v for k, v in os.environ.items() if k not in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")}
     code = "import sys; from underactuated import Result; print(Result.load(sys.argv[1]).scenario.arm.n)"
-    p = subprocess.run([sys.executable, "-c", code, str(tmp_path / "run")], capture_output=True, text=True, env=env,
-                       cwd=str(tmp_path), timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "run")],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=str(tmp_path),
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == "2"
 
@@ -128,8 +162,9 @@ def test_arms_without_a_urdf_refuse_checkpoints_and_branched_models_are_refused(
 
     base = robots.load("paper-3r")
     arm = Arm.from_pinocchio(base.model, passive=["joint3"])
-    sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4,
-                  population=4, generations=1)
+    sc = Scenario(
+        robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4, population=4, generations=1
+    )
     with pytest.raises(UnderactuatedError, match="checkpoint could not tell it"):
         optimize(sc, seed=0, checkpoint_dir=tmp_path, progress=False)
     tree = pin.Model()

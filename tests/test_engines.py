@@ -42,8 +42,21 @@ ENGINES = {
 #: The engines a reference comparison runs for: "pinocchio-serial" is the reference of "pinocchio",
 #: and comparing it back against "pinocchio" would check the same pair twice.
 COMPARED = [name for name in ENGINES if name != "pinocchio-serial"]
-CASES = ("paper-4.1-free", "paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "5r", "acrobot", "pendubot",
-         "random-vertical", "collocated-policy", "torque-limit", "ur5", "random-spatial", "random-spatial-3")
+CASES = (
+    "paper-4.1-free",
+    "paper-4.1-obstacle",
+    "paper-4.2-tracking",
+    "4r-2passive",
+    "5r",
+    "acrobot",
+    "pendubot",
+    "random-vertical",
+    "collocated-policy",
+    "torque-limit",
+    "ur5",
+    "random-spatial",
+    "random-spatial-3",
+)
 T = 2.0
 K = 10
 ROWS = 8
@@ -66,13 +79,21 @@ def _random_vertical() -> Task:
     rng = np.random.default_rng(5)
     n = 4
     lengths = rng.uniform(0.2, 0.4, n)
-    spec = ArmSpec(lengths=lengths.tolist(), masses=rng.uniform(0.2, 0.5, n).tolist(),
-                   coms=(lengths * rng.uniform(0.3, 0.7, n)).tolist(), passive=[1, 3],
-                   damping=rng.uniform(0.0, 0.02, n).tolist(), friction=rng.uniform(0.0, 0.01, n).tolist(),
-                   plane="vertical", name="random4")
+    spec = ArmSpec(
+        lengths=lengths.tolist(),
+        masses=rng.uniform(0.2, 0.5, n).tolist(),
+        coms=(lengths * rng.uniform(0.3, 0.7, n)).tolist(),
+        passive=[1, 3],
+        damping=rng.uniform(0.0, 0.02, n).tolist(),
+        friction=rng.uniform(0.0, 0.01, n).tolist(),
+        plane="vertical",
+        name="random4",
+    )
     arm = Arm.from_spec(spec)
-    obstacles = [Obstacle("box", (0.45, 0.35), size=(0.1, 0.2), angle=0.3),
-                 Obstacle("capsule", (-0.2, 0.6), radius=0.05, length=0.3, angle=-0.5)]
+    obstacles = [
+        Obstacle("box", (0.45, 0.35), size=(0.1, 0.2), angle=0.3),
+        Obstacle("capsule", (-0.2, 0.6), radius=0.05, length=0.3, angle=-0.5),
+    ]
     path = np.array([[1.2, 0.0], [0.8, 0.6], [0.3, 0.9]])
     return _arm_task(arm, obstacles, path)
 
@@ -83,9 +104,11 @@ def _random_spatial() -> Task:
     arm = Arm.from_urdf(spatial_urdf(np.random.default_rng(11), 5))
     rng = np.random.default_rng(12)
     reach = arm.frame_positions(rng.uniform(-1.0, 1.0, (3, arm.n)))[:, 3]  # points the arm can meet
-    obstacles = [Obstacle("sphere", tuple(reach[0]), radius=0.08),
-                 Obstacle("box", tuple(reach[1]), size=(0.1, 0.2, 0.15), angle=0.3),
-                 Obstacle("capsule", tuple(reach[2]), radius=0.05, length=0.3, angle=-0.5)]
+    obstacles = [
+        Obstacle("sphere", tuple(reach[0]), radius=0.08),
+        Obstacle("box", tuple(reach[1]), size=(0.1, 0.2, 0.15), angle=0.3),
+        Obstacle("capsule", tuple(reach[2]), radius=0.05, length=0.3, angle=-0.5),
+    ]
     path = arm.frame_positions(np.zeros((3, arm.n)) + np.linspace(0, 0.5, 3)[:, None])[:, -1]
     return _arm_task(arm, obstacles, path, policy="collocated", x0=np.r_[np.full(arm.n, 0.2), np.zeros(arm.n)])
 
@@ -110,8 +133,12 @@ def task(case: str) -> Task:
     if case == "random-spatial-3":  # n = 3 (the unrolled torque/LDL pieces), singular stops, torque limits
         arm = Arm.from_urdf(spatial_urdf(np.random.default_rng(13), 3))
         limit = tuple(0.0 if i in arm.passive else 2.0 for i in range(3))
-        return _arm_task(arm, [Obstacle("sphere", tuple(arm.frame_positions(np.full((1, 3), 0.4))[0, 2]), radius=0.05)],
-                         torque_limit=limit, x0=np.r_[np.full(3, 0.1), np.zeros(3)])
+        return _arm_task(
+            arm,
+            [Obstacle("sphere", tuple(arm.frame_positions(np.full((1, 3), 0.4))[0, 2]), radius=0.05)],
+            torque_limit=limit,
+            x0=np.r_[np.full(3, 0.1), np.zeros(3)],
+        )
     return _arm_task(robots.load(case))
 
 
@@ -132,7 +159,7 @@ def genes(case: str) -> np.ndarray:
     if case == "collocated-policy":  # rows that meet singular steps, fall back and go on to T
         g = rng.integers(0, len(t.controllers), (400, k))
         raw = engine("pinocchio", case).score(g)
-        g = np.concatenate([np.zeros((1, k), dtype=int), g[(raw.singular_events > 0) & (raw.stop == t.N)][:ROWS - 1]])
+        g = np.concatenate([np.zeros((1, k), dtype=int), g[(raw.singular_events > 0) & (raw.stop == t.N)][: ROWS - 1]])
     else:
         g = rng.integers(0, len(t.controllers), (ROWS, k))
         g[0] = 0  # the collocated PSC alone: always defined
@@ -181,9 +208,20 @@ def test_raw_scores_match_the_reference(name, case):
         np.testing.assert_allclose(getattr(raw, key)[ok], getattr(ref, key)[ok], rtol=0, atol=1e-9, err_msg=key)
 
 
-@pytest.mark.parametrize("case", ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical",
-                                  "collocated-policy", "paper-full-horizon", "ur5", "random-spatial",
-                                  "random-spatial-3"])
+@pytest.mark.parametrize(
+    "case",
+    [
+        "paper-4.1-obstacle",
+        "paper-4.2-tracking",
+        "4r-2passive",
+        "random-vertical",
+        "collocated-policy",
+        "paper-full-horizon",
+        "ur5",
+        "random-spatial",
+        "random-spatial-3",
+    ],
+)
 @pytest.mark.parametrize("name", COMPARED)
 def test_trajectory_matches_the_reference(name, case):
     g = genes(case)
@@ -194,12 +232,18 @@ def test_trajectory_matches_the_reference(name, case):
         ours, ref = engine(name, case).trajectory(seq), reference_of(name, case).trajectory(seq)
         for key in ("q", "v", "tau", "tip"):  # to 1e-9 of the signal's size (torques reach 1e3 N m)
             b = getattr(ref, key)
-            np.testing.assert_allclose(getattr(ours, key), b, rtol=0, atol=1e-9 * max(1.0, np.abs(b).max()),
-                                       err_msg=key)
+            np.testing.assert_allclose(
+                getattr(ours, key), b, rtol=0, atol=1e-9 * max(1.0, np.abs(b).max()), err_msg=key
+            )
         np.testing.assert_array_equal(ours.active, ref.active)
         np.testing.assert_array_equal(ours.genes, seq)
         assert (ours.stop, ours.diverged, ours.singular, ours.singular_events, ours.saturated_events) == (
-            ref.stop, ref.diverged, ref.singular, ref.singular_events, ref.saturated_events)
+            ref.stop,
+            ref.diverged,
+            ref.singular,
+            ref.singular_events,
+            ref.saturated_events,
+        )
         assert ours.t.shape == (task(case).N + 1,)
 
 
@@ -209,7 +253,7 @@ def test_a_row_scores_the_same_alone_and_in_a_population(name):
     e, g = engine(name, case), genes(case)
     whole = e.score(g)
     for b in (0, 3, ROWS - 1):
-        alone = e.score(g[b:b + 1])
+        alone = e.score(g[b : b + 1])
         for key in ("E", "clearance", "final_q", "stop", "diverged"):
             np.testing.assert_array_equal(getattr(alone, key)[0], getattr(whole, key)[b], err_msg=key)
 
@@ -235,8 +279,16 @@ def test_the_contract(name):
 
 
 # ------------------------------------------------------------------ schedules: real genes
-SCHEDULED = ["paper-4.1-obstacle", "paper-4.2-tracking", "4r-2passive", "random-vertical", "collocated-policy",
-             "torque-limit", "random-spatial", "random-spatial-3"]
+SCHEDULED = [
+    "paper-4.1-obstacle",
+    "paper-4.2-tracking",
+    "4r-2passive",
+    "random-vertical",
+    "collocated-policy",
+    "torque-limit",
+    "random-spatial",
+    "random-spatial-3",
+]
 
 
 def random_schedule(t: Task, B: int, k: int, seed: int = 0) -> Schedule:
@@ -245,8 +297,9 @@ def random_schedule(t: Task, B: int, k: int, seed: int = 0) -> Schedule:
     C, n = len(t.controllers), t.n
     kp = t.controllers.kp * np.exp(rng.uniform(np.log(0.5), np.log(4.0), (B, C, n)))
     kv = t.controllers.kv * np.exp(rng.uniform(np.log(0.5), np.log(4.0), (B, C, n)))
-    starts = np.stack([np.concatenate([[0], np.sort(rng.choice(np.arange(1, t.N), k - 1, replace=False))])
-                       for _ in range(B)])
+    starts = np.stack(
+        [np.concatenate([[0], np.sort(rng.choice(np.arange(1, t.N), k - 1, replace=False))]) for _ in range(B)]
+    )
     return Schedule(kp, kv, starts)
 
 
@@ -296,8 +349,11 @@ def test_the_neutral_schedule_is_no_schedule_bit_for_bit(name):
     case = "paper-4.1-obstacle"
     t, g = task(case), genes(case)
     C, n = len(t.controllers), t.n
-    neutral = Schedule(np.broadcast_to(t.controllers.kp, (1, C, n)), np.broadcast_to(t.controllers.kv, (1, C, n)),
-                       segment_boundaries(t.N, K)[None, :])
+    neutral = Schedule(
+        np.broadcast_to(t.controllers.kp, (1, C, n)),
+        np.broadcast_to(t.controllers.kv, (1, C, n)),
+        segment_boundaries(t.N, K)[None, :],
+    )
     a, b = engine(name, case).score(g, neutral), engine(name, case).score(g)
     for key in ("E", "terminal", "clearance", "final_q", "final_v", "stop", "singular_events"):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)

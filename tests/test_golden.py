@@ -24,8 +24,18 @@ GOLDEN = json.loads((Path(__file__).parent / "golden" / "builtins.json").read_te
 #: Metrics that came from the search engine when the golden file was recorded.
 FROM_SEARCH_ENGINE = ("fitness", "E", "objective", "terminal_cost", "min_clearance", "max_path_deviation")
 #: Metrics added since (not in the golden file).
-NEW = ("metrics_engine", "cross_check", "search_feasible", "stages", "schedule", "final_velocity_max", "effort_limit",
-       "effort_exceeded", "replay", "infeasible_reasons")
+NEW = (
+    "metrics_engine",
+    "cross_check",
+    "search_feasible",
+    "stages",
+    "schedule",
+    "final_velocity_max",
+    "effort_limit",
+    "effort_exceeded",
+    "replay",
+    "infeasible_reasons",
+)
 
 
 @pytest.mark.slow
@@ -48,8 +58,9 @@ def test_builtin_answers_are_bit_identical(name, seed):
     assert len(schedule["switching_times"]) == len(want["genes"]) - 1
     assert metrics.pop("final_velocity_max") == max(abs(v) for v in want["metrics"]["final_qd"])
     assert metrics.pop("effort_limit") == [10.0, 10.0, 0.0]  # the paper arm's URDF limits
-    assert metrics.pop("effort_exceeded") == [f"joint{j + 1}" for j in (0, 1)
-                                              if want["metrics"]["peak_torque"][j] > 10.0]
+    assert metrics.pop("effort_exceeded") == [
+        f"joint{j + 1}" for j in (0, 1) if want["metrics"]["peak_torque"][j] > 10.0
+    ]
     replay = metrics.pop("replay")  # the dt/10 replay agrees: the feasibility of the golden answers stands
     assert replay["passed"] and replay["final_q_difference"] < 1e-4
     assert (not metrics.pop("infeasible_reasons")) == want["metrics"]["feasible"]

@@ -54,8 +54,12 @@ def potential_gravity_torques(urdf: str, gravity: np.ndarray, q: np.ndarray, h: 
 def test_shipped_robot_runs_the_declared_gravity(name):
     g = declared(name)
     rng = np.random.default_rng(7)
-    for arm in (robots.load(name), Arm.from_urdf(name), Arm.from_urdf(robots.path(name)),
-                Arm.from_spec(robots.spec(name))):
+    for arm in (
+        robots.load(name),
+        Arm.from_urdf(name),
+        Arm.from_urdf(robots.path(name)),
+        Arm.from_spec(robots.spec(name)),
+    ):
         np.testing.assert_array_equal(arm.gravity, g)
         assert arm.gravity_source == "spec"
         for q in rng.uniform(-np.pi, np.pi, (3, arm.n)):
@@ -111,14 +115,19 @@ def test_scenario_gravity_key():
     arm = robots.load("paper-3r")
     with pytest.raises(ScenarioError, match="differs from the Arm's own"):
         Scenario(robot=arm, x0=[0] * 6, goal=[1] * 3 + [0] * 3, weights=[1] * 6, gravity=0)
-    made = Scenario(robot=Arm.from_urdf(robots.path("paper-3r"), gravity=[0, -9.81, 0]), x0=[0] * 6,
-                    goal=[1] * 3 + [0] * 3, weights=[1] * 6)
+    made = Scenario(
+        robot=Arm.from_urdf(robots.path("paper-3r"), gravity=[0, -9.81, 0]),
+        x0=[0] * 6,
+        goal=[1] * 3 + [0] * 3,
+        weights=[1] * 6,
+    )
     # the Arm's gravity stays when the runtime is built again from its URDF text
     np.testing.assert_array_equal(made.replace(passive=["joint2"]).arm.gravity, [0, -9.81, 0])
 
 
-def fitted_gravity(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                   active: np.ndarray) -> np.ndarray:
+def fitted_gravity(
+    arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, active: np.ndarray
+) -> np.ndarray:
     """The gravity vector (3,) that explains the saved torques: least squares of
     τ_i = RNEA_{g=0}(q_i, v_i, a_i) + Σ_k g_k RNEA_{g=e_k}(q_i, 0, 0) over every joint, with a_i by
     central differences of v at samples away from a switch."""
@@ -144,15 +153,19 @@ def fitted_gravity(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: n
     return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
-@pytest.mark.parametrize("scenario, robot, expected", [
-    ("spatial-4r-obstacle", "spatial-4r", [0.0, 0.0, 0.0]),
-    ("paper-4.1-free", "pendubot", [0.0, 0.0, -9.81]),
-])
+@pytest.mark.parametrize(
+    "scenario, robot, expected",
+    [
+        ("spatial-4r-obstacle", "spatial-4r", [0.0, 0.0, 0.0]),
+        ("paper-4.1-free", "pendubot", [0.0, 0.0, -9.81]),
+    ],
+)
 def test_gravity_fitted_from_a_runs_inverse_dynamics(scenario, robot, expected):
     sc = load_scenario(scenario, **TINY)
     if robot != sc.config.robot:
-        sc = sc.replace(robot=robot, x0=[0.0] * 4, goal=[0.5, 0.5, 0, 0], weights=[1e4] * 2 + [100] * 2,
-                        kp=None, kv=None)
+        sc = sc.replace(
+            robot=robot, x0=[0.0] * 4, goal=[0.5, 0.5, 0, 0], weights=[1e4] * 2 + [100] * 2, kp=None, kv=None
+        )
     res = optimize(sc, seed=1, progress=False)
     tr = res.trajectory
     g = fitted_gravity(sc.arm, tr.t, tr.q, tr.v, tr.tau, tr.active)
@@ -165,7 +178,8 @@ def test_save_load_resimulate_equals_the_saved_run(tmp_path, robot):
         sc = load_scenario("spatial-4r-obstacle", **TINY)
     else:  # a vertical-plane arm
         sc = load_scenario("paper-4.1-free", **TINY).replace(
-            robot=robot, x0=[0.0] * 4, goal=[0.5, 0.5, 0, 0], weights=[1e4] * 2 + [100] * 2, kp=None, kv=None)
+            robot=robot, x0=[0.0] * 4, goal=[0.5, 0.5, 0, 0], weights=[1e4] * 2 + [100] * 2, kp=None, kv=None
+        )
     res = optimize(sc, seed=0, progress=False)
     res.save(tmp_path / "run", figures=False)
     doc = json.loads((tmp_path / "run" / "result.json").read_text())
@@ -208,11 +222,13 @@ def test_peak_torque_against_effort_limit():
     sc = load_scenario("paper-4.1-obstacle", **TINY)
     m = optimize(sc, seed=0, progress=False).metrics
     assert m["effort_limit"] == sc.arm.model.effortLimit.tolist() == [10.0, 10.0, 0.0]
-    assert m["effort_exceeded"] == [sc.arm.joint_names[j] for j in sc.arm.active
-                                    if m["peak_torque"][j] > m["effort_limit"][j]]
+    assert m["effort_exceeded"] == [
+        sc.arm.joint_names[j] for j in sc.arm.active if m["peak_torque"][j] > m["effort_limit"][j]
+    ]
     low = ArmSpec.uniform(3, passive=[2], length=0.3, mass=0.3, com=0.15, effort=0.05)
     weak = Scenario(robot=Arm.from_spec(low), x0=list(sc.x0), goal=list(sc.goal), weights=list(sc.weights), **TINY)
     m = optimize(weak, seed=0, progress=False).metrics
     assert m["effort_limit"] == [0.05, 0.05, 0.0]
-    assert m["effort_exceeded"] and all(m["peak_torque"][weak.arm.joint_names.index(j)] > 0.05
-                                        for j in m["effort_exceeded"])
+    assert m["effort_exceeded"] and all(
+        m["peak_torque"][weak.arm.joint_names.index(j)] > 0.05 for j in m["effort_exceeded"]
+    )

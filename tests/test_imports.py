@@ -150,14 +150,27 @@ def test_no_private_name_crosses_modules():
     bad = []
     for module in MODULES:
         for target, names, line in _imports(module):
-            bad += [f"{module}:{line} imports {n} from {target}" for n in names
-                    if n.startswith("_") and not n.startswith("__")]
+            bad += [
+                f"{module}:{line} imports {n} from {target}"
+                for n in names
+                if n.startswith("_") and not n.startswith("__")
+            ]
         tree = ast.parse(MODULES[module].read_text())
-        imported = {a.asname or a.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
-                    for a in node.names if f"{_resolve(module, node)}.{a.name}" in MODULES}
+        imported = {
+            a.asname or a.name
+            for node in ast.walk(tree)
+            if isinstance(node, ast.ImportFrom)
+            for a in node.names
+            if f"{_resolve(module, node)}.{a.name}" in MODULES
+        }
         for node in ast.walk(tree):
-            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in imported
-                    and node.attr.startswith("_") and not node.attr.startswith("__")):
+            if (
+                isinstance(node, ast.Attribute)
+                and isinstance(node.value, ast.Name)
+                and node.value.id in imported
+                and node.attr.startswith("_")
+                and not node.attr.startswith("__")
+            ):
                 bad.append(f"{module}:{node.lineno} uses {node.value.id}.{node.attr}")
     assert bad == []
 
@@ -166,10 +179,17 @@ def test_frozen_objects_are_not_patched():
     bad = []
     for module, path in MODULES.items():
         tree = ast.parse(path.read_text())
-        allowed = {id(n) for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)
-                   and f.name in ("__post_init__", "__init__") for n in ast.walk(f)}  # construction only
+        allowed = {
+            id(n)
+            for f in ast.walk(tree)
+            if isinstance(f, ast.FunctionDef) and f.name in ("__post_init__", "__init__")
+            for n in ast.walk(f)
+        }  # construction only
         for node in ast.walk(tree):
-            if (isinstance(node, ast.Call) and ast.unparse(node.func) == "object.__setattr__"
-                    and id(node) not in allowed):
+            if (
+                isinstance(node, ast.Call)
+                and ast.unparse(node.func) == "object.__setattr__"
+                and id(node) not in allowed
+            ):
                 bad.append(f"{module}:{node.lineno}")
     assert bad == []

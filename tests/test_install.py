@@ -23,9 +23,7 @@ from underactuated._resources import ENV_VAR, robot_dirs, robots_dir
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = sorted(p.stem for p in (REPO / "robots").glob("*.urdf"))
-SITE = sysconfig.get_path("purelib", vars={"base": "", "platbase": ""}).lstrip(
-    "/"
-)  # lib/pythonX.Y/site-packages
+SITE = sysconfig.get_path("purelib", vars={"base": "", "platbase": ""}).lstrip("/")  # lib/pythonX.Y/site-packages
 
 PROBE = textwrap.dedent(
     """
@@ -60,9 +58,7 @@ def probe(cwd: Path, pythonpath: Path | None = None, script: str = PROBE, **env:
 
 
 def run(*cmd: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    proc = subprocess.run(
-        [str(c) for c in cmd], cwd=cwd, env=clean_env(), capture_output=True, text=True, timeout=300
-    )
+    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, env=clean_env(), capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, (cmd, proc.stdout[-2000:], proc.stderr[-3000:])
     return proc
 
@@ -102,8 +98,7 @@ def test_wheel_is_pure_python_with_robots_inside(wheel):
         for name in SHIPPED:
             for ext in ("urdf", "json"):
                 assert (
-                    zf.read(f"underactuated/_robots/{name}.{ext}")
-                    == (REPO / "robots" / f"{name}.{ext}").read_bytes()
+                    zf.read(f"underactuated/_robots/{name}.{ext}") == (REPO / "robots" / f"{name}.{ext}").read_bytes()
                 )
         assert not any(n.endswith((".so", ".pyd", ".dll")) for n in names)
         assert not any(n.startswith("robots/") for n in names)  # inside the package, not top level
@@ -112,9 +107,7 @@ def test_wheel_is_pure_python_with_robots_inside(wheel):
         entry_points = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
         assert "underactuated = underactuated.cli:main" in zf.read(entry_points).decode()
         metadata_file = next(n for n in names if n.endswith(".dist-info/METADATA"))
-        requires = [
-            line for line in zf.read(metadata_file).decode().splitlines() if line.startswith("Requires-Dist")
-        ]
+        requires = [line for line in zf.read(metadata_file).decode().splitlines() if line.startswith("Requires-Dist")]
         assert any(line.startswith("Requires-Dist: pin") for line in requires)
         assert not any(line.startswith("Requires-Dist: pinocchio") for line in requires)
 
@@ -130,8 +123,14 @@ def test_wheel_install_resolves_package_data(wheel, tmp_path):
     assert out["names"] == SHIPPED
     assert (out["n"], out["passive"]) == (3, [2])
     env = {**os.environ, "PYTHONPATH": str(target)}
-    bench = subprocess.run([sys.executable, "-m", "underactuated", "bench", "--quick"], cwd=work, env=env,
-                           capture_output=True, text=True, timeout=120)
+    bench = subprocess.run(
+        [sys.executable, "-m", "underactuated", "bench", "--quick"],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bench.returncode == 2 and "measures a source checkout" in bench.stderr, bench.stderr
 
 
@@ -289,8 +288,12 @@ def test_the_package_needs_no_python_above_requires_python():
     vermin = shutil.which("vermin") or str(Path(sys.executable).parent / "vermin")
     if not Path(vermin).is_file():
         pytest.fail('vermin is missing: pip install ".[test]" installs it')
-    out = subprocess.run([vermin, f"-t={low[2:]}-", "--no-tips", "--violations", "--eval-annotations",
-                          str(REPO / "underactuated")], capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [vermin, f"-t={low[2:]}-", "--no-tips", "--violations", "--eval-annotations", str(REPO / "underactuated")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stdout + out.stderr
 
 

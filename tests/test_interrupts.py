@@ -23,9 +23,26 @@ SETTINGS = ["generations=200", "population=40", "segments=20", "checkpoint_every
 def _run(out: Path, *extra: str) -> subprocess.Popen:
     sets = [a for s in SETTINGS for a in ("--set", s)]
     return subprocess.Popen(
-        [sys.executable, "-u", "-m", "underactuated", "run", "paper-4.1-obstacle", *sets, "--seed", "2", "--quiet",
-         "--no-figures", "--out", str(out), *extra],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-u",
+            "-m",
+            "underactuated",
+            "run",
+            "paper-4.1-obstacle",
+            *sets,
+            "--seed",
+            "2",
+            "--quiet",
+            "--no-figures",
+            "--out",
+            str(out),
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _interrupt(out: Path, sig: int) -> tuple[int, str, dict]:
@@ -54,8 +71,12 @@ def test_sigint_checkpoints_says_how_to_resume_and_resumes_exactly(tmp_path):
     assert saved["generation"] == generation < 200
     resume = shlex.split(lines[0].split("resume with: ")[1])
     assert resume[:2] == ["underactuated", "run"] and "--resume" in resume
-    done = subprocess.run([sys.executable, "-m", "underactuated", *resume[1:], "--quiet", "--no-figures"],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "underactuated", *resume[1:], "--quiet", "--no-figures"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     resumed = json.loads((out / "result.json").read_text())
     overrides = {k: int(v) for k, v in (s.split("=") for s in SETTINGS)}
@@ -98,8 +119,9 @@ def test_a_second_run_into_a_directory_in_use_is_refused(tmp_path, capsys):
         while not (out / "checkpoint.json").exists():
             assert proc.poll() is None and time.monotonic() < deadline
             time.sleep(0.05)
-        assert main(["run", "paper-4.1-obstacle", "--out", str(out), "--force", "--quiet", "--set",
-                     "generations=2"]) == 2
+        assert (
+            main(["run", "paper-4.1-obstacle", "--out", str(out), "--force", "--quiet", "--set", "generations=2"]) == 2
+        )
         err = capsys.readouterr().err
         assert f"is in use by PID {proc.pid}" in err and len(err.strip().splitlines()) == 1
     finally:

@@ -35,8 +35,17 @@ from underactuated.sim.task import Task
 
 def task_of(sc) -> Task:
     """The ``Task`` of a loaded scenario, from its pieces."""
-    return Task(sc.arm, sc.controllers, sc.x0, sc.goal, sc.weights, sc.T, sc.dt,
-                sc.scene if sc.obstacles else None, sc.path_points)
+    return Task(
+        sc.arm,
+        sc.controllers,
+        sc.x0,
+        sc.goal,
+        sc.weights,
+        sc.T,
+        sc.dt,
+        sc.scene if sc.obstacles else None,
+        sc.path_points,
+    )
 
 
 def random_arm(rng: np.random.Generator, n: int, plane: str) -> Arm:
@@ -60,7 +69,9 @@ def twisted_arm_urdf() -> str:
     text = robots.load("paper-3r").urdf
     text = text.replace(
         '<origin xyz="0.3 0.0 0.0" rpy="0.0 -0.0 0.0"/>\n    <axis xyz="0.0 0.0 1.0"/>',
-        '<origin xyz="0.3 0.05 0.02" rpy="0.0 0.0 0.4"/>\n    <axis xyz="0.0 0.0 -1.0"/>', 1)
+        '<origin xyz="0.3 0.05 0.02" rpy="0.0 0.0 0.4"/>\n    <axis xyz="0.0 0.0 -1.0"/>',
+        1,
+    )
     return text
 
 
@@ -118,8 +129,19 @@ def test_bad_kernel_is_refused(paper, monkeypatch):
 
     def wrong(arm):
         c = real(arm)
-        return kernel.ChainParams(c.sign, c.offset, c.mass * (1 + 1e-8), c.com, c.izz, c.gravity, c.damping,
-                                  c.friction, c.tip_link, c.tip, c.axial)
+        return kernel.ChainParams(
+            c.sign,
+            c.offset,
+            c.mass * (1 + 1e-8),
+            c.com,
+            c.izz,
+            c.gravity,
+            c.damping,
+            c.friction,
+            c.tip_link,
+            c.tip,
+            c.axial,
+        )
 
     monkeypatch.setattr(kernel_engine, "chain_params", wrong)
     with pytest.raises(FastPathUnavailable, match="differs from Pinocchio"):
@@ -144,8 +166,9 @@ def test_circle_clearance_equals_coal_inside_and_outside():
     arm = robots.load("paper-3r")
     rng = np.random.default_rng(4)
     q = rng.uniform(-math.pi, math.pi, (300, 3))
-    obstacles = [Obstacle("circle", tuple(rng.uniform(-0.7, 0.7, 2)), radius=float(rng.uniform(0.02, 0.3)))
-                 for _ in range(6)]
+    obstacles = [
+        Obstacle("circle", tuple(rng.uniform(-0.7, 0.7, 2)), radius=float(rng.uniform(0.02, 0.3))) for _ in range(6)
+    ]
     ours, ref = _compare(arm, obstacles, q)
     assert (ref < 0).any() and (ref > 0).any()
     np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
@@ -171,8 +194,15 @@ def test_other_obstacles_equal_coal(shape):
             centre = (*c, float(rng.uniform(-0.05, 0.05)))
             obstacles.append(Obstacle("sphere", centre, radius=float(rng.uniform(0.02, 0.2))))
         elif shape == "capsule":
-            obstacles.append(Obstacle("capsule", c, radius=float(rng.uniform(0.02, 0.1)),
-                                      length=float(rng.uniform(0.05, 0.4)), angle=float(rng.uniform(-3, 3))))
+            obstacles.append(
+                Obstacle(
+                    "capsule",
+                    c,
+                    radius=float(rng.uniform(0.02, 0.1)),
+                    length=float(rng.uniform(0.05, 0.4)),
+                    angle=float(rng.uniform(-3, 3)),
+                )
+            )
         else:
             size = tuple(rng.uniform(0.05, 0.4, 2 if len(obstacles) % 2 else 3))
             obstacles.append(Obstacle("box", c, size=size, angle=float(rng.uniform(-3, 3))))
@@ -360,8 +390,9 @@ def test_the_generated_stage_equals_the_loops_bit_for_bit():
             dynamics.psc_accelerations(c1, q, v, J, KP, KV, M, passive, ctrl, A, S1)
             x1 = S1[S_QDD].copy()  # the PSC's q̈, before the physics' q̈ replaces it
             sat1 = dynamics.torque_and_forward(J, M, np.empty((3, 3)), passive, limit, S1)
-            c2, fell2, sat2, *x2 = unrolled.stage_3p1(bool(rng.integers(2)), gene, q, v, J, gx, gy, KP, KV, ctrl,
-                                                      passive, tol, limit, S2)
+            c2, fell2, sat2, *x2 = unrolled.stage_3p1(
+                bool(rng.integers(2)), gene, q, v, J, gx, gy, KP, KV, ctrl, passive, tol, limit, S2
+            )
             assert (c1, fell1, sat1) == (c2, fell2, sat2) and np.array_equal(x1, x2)
             assert np.array_equal(S1[S_TAU], S2[S_TAU]) and np.array_equal(S1[S_QDD], S2[S_QDD])
             seen["fallback"] += fell1

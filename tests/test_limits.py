@@ -97,9 +97,18 @@ def test_a_model_beyond_max_links_is_refused_before_its_data_is_made():
     for i in range(MAX_LINKS + 1):
         parent = model.addJoint(parent, pin.JointModelRZ(), pin.SE3.Identity(), f"j{i}")
     with pytest.raises(URDFError, match=rf"{MAX_LINKS + 1} joints; at most {MAX_LINKS}"):
-        Arm(name="big", model=model, collision_model=pin.GeometryModel(), visual_model=pin.GeometryModel(),
-            passive=(0,), joint_names=tuple(model.names[1:]), damping=np.zeros(model.nv),
-            friction=np.zeros(model.nv), tip_frame="universe", urdf="")
+        Arm(
+            name="big",
+            model=model,
+            collision_model=pin.GeometryModel(),
+            visual_model=pin.GeometryModel(),
+            passive=(0,),
+            joint_names=tuple(model.names[1:]),
+            damping=np.zeros(model.nv),
+            friction=np.zeros(model.nv),
+            tip_frame="universe",
+            urdf="",
+        )
 
 
 @pytest.mark.parametrize("name", ["paper-3r", "acrobot", "double_pendulum"])
@@ -149,10 +158,13 @@ def test_a_urdf_file_too_large_is_refused_before_it_is_read(tmp_path):
         Arm.from_urdf(path)
 
 
-@pytest.mark.parametrize("old, new, what", [
-    ('<origin xyz="0.1 0 0"/>', '<origin xyz="1e16 0 0"/>', "xyz"),
-    ('izz="1e-4"', 'izz="1e15"', "izz"),
-])
+@pytest.mark.parametrize(
+    "old, new, what",
+    [
+        ('<origin xyz="0.1 0 0"/>', '<origin xyz="1e16 0 0"/>', "xyz"),
+        ('izz="1e-4"', 'izz="1e15"', "izz"),
+    ],
+)
 def test_urdf_numbers_beyond_meaningful_scales_are_refused(old, new, what):
     xml = _chain_xml(3).replace(old, new, 1)
     assert xml != _chain_xml(3)
@@ -188,12 +200,15 @@ def test_a_psc_family_beyond_max_pscs_is_refused_before_it_is_enumerated():
         partly_stable_controllers(arm)
 
 
-@pytest.mark.parametrize("kw", [
-    dict(shape="circle", center=(1e16, 0.0), radius=0.1),
-    dict(shape="circle", center=(1.0, 0.0), radius=1e300),
-    dict(shape="box", center=(1.0, 0.0), size=(1e5, 1.0)),
-    dict(shape="capsule", center=(1.0, 0.0), radius=0.1, length=1e4),
-])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(shape="circle", center=(1e16, 0.0), radius=0.1),
+        dict(shape="circle", center=(1.0, 0.0), radius=1e300),
+        dict(shape="box", center=(1.0, 0.0), size=(1e5, 1.0)),
+        dict(shape="capsule", center=(1.0, 0.0), radius=0.1, length=1e4),
+    ],
+)
 def test_obstacles_beyond_meaningful_scales_are_refused(kw):
     with pytest.raises(ScenarioError, match=rf"within ±{OBSTACLE_MAX:g} m"):
         Obstacle(**kw)
@@ -202,8 +217,20 @@ def test_obstacles_beyond_meaningful_scales_are_refused(kw):
 # ------------------------------------------------------------------------------ animations
 def test_show_refuses_a_playback_too_slow_to_fit_in_memory(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "paper-4.1-obstacle", "--set", "population=4", "--set", "generations=1",
-                 "--no-figures", "--quiet", "--out", str(out)]) in (0, 1)
+    assert main(
+        [
+            "run",
+            "paper-4.1-obstacle",
+            "--set",
+            "population=4",
+            "--set",
+            "generations=1",
+            "--no-figures",
+            "--quiet",
+            "--out",
+            str(out),
+        ]
+    ) in (0, 1)
     capsys.readouterr()
     assert main(["show", str(out), "--speed", "1e-4", "--html", str(tmp_path / "a.html")]) == 2
     err = capsys.readouterr().err
@@ -214,8 +241,10 @@ def test_show_refuses_a_playback_too_slow_to_fit_in_memory(tmp_path, capsys):
 
 def test_run_html_refuses_a_motion_too_long_to_animate_before_the_search(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "paper-4.1-obstacle", "--set", "T=1000", "--set", "population=4", "--html",
-                 "--out", str(out)]) == 2
+    assert (
+        main(["run", "paper-4.1-obstacle", "--set", "T=1000", "--set", "population=4", "--html", "--out", str(out)])
+        == 2
+    )
     assert "at most 20000 are made" in capsys.readouterr().err
     assert not out.exists()
 
@@ -247,8 +276,13 @@ def test_generate_fuzz_clear_error_or_a_loadable_urdf(tmp_path, capsys):
     for case in range(120):
         tame = case % 2 == 0  # half the cases draw from the first, sensible values only
         pick = lambda values, tame=tame: str(rng.choice(values[:2] if tame else values))  # noqa: E731
-        args = ["generate", "--links", pick(GENERATE_VALUES["--links"]), "--passive",
-                pick(GENERATE_VALUES["--passive"])]
+        args = [
+            "generate",
+            "--links",
+            pick(GENERATE_VALUES["--links"]),
+            "--passive",
+            pick(GENERATE_VALUES["--passive"]),
+        ]
         for flag, values in GENERATE_VALUES.items():
             if flag not in ("--links", "--passive") and rng.random() < 0.3:
                 args += [flag, pick(values)]
@@ -271,12 +305,33 @@ def test_generate_fuzz_clear_error_or_a_loadable_urdf(tmp_path, capsys):
 
 def test_show_fuzz_clear_error_or_a_page(tmp_path, capsys):
     run = tmp_path / "run"
-    assert main(["run", "paper-4.1-free", "--set", "population=4", "--set", "generations=1", "--set", "T=1.0",
-                 "--set", "segments=5", "--no-figures", "--quiet", "--out", str(run)]) in (0, 1)
+    assert main(
+        [
+            "run",
+            "paper-4.1-free",
+            "--set",
+            "population=4",
+            "--set",
+            "generations=1",
+            "--set",
+            "T=1.0",
+            "--set",
+            "segments=5",
+            "--no-figures",
+            "--quiet",
+            "--out",
+            str(run),
+        ]
+    ) in (0, 1)
     capsys.readouterr()
     speeds = ["1", "0.5", "0", "-1", "nan", "inf", "1e-300", "1e300", "abc"]
-    targets = [tmp_path / "page.html", run / "result.json", run / "trajectory.npz", run,
-               tmp_path / "no" / "dir" / "x.html"]
+    targets = [
+        tmp_path / "page.html",
+        run / "result.json",
+        run / "trajectory.npz",
+        run,
+        tmp_path / "no" / "dir" / "x.html",
+    ]
     pages = 0
     for speed in speeds:
         for target in targets:

@@ -52,10 +52,16 @@ def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPat
     elapsed = time.perf_counter() - start
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
     assert not errors
-    if any("optimize(" in c.source and "progress=False" not in c.source
-           for c in nb.cells if c.cell_type == "code"):  # the default progress in Jupyter is the bar
-        streams = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs
-                          if o.output_type == "stream" and o.get("name") == "stderr")
+    if any(
+        "optimize(" in c.source and "progress=False" not in c.source for c in nb.cells if c.cell_type == "code"
+    ):  # the default progress in Jupyter is the bar
+        streams = "".join(
+            o.get("text", "")
+            for c in nb.cells
+            if c.cell_type == "code"
+            for o in c.outputs
+            if o.output_type == "stream" and o.get("name") == "stderr"
+        )
         assert "gen  best" in streams and "rollouts/s" in streams, "no progress bar in the notebook's output"
     html = sorted((tmp_path / "output").glob("*.html"))
     assert html, "each notebook writes its meshcat scene as HTML into output/"

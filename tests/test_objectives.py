@@ -98,17 +98,32 @@ def _raw(E, clearance, deviation=None, failed=None, final_error=None):
     B = len(clearance)
     failed = np.zeros(B, bool) if failed is None else np.asarray(failed)
     return RawScores(
-        E=np.asarray(E, float) * np.ones(B), terminal=np.zeros(B), clearance=np.asarray(clearance, float),
+        E=np.asarray(E, float) * np.ones(B),
+        terminal=np.zeros(B),
+        clearance=np.asarray(clearance, float),
         deviation=np.zeros(B) if deviation is None else np.asarray(deviation, float),
         final_error=np.zeros(B) if final_error is None else np.asarray(final_error, float),
-        final_q=np.zeros((B, 3)), final_v=np.zeros((B, 3)), diverged=failed, singular=np.zeros(B, bool),
-        stop=np.full(B, 1000), singular_events=np.zeros(B, int), saturated_events=np.zeros(B, int),
+        final_q=np.zeros((B, 3)),
+        final_v=np.zeros((B, 3)),
+        diverged=failed,
+        singular=np.zeros(B, bool),
+        stop=np.full(B, 1000),
+        singular_events=np.zeros(B, int),
+        saturated_events=np.zeros(B, int),
     )
 
 
 def _settings(constraint, has_path=False, **kw):
-    return ObjectiveSettings(constraint=constraint, has_obstacles=True, has_path=has_path, penalty=4000.0,
-                             path_penalty=800.0, path_tolerance=0.019, clearance_margin=0.0, **kw)
+    return ObjectiveSettings(
+        constraint=constraint,
+        has_obstacles=True,
+        has_path=has_path,
+        penalty=4000.0,
+        path_penalty=800.0,
+        path_tolerance=0.019,
+        clearance_margin=0.0,
+        **kw,
+    )
 
 
 def _combine(constraint, clearance, deviation=None, failed=None):

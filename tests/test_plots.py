@@ -23,17 +23,27 @@ def result():
 
 def test_the_joint_figure_has_a_torque_panel_of_the_active_joints_with_limits(result):
     sc = result.scenario
-    fig = plot_joints(result.trajectory, np.asarray(sc.goal), sc.arm.passive, sc.arm.joint_names,
-                      np.asarray(sc.controllers.torque_limit))
+    fig = plot_joints(
+        result.trajectory,
+        np.asarray(sc.goal),
+        sc.arm.passive,
+        sc.arm.joint_names,
+        np.asarray(sc.controllers.torque_limit),
+    )
     torque = fig.axes[2]
     assert torque.get_ylabel() == "torque [N m]"
-    assert [line.get_label() for line in torque.get_lines() if not line.get_label().startswith("_")] == \
-        ["joint1", "joint2"]  # joint3 is passive: no torque
+    assert [line.get_label() for line in torque.get_lines() if not line.get_label().startswith("_")] == [
+        "joint1",
+        "joint2",
+    ]  # joint3 is passive: no torque
     np.testing.assert_array_equal(torque.get_lines()[0].get_ydata(), result.trajectory.tau[:, 0])
     dashed = sorted(line.get_ydata()[0] for line in torque.get_lines() if line.get_linestyle() == "--")
     assert dashed == [-2.0, -1.5, 1.5, 2.0]  # the limits of the active joints
-    assert [line.get_label() for line in fig.axes[0].get_lines() if not line.get_label().startswith("_")] == \
-        ["joint1", "joint2", "joint3 (passive)"]
+    assert [line.get_label() for line in fig.axes[0].get_lines() if not line.get_label().startswith("_")] == [
+        "joint1",
+        "joint2",
+        "joint3 (passive)",
+    ]
 
 
 def test_the_timeline_numbers_pscs_as_the_genes_with_their_joints(result):
@@ -94,8 +104,16 @@ def test_a_spatial_arm_is_drawn_in_3d_with_labelled_axes():
     from underactuated import Scenario
     from underactuated.viz.plots import plot_motion
 
-    sc = Scenario(robot="example-robot-data:ur5", passive=["elbow_joint"], x0=[0] * 12, goal=[0.5] * 6 + [0] * 6,
-                  weights=[1] * 12, T=0.2, segments=2, backend="pinocchio")
+    sc = Scenario(
+        robot="example-robot-data:ur5",
+        passive=["elbow_joint"],
+        x0=[0] * 12,
+        goal=[0.5] * 6 + [0] * 6,
+        weights=[1] * 12,
+        T=0.2,
+        segments=2,
+        backend="pinocchio",
+    )
     tr = sc.trajectory(np.array([0, 1]))
     ax = plot_motion(sc.arm, tr).axes[0]
     assert ax.name == "3d" and (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x [m]", "y [m]", "z [m]")

@@ -67,8 +67,7 @@ def _dam(arm, costs=None):
     actuation = P.actuation_model(state, arm)
     if costs is None:
         costs = crocoddyl.CostModelSum(state, actuation.nu)
-        costs.addCost("u", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, actuation.nu)),
-                      1.0)
+        costs.addCost("u", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, actuation.nu)), 1.0)
     return state, actuation, crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, costs)
 
 
@@ -82,7 +81,7 @@ def test_actuation_torque_and_derivatives(damped_arm):
     actuation.calc(data, x, u)
     S = np.zeros((arm.n, len(arm.active)))
     S[list(arm.active), range(len(arm.active))] = 1.0
-    np.testing.assert_allclose(data.tau, S @ u - arm.damping * x[arm.n:], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(data.tau, S @ u - arm.damping * x[arm.n :], rtol=0, atol=1e-15)
     actuation.calcDiff(data, x, u)
     eps = 1e-7  # τ is linear in (x, u): forward differences are exact up to rounding
     for i in range(2 * arm.n):
@@ -102,7 +101,7 @@ def test_actuation_torque_and_derivatives(damped_arm):
     np.testing.assert_allclose(ddata.Fx, ndata.Fx, atol=1e-5 * max(1.0, np.abs(ddata.Fx).max()))
     np.testing.assert_allclose(ddata.Fu, ndata.Fu, atol=1e-5 * max(1.0, np.abs(ddata.Fu).max()))
     # crocoddyl's ABA with S u − D v is the toolkit's forward dynamics with τ = S u (damping added there)
-    np.testing.assert_allclose(ddata.xout, arm.forward_dynamics(x[:arm.n], x[arm.n:], S @ u), atol=1e-10)
+    np.testing.assert_allclose(ddata.xout, arm.forward_dynamics(x[: arm.n], x[arm.n :], S @ u), atol=1e-10)
 
 
 def test_integrated_model_matches_numdiff(damped_arm):
@@ -134,8 +133,13 @@ def _residual_fd(dam, name, x, u, eps=1e-7):
     return Rx, fd, r0
 
 
-@pytest.mark.parametrize("obstacle", [Obstacle("box", (0.45, 0.3), size=(0.08, 0.05), angle=0.3),
-                                      Obstacle("capsule", (0.3, 0.35), radius=0.03, length=0.2, angle=-0.4)])
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        Obstacle("box", (0.45, 0.3), size=(0.08, 0.05), angle=0.3),
+        Obstacle("capsule", (0.3, 0.35), radius=0.03, length=0.2, angle=-0.4),
+    ],
+)
 def test_distance_residual_derivatives(obstacle):
     arm = robots.load("paper-3r")
     sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, obstacles=[obstacle])
@@ -169,8 +173,7 @@ def test_path_residual_derivatives():
         Rx, fd, r = _residual_fd(dam, "p", x, np.zeros(2))
         np.testing.assert_allclose(Rx, fd, atol=1e-6)
         tip = arm.tip_position(x[:3])
-        assert np.linalg.norm(r) == pytest.approx(float(path_deviation(tip, points)),
-                                                  abs=1e-12)
+        assert np.linalg.norm(r) == pytest.approx(float(path_deviation(tip, points)), abs=1e-12)
 
 
 # ------------------------------------------------------------------------------ a short problem
@@ -228,9 +231,17 @@ def test_spatial_arm_with_a_sphere_polishes():
     # the sphere where this short search's arm passes in its first second, and the penalty off: the
     # GA's answer goes through it (under the arm's declared zero gravity the built-in's own sphere
     # is not in the way within 1 s)
-    sc = load_scenario("spatial-4r-obstacle", T=1.0, segments=5, population=8, generations=2, backend="pinocchio",
-                       obstacles=[{"shape": "sphere", "center": [0.618, 0.217, -0.103], "radius": 0.06}],
-                       constraint="penalty", penalty=0.0)
+    sc = load_scenario(
+        "spatial-4r-obstacle",
+        T=1.0,
+        segments=5,
+        population=8,
+        generations=2,
+        backend="pinocchio",
+        obstacles=[{"shape": "sphere", "center": [0.618, 0.217, -0.103], "radius": 0.06}],
+        constraint="penalty",
+        penalty=0.0,
+    )
     res = optimize(sc, seed=0, progress=False)
     assert res.metrics["min_clearance"] < 0.0 and res.metrics["final_error"] > 0.1  # colliding, far from the goal
     p = P.polish(res)
@@ -261,13 +272,28 @@ def test_unconverged_is_flagged(result):
 
 
 # ------------------------------------------------------------------------------ bad input
-@pytest.mark.parametrize("key, value", [("control_weight", 0.0), ("state_weight", -1.0), ("clearance_weight", np.nan),
-                                        ("terminal_weights", (1e2, 0.0)), ("terminal_weights", ()),
-                                        ("path_ramp", 2.0), ("path_weight", 0), ("point_spacing", np.inf),
-                                        ("clearance_margin", -0.01), ("max_iterations", 0), ("substeps", 1),
-                                        ("stop_tolerance", 0.0), ("line_search", (0.5, 0.25)),
-                                        ("line_search", (1.0, 1.0)), ("line_search", ()),
-                                        ("reg_raise_below", 0.5), ("reg_raise_below", 0.0)])
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("control_weight", 0.0),
+        ("state_weight", -1.0),
+        ("clearance_weight", np.nan),
+        ("terminal_weights", (1e2, 0.0)),
+        ("terminal_weights", ()),
+        ("path_ramp", 2.0),
+        ("path_weight", 0),
+        ("point_spacing", np.inf),
+        ("clearance_margin", -0.01),
+        ("max_iterations", 0),
+        ("substeps", 1),
+        ("stop_tolerance", 0.0),
+        ("line_search", (0.5, 0.25)),
+        ("line_search", (1.0, 1.0)),
+        ("line_search", ()),
+        ("reg_raise_below", 0.5),
+        ("reg_raise_below", 0.0),
+    ],
+)
 def test_bad_settings(key, value):
     with pytest.raises(P.PolishError, match=key):
         P.PolishSettings(**{key: value})
@@ -276,8 +302,10 @@ def test_bad_settings(key, value):
 @pytest.fixture
 def no_solver(monkeypatch):
     """Any attempt to build or solve the problem fails the test."""
+
     def refuse(*args, **kwargs):
         raise AssertionError("the problem was built: the input error was not raised first")
+
     monkeypatch.setattr(oc_solve, "build_problem", refuse)
     monkeypatch.setattr(oc_solve, "_solve_stage", refuse)
 
@@ -364,8 +392,9 @@ def test_saved_polish_holds_the_controller_and_its_replay(result, polished, tmp_
         for key in ("t", "q", "v", "tau", "u", "K", "xs"):
             np.testing.assert_array_equal(z[key], getattr(polished, key))
         # the saved controller alone reproduces the saved motion in the toolkit's simulator
-        q, v, _ = P.replay(result.scenario.arm, result.scenario.task.x0, z["u"], z["K"], z["xs"],
-                           result.scenario.task.dt)
+        q, v, _ = P.replay(
+            result.scenario.arm, result.scenario.task.x0, z["u"], z["K"], z["xs"], result.scenario.task.dt
+        )
         np.testing.assert_array_equal(q, z["q"])
     assert {"polish_joints.png", "polish_motion.png", "trajectory.csv", "robot.urdf"} <= {p.name for p in out.iterdir()}
     with pytest.raises(underactuated.UnderactuatedError, match="exists; pass force=True"):

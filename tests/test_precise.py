@@ -18,10 +18,17 @@ from underactuated.search import optimize
 from underactuated.sim.objectives import evaluate
 from underactuated.stages import neighbours, polish
 
-SMALL = dict(T=2.0, segments=8, population=12, generations=4, clearance_margin=0.01, final_tolerance=0.05,
-             rest_tolerance=0.5)
-STAGED = {"search.gains": "global", "search.durations": "free", "search.stages": ["ga", "cmaes", "polish", "cmaes"],
-          "search.cmaes_rollouts": [120, 60], "search.polish_rounds": 3, "search.repeat_if_improved": False}
+SMALL = dict(
+    T=2.0, segments=8, population=12, generations=4, clearance_margin=0.01, final_tolerance=0.05, rest_tolerance=0.5
+)
+STAGED = {
+    "search.gains": "global",
+    "search.durations": "free",
+    "search.stages": ["ga", "cmaes", "polish", "cmaes"],
+    "search.cmaes_rollouts": [120, 60],
+    "search.polish_rounds": 3,
+    "search.repeat_if_improved": False,
+}
 
 
 def small(**extra):
@@ -29,28 +36,31 @@ def small(**extra):
 
 
 # ------------------------------------------------------------------------------ settings
-@pytest.mark.parametrize("key, value, match", [
-    ("search.gain_range", [0.0, 2.0], r"gain_range .* 0 < lo < hi"),
-    ("search.gain_range", [3.0, 2.0], r"gain_range .* 0 < lo < hi"),
-    ("search.gain_range", [1.0], r"gain_range .* \[lo, hi\]"),
-    ("search.min_duration", 5.0, r"min_duration = 5.0 s: K = 50 .* at most 0.2 s \(whole steps of dt\)"),
-    ("search.min_duration", -0.1, r"min_duration = -0.1: must be > 0"),
-    ("search.duration_ratio", 1.0, r"duration_ratio = 1.0: must be > 1"),
-    ("search.duration_ratio", "wide", r"duration_ratio = 'wide': must be a finite number"),
-    ("rest_tolerance", 0.0, r"rest_tolerance = 0.0: must be > 0"),
-    ("final_tolerance", -1.0, r"final_tolerance = -1.0: must be > 0"),
-    ("search.cmaes_rollouts", [0], r"cmaes_rollouts = 0: must be an integer >= 1"),
-    ("search.polish_rounds", 0, r"polish_rounds = 0: must be an integer >= 1"),
-    ("search.stages", ["cmaes", "ga"], r"the first stage, and only it, must be 'ga'"),
-    ("search.stages", ["ga", "anneal"], r"unknown stage 'anneal'"),
-    ("search.gains", "local", r"search.gains = 'local'; allowed: fixed, global, per-psc"),
-    ("search.durations", "random", r"search.durations = 'random'; allowed: equal, free"),
-    ("search.cmaes_sigma", 2.0, r"cmaes_sigma = 2.0: must be in \(0, 1\]"),
-    ("search.cmaes_sigma", [0.2, 0.0], r"cmaes_sigma = 0.0: must be in \(0, 1\]"),
-    ("search.cmaes_sigma", [0.2, 0.1], r"cmaes_sigma = \[0.2, 0.1\]: one value or one per 'cmaes' stage \(0\)"),
-    ("search.cmaes_population", 3, r"cmaes_population = 3: must be an integer >= 4"),
-    ("search.cmaes_population", [16, 8], r"cmaes_population = \[16, 8\]: one value or one per 'cmaes' stage \(0\)"),
-])
+@pytest.mark.parametrize(
+    "key, value, match",
+    [
+        ("search.gain_range", [0.0, 2.0], r"gain_range .* 0 < lo < hi"),
+        ("search.gain_range", [3.0, 2.0], r"gain_range .* 0 < lo < hi"),
+        ("search.gain_range", [1.0], r"gain_range .* \[lo, hi\]"),
+        ("search.min_duration", 5.0, r"min_duration = 5.0 s: K = 50 .* at most 0.2 s \(whole steps of dt\)"),
+        ("search.min_duration", -0.1, r"min_duration = -0.1: must be > 0"),
+        ("search.duration_ratio", 1.0, r"duration_ratio = 1.0: must be > 1"),
+        ("search.duration_ratio", "wide", r"duration_ratio = 'wide': must be a finite number"),
+        ("rest_tolerance", 0.0, r"rest_tolerance = 0.0: must be > 0"),
+        ("final_tolerance", -1.0, r"final_tolerance = -1.0: must be > 0"),
+        ("search.cmaes_rollouts", [0], r"cmaes_rollouts = 0: must be an integer >= 1"),
+        ("search.polish_rounds", 0, r"polish_rounds = 0: must be an integer >= 1"),
+        ("search.stages", ["cmaes", "ga"], r"the first stage, and only it, must be 'ga'"),
+        ("search.stages", ["ga", "anneal"], r"unknown stage 'anneal'"),
+        ("search.gains", "local", r"search.gains = 'local'; allowed: fixed, global, per-psc"),
+        ("search.durations", "random", r"search.durations = 'random'; allowed: equal, free"),
+        ("search.cmaes_sigma", 2.0, r"cmaes_sigma = 2.0: must be in \(0, 1\]"),
+        ("search.cmaes_sigma", [0.2, 0.0], r"cmaes_sigma = 0.0: must be in \(0, 1\]"),
+        ("search.cmaes_sigma", [0.2, 0.1], r"cmaes_sigma = \[0.2, 0.1\]: one value or one per 'cmaes' stage \(0\)"),
+        ("search.cmaes_population", 3, r"cmaes_population = 3: must be an integer >= 4"),
+        ("search.cmaes_population", [16, 8], r"cmaes_population = \[16, 8\]: one value or one per 'cmaes' stage \(0\)"),
+    ],
+)
 def test_bad_search_settings_are_clear_errors_before_any_rollout(key, value, match):
     base = {"search.gains": "global", "search.durations": "free"}
     with pytest.raises(ScenarioError, match=match):
@@ -68,8 +78,10 @@ def test_search_settings_come_from_set_and_toml(tmp_path):
     C, m, K = sc.n_psc, len(sc.arm.active), sc.segments
     assert sc.space.n_real == 2 * C * m + K
     toml = tmp_path / "s.toml"
-    toml.write_text('robot = "paper-3r"\nx0 = [0,0,0,0,0,0]\ngoal = [1,1,1,0,0,0]\nweights = [1,1,1,1,1,1]\n'
-                    '[search]\ngains = "global"\nstages = ["ga", "polish"]\n')
+    toml.write_text(
+        'robot = "paper-3r"\nx0 = [0,0,0,0,0,0]\ngoal = [1,1,1,0,0,0]\nweights = [1,1,1,1,1,1]\n'
+        '[search]\ngains = "global"\nstages = ["ga", "polish"]\n'
+    )
     sc2 = load_scenario(toml)
     assert sc2.search.gains == "global" and sc2.search.stages == ("ga", "polish") and sc2.space.n_real == 6
     assert load_scenario("paper-4.1-obstacle").search.stages == ("ga",)  # the paper's search is the default
@@ -77,14 +89,15 @@ def test_search_settings_come_from_set_and_toml(tmp_path):
 
 # ------------------------------------------------------------------------------ decoding
 def test_real_genes_decode_to_the_stated_gains_and_instants():
-    sc = load_scenario("paper-4.1-obstacle", **{"search.gains": "global", "search.durations": "free",
-                                               "search.min_duration": 0.05})
+    sc = load_scenario(
+        "paper-4.1-obstacle", **{"search.gains": "global", "search.durations": "free", "search.min_duration": 0.05}
+    )
     space, fam = sc.space, sc.controllers
     n, K, N = sc.arm.n, sc.segments, sc.n_steps
     u = np.zeros(space.n_real)
     u[:n] = 1.0  # kp scales at the top of the range: 4x
-    u[n:2 * n] = 0.0  # kv at the bottom: 0.5x
-    u[2 * n:] = np.linspace(0, 1, K)
+    u[n : 2 * n] = 0.0  # kv at the bottom: 0.5x
+    u[2 * n :] = np.linspace(0, 1, K)
     sched = space.decode(u[None, :])
     np.testing.assert_allclose(sched.kp[0], np.broadcast_to(4.0 * np.asarray(fam.kp), (sc.n_psc, n)))
     np.testing.assert_allclose(sched.kv[0], np.broadcast_to(0.5 * np.asarray(fam.kv), (sc.n_psc, n)))
@@ -100,8 +113,9 @@ def test_real_genes_decode_to_the_stated_gains_and_instants():
 def test_the_duration_ratio_is_the_longest_segment_over_the_shortest(ratio):
     """One segment at u = 0 and the rest at u = 1: with a floor of one step, the long ones are
     ``duration_ratio`` times the short one (to the rounding of whole steps)."""
-    sc = load_scenario("paper-4.1-obstacle", **{"search.durations": "free", "search.duration_ratio": ratio,
-                                               "segments": 10})
+    sc = load_scenario(
+        "paper-4.1-obstacle", **{"search.durations": "free", "search.duration_ratio": ratio, "segments": 10}
+    )
     u = np.ones(sc.space.n_real)
     u[3] = 0.0
     d = np.diff(np.append(sc.space.starts(u[None, :])[0], sc.n_steps))
@@ -112,8 +126,9 @@ def test_the_duration_ratio_is_the_longest_segment_over_the_shortest(ratio):
 
 
 def test_mixed_genes_score_the_same_on_both_engines():
-    sc = load_scenario("paper-4.1-obstacle", T=3.0, segments=12, **{"search.gains": "per-psc",
-                                                                     "search.durations": "free"})
+    sc = load_scenario(
+        "paper-4.1-obstacle", T=3.0, segments=12, **{"search.gains": "per-psc", "search.durations": "free"}
+    )
     rng = np.random.default_rng(4)
     genes = rng.integers(0, sc.n_psc, (6, sc.segments))
     genes[0] = 0
@@ -236,8 +251,7 @@ def test_neutral_real_genes_are_the_papers_equal_segments_for_any_k():
 
     for K in (7, 30, 50, 64):  # N = 1000 is a multiple of 50 only
         sc = load_scenario("paper-4.1-obstacle", segments=K, **{"search.durations": "free"})
-        np.testing.assert_array_equal(sc.space.starts(sc.space.neutral[None, :])[0],
-                                      segment_boundaries(sc.n_steps, K))
+        np.testing.assert_array_equal(sc.space.starts(sc.space.neutral[None, :])[0], segment_boundaries(sc.n_steps, K))
 
 
 def test_a_second_cmaes_runs_only_if_a_polish_moved_the_sequence():
@@ -247,14 +261,25 @@ def test_a_second_cmaes_runs_only_if_a_polish_moved_the_sequence():
     if cma2["skipped"]:
         assert cma2["rollouts"] == 0 and "not changed" in cma2["why"]
     # with no CMA-ES before it, a CMA-ES after a polish that found nothing still runs
-    first = optimize(small(**{"search.stages": ["ga", "polish", "cmaes"], "search.cmaes_rollouts": [120],
-                              "search.repeat_if_improved": True}),
-                     seed=0, progress=False)
+    first = optimize(
+        small(
+            **{
+                "search.stages": ["ga", "polish", "cmaes"],
+                "search.cmaes_rollouts": [120],
+                "search.repeat_if_improved": True,
+            }
+        ),
+        seed=0,
+        progress=False,
+    )
     assert not first.metrics["stages"][2]["skipped"] and first.metrics["stages"][2]["rollouts"] > 0
     # a finer second round runs on the same sequence, a coarser one does not
     for sigmas, runs in (([0.2, 0.01], True), ([0.2, 0.3], False)):
-        res = optimize(small(**{"search.repeat_if_improved": True, "search.polish_rounds": 1,
-                                "search.cmaes_sigma": sigmas}), seed=0, progress=False)
+        res = optimize(
+            small(**{"search.repeat_if_improved": True, "search.polish_rounds": 1, "search.cmaes_sigma": sigmas}),
+            seed=0,
+            progress=False,
+        )
         ga, cma1, pol, cma2 = res.metrics["stages"]
         assert cma2["skipped"] == (not runs and not pol["changed"])
         assert runs or pol["changed"] or cma2["rollouts"] == 0
@@ -277,19 +302,24 @@ def staged_checkpoint(tmp_path_factory):
     return (out / "checkpoint.json").read_text()
 
 
-@pytest.mark.parametrize("damage, match", [
-    (lambda d: d["stages"]["log"][1].pop("fitness"), r"stages.log\[1\] must have"),
-    (lambda d: d["stages"]["log"][1].update(fitness="low"), r"stages.log\[1\] must have"),
-    (lambda d: d["stages"]["genes"].__setitem__(0, 1.7), "stages.genes must be 8 PSC indices"),
-    (lambda d: d["stages"]["genes"].__setitem__(0, 1e30), "stages.genes must be 8 PSC indices"),
-    (lambda d: d["stages"].update(reals=None), "stages.reals must be"),
-    (lambda d: d["stages"].update(next=9), "stages.next 9 is not in"),
-    (lambda d: d["population"]["X"][0].__setitem__(0, 10**30), "population.X"),
-    (lambda d: d["population"]["X"][0].__setitem__(0, 0.5), "not whole numbers"),
-    (lambda d: d["history"][-1].update(stage="anneal"), "history stages must be among"),
-    (lambda d: d.update(generation=2, history=[h for h in d["history"] if h["stage"] == "ga"][:2]),
-     "stage block at GA generation 2"),
-])
+@pytest.mark.parametrize(
+    "damage, match",
+    [
+        (lambda d: d["stages"]["log"][1].pop("fitness"), r"stages.log\[1\] must have"),
+        (lambda d: d["stages"]["log"][1].update(fitness="low"), r"stages.log\[1\] must have"),
+        (lambda d: d["stages"]["genes"].__setitem__(0, 1.7), "stages.genes must be 8 PSC indices"),
+        (lambda d: d["stages"]["genes"].__setitem__(0, 1e30), "stages.genes must be 8 PSC indices"),
+        (lambda d: d["stages"].update(reals=None), "stages.reals must be"),
+        (lambda d: d["stages"].update(next=9), "stages.next 9 is not in"),
+        (lambda d: d["population"]["X"][0].__setitem__(0, 10**30), "population.X"),
+        (lambda d: d["population"]["X"][0].__setitem__(0, 0.5), "not whole numbers"),
+        (lambda d: d["history"][-1].update(stage="anneal"), "history stages must be among"),
+        (
+            lambda d: d.update(generation=2, history=[h for h in d["history"] if h["stage"] == "ga"][:2]),
+            "stage block at GA generation 2",
+        ),
+    ],
+)
 def test_a_damaged_stage_checkpoint_is_a_clear_error(tmp_path, staged_checkpoint, damage, match):
     doc = json.loads(staged_checkpoint)
     damage(doc)
@@ -361,8 +391,10 @@ def test_each_cmaes_stage_runs_whole_generations_of_its_population():
     # 14 real genes (6 gain scales, 8 durations): cma's default population 4 + floor(3 ln 14) = 11;
     # budgets 120 and 60 in whole generations, plus each stage's start row
     assert cma(optimize(small(), seed=3, progress=False)) == [10 * 11 + 1, 5 * 11 + 1]
-    assert cma(optimize(small(**{"search.cmaes_population": [8, 20]}), seed=3, progress=False)) == [15 * 8 + 1,
-                                                                                                   3 * 20 + 1]
+    assert cma(optimize(small(**{"search.cmaes_population": [8, 20]}), seed=3, progress=False)) == [
+        15 * 8 + 1,
+        3 * 20 + 1,
+    ]
     assert small(**{"search.cmaes_population": 8}).config.search.cmaes_popsize(1) == 8
 
 

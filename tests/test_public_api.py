@@ -17,9 +17,19 @@ def test_a_project_drives_the_toolkit_through_the_public_api(tmp_path):
     xml = ua.generate_urdf(ua.ArmSpec.uniform(3, passive=[2], length=0.3, mass=0.3))
     from_text = ua.Scenario(robot=xml, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4)
     assert from_text.arm.n == 3  # URDF XML text is a robot too
-    sc = ua.Scenario(robot=arm, name="mine", x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1e4] * 3 + [100] * 3,
-                     obstacles=[ua.Obstacle("circle", (0.5, 0.5), radius=0.06)], T=2.0, segments=8,
-                     population=10, generations=30, cost_terms=["cost_terms:final_speed"])
+    sc = ua.Scenario(
+        robot=arm,
+        name="mine",
+        x0=[0] * 6,
+        goal=[1, 1, 1, 0, 0, 0],
+        weights=[1e4] * 3 + [100] * 3,
+        obstacles=[ua.Obstacle("circle", (0.5, 0.5), radius=0.06)],
+        T=2.0,
+        segments=8,
+        population=10,
+        generations=30,
+        cost_terms=["cost_terms:final_speed"],
+    )
     seen = []
     res = ua.optimize(sc, seed=0, callback=lambda line: seen.append(line) or line.generation == 3, progress=False)
     assert isinstance(res, ua.Result) and res.metrics["stopped"] == "callback" and len(seen) == 3

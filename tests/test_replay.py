@@ -46,8 +46,9 @@ def test_a_planted_near_singular_plan_is_refused(fallback):
 
 
 def test_a_good_plan_passes_and_the_fine_replay_measures_the_same_task(fallback):
-    sc = fallback.replace(obstacles=[{"shape": "circle", "center": [1.5, 1.5], "radius": 0.06}],
-                          final_tolerance=50.0, T=2.0)
+    sc = fallback.replace(
+        obstacles=[{"shape": "circle", "center": [1.5, 1.5], "radius": 0.06}], final_tolerance=50.0, T=2.0
+    )
     genes = np.zeros(10, dtype=np.intp)  # the collocated PSC throughout: regular everywhere (joint3 winds)
     ev = sc.score(genes[None], engine=sc.runtime.reference)
     replay = replay_check(sc, genes, None, sc.trajectory(genes), ev, "compiled")
@@ -95,8 +96,14 @@ def test_the_kernels_fine_replay_equals_the_references(name):
 
 
 def test_the_replay_keeps_a_precise_runs_switching_instants():
-    sc = load_scenario("paper-4.1-obstacle", T=2.0, segments=6, population=8, generations=2,
-                       **{"search.durations": "free", "search.gains": "global", "search.stages": ["ga"]})
+    sc = load_scenario(
+        "paper-4.1-obstacle",
+        T=2.0,
+        segments=6,
+        population=8,
+        generations=2,
+        **{"search.durations": "free", "search.gains": "global", "search.stages": ["ga"]},
+    )
     res = optimize(sc, seed=0, progress=False)
     replay = res.metrics["replay"]
     assert replay["passed"], replay["reasons"]

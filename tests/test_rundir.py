@@ -167,8 +167,15 @@ def test_a_rerun_removes_the_old_result_json_before_writing_the_others(other, ru
 
 def test_a_result_that_cannot_be_written_leaves_the_old_run_intact(result, run):
     before = {p.name: p.read_bytes() for p in run.iterdir()}
-    bad = Result(result.scenario, 0, result.genes, result.fitness, {**result.metrics, "E": float("inf")},
-                 result.trajectory, result.history)
+    bad = Result(
+        result.scenario,
+        0,
+        result.genes,
+        result.fitness,
+        {**result.metrics, "E": float("inf")},
+        result.trajectory,
+        result.history,
+    )
     with pytest.raises(UnderactuatedError, match="nothing was written"):
         save_result(bad, run, force=True)
     assert {p.name: p.read_bytes() for p in run.iterdir()} == before
@@ -177,8 +184,13 @@ def test_a_result_that_cannot_be_written_leaves_the_old_run_intact(result, run):
 def test_a_rerun_without_figures_removes_the_old_figures(other, run):
     (run / "notes.txt").write_text("keep me")
     save_result(other, run, force=True, figures=False)
-    assert sorted(p.name for p in run.iterdir()) == ["notes.txt", "result.json", "robot.urdf", "trajectory.csv",
-                                                     "trajectory.npz"]
+    assert sorted(p.name for p in run.iterdir()) == [
+        "notes.txt",
+        "result.json",
+        "robot.urdf",
+        "trajectory.csv",
+        "trajectory.npz",
+    ]
     np.testing.assert_array_equal(load_result(run).genes, GENES_B)
 
 
@@ -446,53 +458,82 @@ DAMAGE = {
     "json-truncated": ("result.json", lambda r: _truncate(r / "result.json", 0.5), "not valid JSON"),
     "json-empty-file": ("result.json", lambda r: (r / "result.json").write_bytes(b""), "not valid JSON"),
     "json-not-utf8": ("result.json", lambda r: (r / "result.json").write_bytes(b"\xff\xfe{}"), "not valid JSON"),
-    "no-metrics": ("result.json", lambda r: _rewrite_json(r, lambda d: {k: v for k, v in d.items() if k != "metrics"}),
-                   "lacks metrics"),
+    "no-metrics": (
+        "result.json",
+        lambda r: _rewrite_json(r, lambda d: {k: v for k, v in d.items() if k != "metrics"}),
+        "lacks metrics",
+    ),
     "seed-string": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "seed": "a"}), "'seed' must be"),
     "seed-bool": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "seed": True}), "'seed' must be"),
     "genes-table": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "genes": {"a": 1}}), "'genes' must be"),
-    "genes-floats": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "genes": [0.5, 1, 2, 0]}),
-                     "'genes' must be"),
+    "genes-floats": (
+        "result.json",
+        lambda r: _rewrite_json(r, lambda d: {**d, "genes": [0.5, 1, 2, 0]}),
+        "'genes' must be",
+    ),
     "genes-short": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "genes": [0, 1]}), "'genes' must be 4"),
-    "genes-no-psc": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "genes": [0, 1, 2, 9]}),
-                     "PSC indices below 3"),
+    "genes-no-psc": (
+        "result.json",
+        lambda r: _rewrite_json(r, lambda d: {**d, "genes": [0, 1, 2, 9]}),
+        "PSC indices below 3",
+    ),
     "metrics-list": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "metrics": [1]}), "'metrics' must be"),
-    "fitness-string": ("result.json",
-                       lambda r: _rewrite_json(r, lambda d: {**d, "metrics": {**d["metrics"], "fitness": "low"}}),
-                       "finite number 'fitness'"),
+    "fitness-string": (
+        "result.json",
+        lambda r: _rewrite_json(r, lambda d: {**d, "metrics": {**d["metrics"], "fitness": "low"}}),
+        "finite number 'fitness'",
+    ),
     "config-list": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "config": [1]}), "'config' must be"),
     "config-empty": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "config": {}}), "not a valid scenario"),
-    "config-wrong-type": ("result.json",
-                          lambda r: _rewrite_json(r, lambda d: {**d, "config": {**d["config"], "segments": "four"}}),
-                          "not a valid scenario"),
-    "config-goal-table": ("result.json",
-                          lambda r: _rewrite_json(r, lambda d: {**d, "config": {**d["config"], "goal": {"a": 1}}}),
-                          "not a valid scenario"),
-    "history-string": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "history": "long"}),
-                       "'history' must be"),
-    "history-entry": ("result.json", lambda r: _rewrite_json(r, lambda d: {**d, "history": [{"generation": 1}]}),
-                      r"history\[0\]"),
+    "config-wrong-type": (
+        "result.json",
+        lambda r: _rewrite_json(r, lambda d: {**d, "config": {**d["config"], "segments": "four"}}),
+        "not a valid scenario",
+    ),
+    "config-goal-table": (
+        "result.json",
+        lambda r: _rewrite_json(r, lambda d: {**d, "config": {**d["config"], "goal": {"a": 1}}}),
+        "not a valid scenario",
+    ),
+    "history-string": (
+        "result.json",
+        lambda r: _rewrite_json(r, lambda d: {**d, "history": "long"}),
+        "'history' must be",
+    ),
+    "history-entry": (
+        "result.json",
+        lambda r: _rewrite_json(r, lambda d: {**d, "history": [{"generation": 1}]}),
+        r"history\[0\]",
+    ),
     # trajectory.npz
     "npz-missing": ("trajectory.npz", lambda r: (r / "trajectory.npz").unlink(), "is missing"),
     "npz-empty": ("trajectory.npz", lambda r: (r / "trajectory.npz").write_bytes(b""), "damaged or truncated"),
     "npz-truncated": ("trajectory.npz", lambda r: _truncate(r / "trajectory.npz", 0.5), "damaged or truncated"),
     "npz-nearly-whole": ("trajectory.npz", lambda r: _truncate(r / "trajectory.npz", 0.98), "damaged or truncated"),
     "npz-corrupt": ("trajectory.npz", lambda r: _corrupt_middle(r / "trajectory.npz"), "damaged or truncated"),
-    "npz-is-npy": ("trajectory.npz", lambda r: np.save(r / "trajectory.npy", np.arange(3))
-                   or (r / "trajectory.npy").replace(r / "trajectory.npz"), "not an .npz archive"),
+    "npz-is-npy": (
+        "trajectory.npz",
+        lambda r: np.save(r / "trajectory.npy", np.arange(3)) or (r / "trajectory.npy").replace(r / "trajectory.npz"),
+        "not an .npz archive",
+    ),
     "npz-is-text": ("trajectory.npz", lambda r: (r / "trajectory.npz").write_text("hello"), "damaged or truncated"),
     "npz-no-q": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.pop("q")), "lacks the arrays q"),
     "npz-no-flags": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.pop("stop")), "lacks the arrays stop"),
     "npz-q-shape": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.update(q=a["q"][:, :2])), "'q'"),
     "npz-t-2d": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.update(t=a["t"][:, None])), "'t'"),
     "npz-strings": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.update(v=np.array(["a"]))), "numeric"),
-    "npz-active-float": ("trajectory.npz",
-                         lambda r: _rewrite_npz(r, lambda a: a.update(active=a["active"] + 0.5)), "'active'"),
+    "npz-active-float": (
+        "trajectory.npz",
+        lambda r: _rewrite_npz(r, lambda a: a.update(active=a["active"] + 0.5)),
+        "'active'",
+    ),
     "npz-flag-array": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.update(stop=np.arange(3))), "'stop'"),
-    "npz-stop-range": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.update(stop=np.array(10**6))),
-                       "'stop'"),
-    "npz-other-run": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.update(genes=np.array(GENES_B))),
-                      "mixes files of two runs"),
+    "npz-stop-range": ("trajectory.npz", lambda r: _rewrite_npz(r, lambda a: a.update(stop=np.array(10**6))), "'stop'"),
+    "npz-other-run": (
+        "trajectory.npz",
+        lambda r: _rewrite_npz(r, lambda a: a.update(genes=np.array(GENES_B))),
+        "mixes files of two runs",
+    ),
 }
 
 

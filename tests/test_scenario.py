@@ -37,8 +37,13 @@ def test_config_keeps_the_toml_nesting(obstacle):
     text = (resources.files("underactuated") / "scenarios" / "paper-4.1-obstacle.toml").read_text()
     toml = tomllib.loads(text)
     d = load_scenario("paper-4.1-obstacle").to_dict()
-    assert d["ga"] == {"population": toml["ga"]["population"], "generations": toml["ga"]["generations"],
-                       "mutation": None, "crossover": 0.9, "checkpoint_every": 10}
+    assert d["ga"] == {
+        "population": toml["ga"]["population"],
+        "generations": toml["ga"]["generations"],
+        "mutation": None,
+        "crossover": 0.9,
+        "checkpoint_every": 10,
+    }
     assert not set(d) & {"population", "generations", "mutation", "crossover", "checkpoint_every"}
     assert ScenarioConfig.from_dict(d) == load_scenario("paper-4.1-obstacle").config
     assert isinstance(obstacle.config.ga, GASettings)
@@ -53,8 +58,9 @@ def test_replace_reuses_the_runtime_parts_it_does_not_touch(obstacle):
     assert longer.task is not obstacle.task and longer.task.N == 200
     gains = obstacle.replace(kp=[1.0, 2.0, 3.0])
     assert gains.arm is obstacle.arm and gains.controllers is not obstacle.controllers
-    other = obstacle.replace(robot="5r", x0=[0.0] * 10, goal=[0.5] * 5 + [0.0] * 5, weights=[1.0] * 10, kp=None,
-                             kv=None)
+    other = obstacle.replace(
+        robot="5r", x0=[0.0] * 10, goal=[0.5] * 5 + [0.0] * 5, weights=[1.0] * 10, kp=None, kv=None
+    )
     assert other.arm is not obstacle.arm and other.arm.n == 5
     assert obstacle.replace(**{"ga.population": 9}).population == 9
 
@@ -88,13 +94,18 @@ def test_bad_settings_in_the_constructor_and_unknown_names():
     with pytest.raises(ScenarioError, match="expected key=value"):
         parse_overrides(["segments"])
     assert parse_overrides(["segments=20", "backend=pinocchio", "kp=[1, 2, 3]"]) == {
-        "segments": 20, "backend": "pinocchio", "kp": [1, 2, 3]}
+        "segments": 20,
+        "backend": "pinocchio",
+        "kp": [1, 2, 3],
+    }
 
 
 def test_a_toml_with_flat_ga_keys_still_loads(tmp_path):
     path = tmp_path / "flat.toml"
-    path.write_text('robot = "paper-3r"\nx0 = [0, 0, 0, 0, 0, 0]\ngoal = [1, 1, 1, 0, 0, 0]\n'
-                    'weights = [1, 1, 1, 1, 1, 1]\npopulation = 12\n')
+    path.write_text(
+        'robot = "paper-3r"\nx0 = [0, 0, 0, 0, 0, 0]\ngoal = [1, 1, 1, 0, 0, 0]\n'
+        "weights = [1, 1, 1, 1, 1, 1]\npopulation = 12\n"
+    )
     sc = load_scenario(path)
     assert sc.population == 12 and sc.to_dict()["ga"]["population"] == 12
 
@@ -191,22 +202,36 @@ def test_a_scenario_from_its_config_is_the_same_scenario(obstacle):
 
 def test_a_toml_may_not_give_a_ga_setting_twice(tmp_path):
     path = tmp_path / "twice.toml"
-    path.write_text('robot = "paper-3r"\nx0 = [0, 0, 0, 0, 0, 0]\ngoal = [1, 1, 1, 0, 0, 0]\n'
-                    'weights = [1, 1, 1, 1, 1, 1]\npopulation = 7\n[ga]\npopulation = 9\n')
+    path.write_text(
+        'robot = "paper-3r"\nx0 = [0, 0, 0, 0, 0, 0]\ngoal = [1, 1, 1, 0, 0, 0]\n'
+        "weights = [1, 1, 1, 1, 1, 1]\npopulation = 7\n[ga]\npopulation = 9\n"
+    )
     with pytest.raises(ScenarioError, match="population is given twice"):
         load_scenario(path)
     with pytest.raises(ScenarioError, match="ga must be a \\[ga\\] table"):
-        ScenarioConfig.from_dict({"name": "x", "robot": "paper-3r", "x0": [0] * 6, "goal": [1] * 6,
-                                  "weights": [1] * 6, "ga": "big"})
+        ScenarioConfig.from_dict(
+            {"name": "x", "robot": "paper-3r", "x0": [0] * 6, "goal": [1] * 6, "weights": [1] * 6, "ga": "big"}
+        )
 
 
 # ------------------------------------------------------------------ the cross-check itself
 def _ev(settings, **changes):
     from underactuated.sim.objectives import RawScores, evaluate
 
-    raw = dict(E=[4.5e6], terminal=[2.0], clearance=[0.003], deviation=[0.0], final_error=[0.02],
-               final_q=[[1.0, 1.0, 1.0]], final_v=[[0.0, 0.01, 0.0]], diverged=[False], singular=[False],
-               stop=[1000], singular_events=[0], saturated_events=[0])
+    raw = dict(
+        E=[4.5e6],
+        terminal=[2.0],
+        clearance=[0.003],
+        deviation=[0.0],
+        final_error=[0.02],
+        final_q=[[1.0, 1.0, 1.0]],
+        final_v=[[0.0, 0.01, 0.0]],
+        diverged=[False],
+        singular=[False],
+        stop=[1000],
+        singular_events=[0],
+        saturated_events=[0],
+    )
     raw.update(changes)
     return evaluate(RawScores(**{k: np.asarray(v) for k, v in raw.items()}), settings)
 
@@ -244,15 +269,65 @@ def test_cross_check_rules():
 
 
 # ------------------------------------------------------------------ fuzz: clear error or valid result
-BAD_VALUES = ["abc", "1.0", {"a": 1}, [[1, 2], [3]], [], None, True, 1e308, -1e308, float("nan"),
-              [1, "2", 3, 4, 5, 6], [[[[1]]]], 10**400, -1, 0, 1.5, ["0"] * 6, [True] * 6, [{"x": 1}] * 6]
+BAD_VALUES = [
+    "abc",
+    "1.0",
+    {"a": 1},
+    [[1, 2], [3]],
+    [],
+    None,
+    True,
+    1e308,
+    -1e308,
+    float("nan"),
+    [1, "2", 3, 4, 5, 6],
+    [[[[1]]]],
+    10**400,
+    -1,
+    0,
+    1.5,
+    ["0"] * 6,
+    [True] * 6,
+    [{"x": 1}] * 6,
+]
 
 
-@pytest.mark.parametrize("key", [
-    "name", "robot", "x0", "goal", "weights", "passive", "kp", "kv", "T", "dt", "segments", "terminal_weight",
-    "constraint", "penalty", "path_penalty", "path_tolerance", "clearance_margin", "final_tolerance", "obstacles",
-    "path", "singular_policy", "singular_tol", "torque_limit", "backend", "seed", "description",
-    "ga.population", "ga.generations", "ga.mutation", "ga.crossover", "ga.checkpoint_every"])
+@pytest.mark.parametrize(
+    "key",
+    [
+        "name",
+        "robot",
+        "x0",
+        "goal",
+        "weights",
+        "passive",
+        "kp",
+        "kv",
+        "T",
+        "dt",
+        "segments",
+        "terminal_weight",
+        "constraint",
+        "penalty",
+        "path_penalty",
+        "path_tolerance",
+        "clearance_margin",
+        "final_tolerance",
+        "obstacles",
+        "path",
+        "singular_policy",
+        "singular_tol",
+        "torque_limit",
+        "backend",
+        "seed",
+        "description",
+        "ga.population",
+        "ga.generations",
+        "ga.mutation",
+        "ga.crossover",
+        "ga.checkpoint_every",
+    ],
+)
 def test_any_bad_setting_is_a_clear_error_or_a_valid_scenario(key):
     import warnings
 
@@ -279,8 +354,15 @@ def test_any_bad_setting_is_a_clear_error_or_a_valid_scenario(key):
 def test_bad_set_values_end_in_one_error_line(capsys):
     from underactuated.cli import main
 
-    for item in ("x0=[[1, 2], [3]]", 'weights=["1", "1", "1", "1", "1", "1"]', "T=1e400", "segments=2.5",
-                 "obstacles=5", "ga.population=[1]", "robot={a = 1}"):
+    for item in (
+        "x0=[[1, 2], [3]]",
+        'weights=["1", "1", "1", "1", "1", "1"]',
+        "T=1e400",
+        "segments=2.5",
+        "obstacles=5",
+        "ga.population=[1]",
+        "robot={a = 1}",
+    ):
         assert main(["run", "paper-4.1-obstacle", "--set", item, "--out", "/nonexistent/never-written"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("underactuated run: error: "), (item, err)
@@ -337,10 +419,20 @@ def test_a_scenario_from_an_arm_in_code_runs_saves_and_loads(tmp_path):
     from underactuated import Arm, ArmSpec, Obstacle, Result, Scenario, optimize
 
     arm = Arm.from_spec(ArmSpec.uniform(3, passive=[1], length=0.28))
-    sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1e4] * 3 + [100] * 3,
-                  obstacles=[Obstacle("circle", (0.5, 0.5), radius=0.06), {"shape": "circle", "center": [0.1, 0.6],
-                                                                          "radius": 0.03}],
-                  generations=2, population=6, segments=6, T=2.0)
+    sc = Scenario(
+        robot=arm,
+        x0=[0] * 6,
+        goal=[1, 1, 1, 0, 0, 0],
+        weights=[1e4] * 3 + [100] * 3,
+        obstacles=[
+            Obstacle("circle", (0.5, 0.5), radius=0.06),
+            {"shape": "circle", "center": [0.1, 0.6], "radius": 0.03},
+        ],
+        generations=2,
+        population=6,
+        segments=6,
+        T=2.0,
+    )
     assert sc.arm is arm and sc.config.passive == ("joint2",) and len(sc.scene.obstacles) == 2
     res = optimize(sc, seed=1, progress=False)
     res.save(tmp_path / "run", figures=False)
@@ -353,8 +445,10 @@ def test_a_scenario_from_an_arm_in_code_runs_saves_and_loads(tmp_path):
     ("settings", "match"),
     [
         ({}, "x0= is required"),
-        ({"x0": [0] * 6, "goal": [0] * 6, "weights": [1] * 6, "obstacles": [{"shape": "blob", "center": [0, 0]}]},
-         "obstacle shape 'blob'"),
+        (
+            {"x0": [0] * 6, "goal": [0] * 6, "weights": [1] * 6, "obstacles": [{"shape": "blob", "center": [0, 0]}]},
+            "obstacle shape 'blob'",
+        ),
         ({"x0": [0] * 4, "goal": [0] * 6, "weights": [1] * 6}, "x0 has 4 entries"),
         ({"x0": [0] * 6, "goal": [0] * 6, "weights": [1] * 6, "passive": ["joint1"]}, "passive= comes from the Arm"),
     ],
@@ -398,14 +492,16 @@ def test_loading_a_run_never_imports_the_cost_terms_it_names(tmp_path, monkeypat
 
     from underactuated import Result, optimize
 
-    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=4, population=4, generations=1,
-                       cost_terms=["cost_terms:final_speed"])
+    sc = load_scenario(
+        "paper-4.1-obstacle", T=1.0, segments=4, population=4, generations=1, cost_terms=["cost_terms:final_speed"]
+    )
     optimize(sc, seed=0, progress=False).save(tmp_path / "run", figures=False)
     doc = json.loads((tmp_path / "run" / "result.json").read_text())
     doc["config"]["cost_terms"] = ["planted_module:f"]
     (tmp_path / "run" / "result.json").write_text(json.dumps(doc))
     (tmp_path / "run" / "planted_module.py").write_text(
-        f"open({str(tmp_path / 'ran')!r}, 'w').write('x')\ndef f(raw):\n    return raw.E\n")
+        f"open({str(tmp_path / 'ran')!r}, 'w').write('x')\ndef f(raw):\n    return raw.E\n"
+    )
     monkeypatch.syspath_prepend(str(tmp_path / "run"))  # even where it could be imported from
     back = Result.load(tmp_path / "run")
     assert back.scenario.config.cost_terms == ("planted_module:f",)
@@ -415,7 +511,13 @@ def test_loading_a_run_never_imports_the_cost_terms_it_names(tmp_path, monkeypat
 def test_a_bad_singular_policy_is_named_before_the_robot_is_built():
     from underactuated.scenario import ScenarioConfig
 
-    data = {"name": "x", "robot": "no-such-robot", "x0": [0.0] * 6, "goal": [0.0] * 6, "weights": [1.0] * 6,
-            "singular_policy": "fallback"}
+    data = {
+        "name": "x",
+        "robot": "no-such-robot",
+        "x0": [0.0] * 6,
+        "goal": [0.0] * 6,
+        "weights": [1.0] * 6,
+        "singular_policy": "fallback",
+    }
     with pytest.raises(ScenarioError, match="singular_policy = 'fallback'; allowed: infeasible, collocated"):
         ScenarioConfig.from_dict(data)

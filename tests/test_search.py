@@ -75,8 +75,9 @@ def test_resume_refuses_a_corrupt_or_foreign_checkpoint(small, tmp_path):
     with pytest.raises(UnderactuatedError, match=r"another run: segments 5 -> 6\."):
         optimize(small.replace(segments=6), seed=0, checkpoint_dir=tmp_path, resume=True, progress=False)
     # the checkpoint period cannot change the result: it does not block a resume
-    optimize(small.replace(generations=2, checkpoint_every=7), seed=0, checkpoint_dir=tmp_path, resume=True,
-             progress=False)
+    optimize(
+        small.replace(generations=2, checkpoint_every=7), seed=0, checkpoint_dir=tmp_path, resume=True, progress=False
+    )
     with pytest.raises(UnderactuatedError, match="nothing to resume"):
         optimize(small, seed=0, checkpoint_dir=tmp_path / "empty", resume=True, progress=False)
     doc = json.loads((tmp_path / "checkpoint.json").read_text())
@@ -107,8 +108,10 @@ def test_resume_refuses_a_changed_robot(tmp_path):
     urdf = tmp_path / "arm.urdf"
     urdf.write_text(robots.path("paper-3r").read_text())
     toml = tmp_path / "mine.toml"
-    toml.write_text('robot = "arm.urdf"\nx0 = [0,0,0,0,0,0]\ngoal = [0.5,0.5,0.5,0,0,0]\nT = 1.0\nsegments = 4\n'
-                    "weights = [1,1,1,0.1,0.1,0.1]\n[ga]\npopulation = 4\ngenerations = 3\ncheckpoint_every = 1\n")
+    toml.write_text(
+        'robot = "arm.urdf"\nx0 = [0,0,0,0,0,0]\ngoal = [0.5,0.5,0.5,0,0,0]\nT = 1.0\nsegments = 4\n'
+        "weights = [1,1,1,0.1,0.1,0.1]\n[ga]\npopulation = 4\ngenerations = 3\ncheckpoint_every = 1\n"
+    )
     out = tmp_path / "run"
 
     def stop(line):
@@ -123,8 +126,7 @@ def test_resume_refuses_a_changed_robot(tmp_path):
     for f in (urdf, toml):
         (moved / f.name).write_text(f.read_text())
     full = optimize(load_scenario(toml), seed=0, progress=False)
-    resumed = optimize(load_scenario(moved / "mine.toml"), seed=0, checkpoint_dir=out, resume=True,
-                       progress=False)
+    resumed = optimize(load_scenario(moved / "mine.toml"), seed=0, checkpoint_dir=out, resume=True, progress=False)
     np.testing.assert_array_equal(resumed.genes, full.genes)
     urdf.write_text(urdf.read_text().replace('<mass value="0.3"', '<mass value="0.31"', 1))
     with pytest.raises(UnderactuatedError, match="the robot's URDF content changed"):
@@ -239,8 +241,9 @@ def test_backends_give_the_same_scores():
     np.testing.assert_allclose(a.E[ok], b.E[ok], rtol=1e-9)
     np.testing.assert_allclose(a.clearance[ok], b.clearance[ok], atol=1e-9)
     np.testing.assert_allclose(a.final_error[ok], b.final_error[ok], atol=1e-9)
-    five = load_scenario("paper-4.1-free").replace(robot="5r", x0=[0.0] * 10, goal=[0.5] * 5 + [0.0] * 5,
-                                                      weights=[1.0] * 10, kp=None, kv=None)
+    five = load_scenario("paper-4.1-free").replace(
+        robot="5r", x0=[0.0] * 10, goal=[0.5] * 5 + [0.0] * 5, weights=[1.0] * 10, kp=None, kv=None
+    )
     assert five.backend_used == "compiled"  # any planar chain takes the kernel
 
 
@@ -267,8 +270,9 @@ def test_a_callback_that_stops_gives_the_result_of_that_many_generations():
 
 
 def test_a_time_limit_ends_the_ga_and_skips_the_later_stages():
-    sc = load_scenario("paper-4.1-obstacle", **SMALL_RUN, **{"search.gains": "global",
-                                                             "search.stages": ["ga", "cmaes"]})
+    sc = load_scenario(
+        "paper-4.1-obstacle", **SMALL_RUN, **{"search.gains": "global", "search.stages": ["ga", "cmaes"]}
+    )
     res = optimize(sc, seed=0, time_limit=1e-6, progress=False)
     assert res.metrics["stopped"] == "time_limit" and len(res.history) == 1
     assert [(s["stage"], s["skipped"]) for s in res.metrics["stages"]] == [("ga", False), ("cmaes", True)]
@@ -279,15 +283,17 @@ def test_stagnation_ends_the_ga_when_its_best_stops_improving():
     res = optimize(sc, seed=1, stagnation=3, progress=False)
     best = [h.best_fitness for h in res.history]
     assert res.metrics["stopped"] == "stagnation" and len(best) < 60
+
     def stagnant(i):  # generations i-2..i brought nothing below the best of 0..i-3
-        return i >= 3 and not min(best[i - 2: i + 1]) < min(best[: i - 2])
+        return i >= 3 and not min(best[i - 2 : i + 1]) < min(best[: i - 2])
 
     assert stagnant(len(best) - 1)  # it stopped at the first generation that ended 3 without improvement
     assert not any(stagnant(i) for i in range(len(best) - 1))
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [({"time_limit": 0}, "time_limit = 0"),
-                                                ({"stagnation": 0}, "stagnation = 0")])
+@pytest.mark.parametrize(
+    ("kwargs", "match"), [({"time_limit": 0}, "time_limit = 0"), ({"stagnation": 0}, "stagnation = 0")]
+)
 def test_bad_termination_settings_are_refused(kwargs, match):
     with pytest.raises(UnderactuatedError, match=match):
         optimize(load_scenario("paper-4.1-obstacle", **SMALL_RUN), **kwargs)
@@ -297,8 +303,9 @@ def test_bad_termination_settings_are_refused(kwargs, match):
 def test_resume_with_more_generations_extends_a_finished_run(tmp_path, stages):
     """A finished run resumed with more generations equals a run made with that many from the
     start (and its later stages run again from the longer GA's answer)."""
-    sc = load_scenario("paper-4.1-obstacle", **(SMALL_RUN | {"generations": 4, "checkpoint_every": 2}),
-                       **{"search.stages": stages})
+    sc = load_scenario(
+        "paper-4.1-obstacle", **(SMALL_RUN | {"generations": 4, "checkpoint_every": 2}), **{"search.stages": stages}
+    )
     short = optimize(sc, seed=5, checkpoint_dir=tmp_path, progress=False)
     longer = sc.replace(generations=7)
     extended = optimize(longer, seed=5, checkpoint_dir=tmp_path, resume=True, progress=False)
@@ -312,8 +319,11 @@ def test_resume_with_more_generations_extends_a_finished_run(tmp_path, stages):
 
 
 def test_a_run_stopped_early_with_stages_resumes_and_a_stop_between_stages_works(tmp_path):
-    sc = load_scenario("paper-4.1-obstacle", **(SMALL_RUN | {"generations": 30, "checkpoint_every": 100}),
-                       **{"search.stages": ["ga", "polish", "polish"]})
+    sc = load_scenario(
+        "paper-4.1-obstacle",
+        **(SMALL_RUN | {"generations": 30, "checkpoint_every": 100}),
+        **{"search.stages": ["ga", "polish", "polish"]},
+    )
     done = optimize(sc, seed=2, stagnation=2, checkpoint_dir=tmp_path, progress=False)
     again = optimize(sc, seed=2, checkpoint_dir=tmp_path, resume=True, progress=False)  # not "corrupt"
     assert done.metrics["stopped"] == again.metrics["stopped"] == "stagnation"
@@ -321,5 +331,8 @@ def test_a_run_stopped_early_with_stages_resumes_and_a_stop_between_stages_works
     # a callback that asks to stop on a stage's line: the stages after it are skipped
     res = optimize(sc, seed=2, callback=lambda line: line.stage == "polish", progress=False)
     assert res.metrics["stopped"] == "callback"
-    assert [(s["stage"], s["skipped"]) for s in res.metrics["stages"]] == [("ga", False), ("polish", False),
-                                                                            ("polish", True)]
+    assert [(s["stage"], s["skipped"]) for s in res.metrics["stages"]] == [
+        ("ga", False),
+        ("polish", False),
+        ("polish", True),
+    ]

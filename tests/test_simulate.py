@@ -113,12 +113,23 @@ def psc_torque(arm, family, k, q, v, q_goal):
 PD_CASES = {
     # name: (robot, gains or None, x0, q_goal, T, damping regimes of the gains: sign of kv² − 4 kp)
     "paper/paper-gains": ("paper-3r", None, [0.3, -0.2, 0.1, 0.2, 0.1, -0.1], [0.5, 0.4, 0.1], 3.0, {-1}),
-    "paper/over-damped": ("paper-3r", ([2.0, 3.0, 1.5], [5.0, 4.0, 3.0]), [0.3, -0.2, 0.1, 0.2, 0.1, -0.1],
-                          [0.5, 0.4, 0.1], 3.0, {1}),
-    "4r-2passive": ("4r-2passive", None, [1.5, -0.1, 1.6, 1.0, 0.1, -0.2, 0.0, 0.1],
-                    [1.7, -0.3, 1.4, 0.8], 2.0, {-1}),
-    "4r-2passive/mixed": ("4r-2passive", ([2.0, 4.0, 9.0, 1.0], [5.0, 4.0, 2.0, 3.0]),
-                          [1.5, -0.1, 1.6, 1.0, 0.1, -0.2, 0.0, 0.1], [1.7, -0.3, 1.4, 0.8], 2.0, {-1, 0, 1}),
+    "paper/over-damped": (
+        "paper-3r",
+        ([2.0, 3.0, 1.5], [5.0, 4.0, 3.0]),
+        [0.3, -0.2, 0.1, 0.2, 0.1, -0.1],
+        [0.5, 0.4, 0.1],
+        3.0,
+        {1},
+    ),
+    "4r-2passive": ("4r-2passive", None, [1.5, -0.1, 1.6, 1.0, 0.1, -0.2, 0.0, 0.1], [1.7, -0.3, 1.4, 0.8], 2.0, {-1}),
+    "4r-2passive/mixed": (
+        "4r-2passive",
+        ([2.0, 4.0, 9.0, 1.0], [5.0, 4.0, 2.0, 3.0]),
+        [1.5, -0.1, 1.6, 1.0, 0.1, -0.2, 0.0, 0.1],
+        [1.7, -0.3, 1.4, 0.8],
+        2.0,
+        {-1, 0, 1},
+    ),
 }
 
 
@@ -177,8 +188,12 @@ def test_free_arm_conserves_energy_and_angular_momentum(paper):
 
 
 def test_free_five_link_arm_conserves_energy_and_momentum():
-    spec = ArmSpec(lengths=(0.3, 0.2, 0.25, 0.15, 0.2), masses=(0.5, 0.4, 0.3, 0.2, 0.2),
-                   coms=(0.12, 0.1, 0.1, 0.07, 0.05), passive=[1, 3])
+    spec = ArmSpec(
+        lengths=(0.3, 0.2, 0.25, 0.15, 0.2),
+        masses=(0.5, 0.4, 0.3, 0.2, 0.2),
+        coms=(0.12, 0.1, 0.1, 0.07, 0.05),
+        passive=[1, 3],
+    )
     arm = Arm.from_spec(spec)
     q0, v0 = np.array([0.2, -0.4, 0.9, 0.3, -1.0]), np.array([0.8, -1.0, 0.5, 1.5, -0.7])
     Q, V = free_rk4(arm, q0, v0, 0.01, 300)
@@ -215,8 +230,7 @@ def test_batched_and_single_rollouts_agree(paper):
         single = simulate(paper, fam, genes[b], np.zeros(6), PAPER_GOAL, T=10.0, dt=0.01)
         assert single.stop == batch.stop[b] == 1000 and not single.diverged
         for name in ("q", "v", "tip"):
-            np.testing.assert_allclose(getattr(single, name), getattr(batch, name)[b], rtol=0, atol=1e-12,
-                                       err_msg=name)
+            np.testing.assert_allclose(getattr(single, name), getattr(batch, name)[b], rtol=0, atol=1e-12, err_msg=name)
         # τ reaches ≈ 6 N m; the two engines form it differently (M q̈ + h vs RNEA(q, v, q̈))
         np.testing.assert_allclose(single.tau, batch.tau[b], rtol=1e-12, atol=1e-12)
         np.testing.assert_array_equal(single.active, batch.active[b])
@@ -224,10 +238,14 @@ def test_batched_and_single_rollouts_agree(paper):
     # measured: max |Δq|, |Δv| ≈ 2e-15 over 10 s for these non-diverging sequences, |Δτ| ≈ 1e-12
 
 
-@pytest.mark.parametrize("spec", [
-    ArmSpec.uniform(3, passive=[2], plane="vertical", damping=(0.05, 0.02, 0.03), friction=(0.01, 0.0, 0.02)),
-    ArmSpec.uniform(4, passive=[1, 3], plane="vertical", damping=0.01, friction=0.005),
-], ids=["3r-vertical-friction", "4r-2passive-vertical-friction"])
+@pytest.mark.parametrize(
+    "spec",
+    [
+        ArmSpec.uniform(3, passive=[2], plane="vertical", damping=(0.05, 0.02, 0.03), friction=(0.01, 0.0, 0.02)),
+        ArmSpec.uniform(4, passive=[1, 3], plane="vertical", damping=0.01, friction=0.005),
+    ],
+    ids=["3r-vertical-friction", "4r-2passive-vertical-friction"],
+)
 def test_batched_and_single_agree_with_gravity_and_friction(spec):
     """The batch engine builds M[P,:] from a gravity-free RNEA and adds friction itself."""
     arm = Arm.from_spec(spec)
@@ -274,7 +292,7 @@ def test_divergence_is_flagged_without_nan(paper):
     assert tr.diverged and not tr.feasible and tr.stop < 1000
     for name in ("t", "q", "v", "tau", "tip"):
         assert np.all(np.isfinite(getattr(tr, name))), name
-    after = tr.q[tr.stop + 1:]
+    after = tr.q[tr.stop + 1 :]
     np.testing.assert_array_equal(after, np.broadcast_to(tr.q[tr.stop], after.shape))
     assert np.abs(tr.v[tr.stop]).max() > 100  # it did blow up before being stopped
     batch = simulate_batch(paper, fam, np.array([[1], [0]]), np.zeros(6), PAPER_GOAL, T=10.0, threads=1)

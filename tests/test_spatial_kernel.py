@@ -80,8 +80,11 @@ def test_a_wrong_spatial_kernel_is_refused(ur5, monkeypatch):
     from underactuated.kernel import engine as kernel_engine
 
     real = kernel.chain_params
-    monkeypatch.setattr(kernel_engine, "chain_params",
-                        lambda arm: kernel.SpatialParams(**{**real(arm).__dict__, "mass": real(arm).mass * (1 + 1e-8)}))
+    monkeypatch.setattr(
+        kernel_engine,
+        "chain_params",
+        lambda arm: kernel.SpatialParams(**{**real(arm).__dict__, "mass": real(arm).mass * (1 + 1e-8)}),
+    )
     task = Task(ur5, partly_stable_controllers(ur5), np.zeros(12), np.zeros(12), np.ones(12))
     with pytest.raises(FastPathUnavailable, match="spatial kernel's .* differs from Pinocchio"):
         CompiledEngine(task)

@@ -119,8 +119,9 @@ def test_length_out_of_bounds(value):
 
 @pytest.mark.parametrize("value", [0.0, -0.2, 1e-300, 1e7])
 def test_mass_out_of_bounds(value):
-    raises_spec_error(rf"masses\[2\] = {re.escape(str(value))} kg: link masses must be in 1e-06..1e\+06 kg",
-                      masses=(0.3, 0.3, value))
+    raises_spec_error(
+        rf"masses\[2\] = {re.escape(str(value))} kg: link masses must be in 1e-06..1e\+06 kg", masses=(0.3, 0.3, value)
+    )
 
 
 @pytest.mark.parametrize("com", [0.31, -0.01, 1.0])
@@ -218,9 +219,7 @@ def test_negative_damping_and_friction():
 
 
 def test_limits_must_be_ordered():
-    raises_spec_error(
-        "joint 2: lower limit 1.0 must be < upper limit 1.0", lower=(-1, 1, -1), upper=(1, 1, 1)
-    )
+    raises_spec_error("joint 2: lower limit 1.0 must be < upper limit 1.0", lower=(-1, 1, -1), upper=(1, 1, 1))
 
 
 def test_effort_needed_on_active_joints_only():
@@ -344,8 +343,13 @@ def test_axes_letters_vectors_broadcast_and_normalise():
 
 def test_spatial_dict_json_round_trip(tmp_path):
     rng = np.random.default_rng(1)
-    spec = ArmSpec(**three(axes=[tuple(rng.normal(size=3)), "y", "-x"], directions=rng.normal(size=(3, 3)),
-                           inertias=[None, 0.01, (0.01, 0.001, 0.0, 0.02, 0.0, 0.03)]))
+    spec = ArmSpec(
+        **three(
+            axes=[tuple(rng.normal(size=3)), "y", "-x"],
+            directions=rng.normal(size=(3, 3)),
+            inertias=[None, 0.01, (0.01, 0.001, 0.0, 0.02, 0.0, 0.03)],
+        )
+    )
     data = spec.to_dict()
     assert data["axes"][1:] == [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]
     again = ArmSpec.from_dict(json.loads(json.dumps(data, allow_nan=False)))

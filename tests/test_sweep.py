@@ -95,8 +95,9 @@ def test_a_cell_equals_underactuated_run_bit_for_bit(swept, tmp_path):
     cell = json.loads((Path(row["run_dir"]) / "result.json").read_text())
     assert (row["axis.seed"], row["axis.segments"]) == (1, 20)
     assert cell["genes"] == ran["genes"] and cell["config"] == ran["config"] and cell["history"] == ran["history"]
-    assert {k: v for k, v in cell["metrics"].items() if k not in TIMING} == \
-        {k: v for k, v in ran["metrics"].items() if k not in TIMING}
+    assert {k: v for k, v in cell["metrics"].items() if k not in TIMING} == {
+        k: v for k, v in ran["metrics"].items() if k not in TIMING
+    }
 
 
 def test_a_rerun_skips_every_complete_cell(swept):
@@ -132,8 +133,11 @@ def test_a_cell_that_fails_is_recorded_and_the_others_finish(tmp_path):
 
 
 def test_generated_arms_and_a_scenario_axis(tmp_path):
-    spec = {"set": SMALL | {"segments": 8}, "mode": "product",
-            "axes": {"scenario": ["paper-4.1-free"], "arm": [{"links": [2, 4], "passive": [-1]}]}}
+    spec = {
+        "set": SMALL | {"segments": 8},
+        "mode": "product",
+        "axes": {"scenario": ["paper-4.1-free"], "arm": [{"links": [2, 4], "passive": [-1]}]},
+    }
     table = sweep(spec, out=tmp_path, workers=1, progress=False)
     assert [r["n_joints"] for r in table.rows] == [2, 4]
     assert [r["axis.arm"] for r in table.rows] == ["2 links, passive joint2", "4 links, passive joint4"]
@@ -190,10 +194,14 @@ def test_arm_tables_expand_in_axis_order_and_zip_counts_each_arm():
     arms = {"links": [2, 3], "passive": [-1]}
     crossed = cells(load_sweep({"scenario": "paper-4.1-obstacle", "axes": {"arm": [arms], "seed": [0, 1]}}))
     assert [c.label() for c in crossed] == [  # the first axis varies slowest, the arms included
-        "arm=2 links, passive joint2, seed=0", "arm=2 links, passive joint2, seed=1",
-        "arm=3 links, passive joint3, seed=0", "arm=3 links, passive joint3, seed=1"]
-    zipped = cells(load_sweep({"scenario": "paper-4.1-obstacle", "mode": "zip", "axes": {"arm": [arms],
-                                                                                         "seed": [0, 1]}}))
+        "arm=2 links, passive joint2, seed=0",
+        "arm=2 links, passive joint2, seed=1",
+        "arm=3 links, passive joint3, seed=0",
+        "arm=3 links, passive joint3, seed=1",
+    ]
+    zipped = cells(
+        load_sweep({"scenario": "paper-4.1-obstacle", "mode": "zip", "axes": {"arm": [arms], "seed": [0, 1]}})
+    )
     assert [c.label() for c in zipped] == ["arm=2 links, passive joint2, seed=0", "arm=3 links, passive joint3, seed=1"]
     # the per-joint settings of the 3-joint base adapted to the 2-joint arm, kept for the 3-joint one
     assert [c.config["x0"] for c in zipped] == [[0.0] * 4, [0.0] * 6]
@@ -202,8 +210,10 @@ def test_arm_tables_expand_in_axis_order_and_zip_counts_each_arm():
 
 
 def test_a_per_joint_axis_fits_the_arm_it_goes_with():
-    spec = {"scenario": "paper-4.1-obstacle", "axes": {"arm": [{"links": 2, "passive": [-1]}],
-                                                      "x0": [[0, 0, 0, 0], [0.1, 0, 0, 0]]}}
+    spec = {
+        "scenario": "paper-4.1-obstacle",
+        "axes": {"arm": [{"links": 2, "passive": [-1]}], "x0": [[0, 0, 0, 0], [0.1, 0, 0, 0]]},
+    }
     assert [c.config["x0"] for c in cells(load_sweep(spec))] == [[0, 0, 0, 0], [0.1, 0, 0, 0]]
 
 
@@ -211,11 +221,14 @@ def test_an_arm_replaces_the_base_passive_joints(tmp_path):
     base = tmp_path / "base.toml"
     text = (Path(__file__).parents[1] / "underactuated" / "scenarios" / "paper-4.1-obstacle.toml").read_text()
     base.write_text('passive = ["joint2"]\n' + text)
-    spec = load_sweep({"scenario": str(base), "axes": {"arm": [{"links": 3, "passive": [0]},
-                                                              {"robot": "paper-3r", "passive": [-1]}, "paper-3r"]}})
+    spec = load_sweep(
+        {
+            "scenario": str(base),
+            "axes": {"arm": [{"links": 3, "passive": [0]}, {"robot": "paper-3r", "passive": [-1]}, "paper-3r"]},
+        }
+    )
     todo = cells(spec)
-    assert [c.label() for c in todo] == ["arm=3 links, passive joint1", "arm=paper-3r, passive joint3",
-                                         "arm=paper-3r"]
+    assert [c.label() for c in todo] == ["arm=3 links, passive joint1", "arm=paper-3r, passive joint3", "arm=paper-3r"]
     assert [c.config["passive"] for c in todo] == [None, [2], None]  # None: the arm's URDF says
 
 
@@ -227,8 +240,9 @@ def test_a_urdf_file_is_found_from_the_sweep_folder_and_the_key_ignores_where(tm
         d = tmp_path / folder
         d.mkdir()
         (d / "my_arm.urdf").write_text(generate_urdf(ArmSpec.uniform(3, passive=[2])))
-        (d / "s.toml").write_text("scenario = 'paper-4.1-obstacle'\n[set]\nsearch.gains = 'global'\n"
-                                  "[axes]\narm = ['my_arm.urdf']\n")
+        (d / "s.toml").write_text(
+            "scenario = 'paper-4.1-obstacle'\n[set]\nsearch.gains = 'global'\n[axes]\narm = ['my_arm.urdf']\n"
+        )
         (cell,) = cells(load_sweep(d / "s.toml"))
         assert cell.config["robot"] == str((d / "my_arm.urdf").resolve())  # absolute: workers find it
         assert cell.config["search"]["gains"] == "global"  # a dotted key of [set]
@@ -276,20 +290,37 @@ def test_an_unreachable_scheduler_is_a_clear_error_within_seconds():
 def test_the_cli_names_an_unreachable_scheduler(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text("scenario = 'paper-4.1-obstacle'\n[set]\ngenerations = 1\n[axes]\nseed = [0]\n")
-    p = subprocess.run([sys.executable, "-m", "underactuated", "sweep", str(f), "--out", str(tmp_path / "o"),
-                        "--scheduler", f"tcp://127.0.0.1:{_free_port()}", "--connect-timeout", "1"],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "underactuated",
+            "sweep",
+            str(f),
+            "--out",
+            str(tmp_path / "o"),
+            "--scheduler",
+            f"tcp://127.0.0.1:{_free_port()}",
+            "--connect-timeout",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2
     assert "cannot reach the Dask scheduler" in p.stderr and "within 1 s" in p.stderr and "Traceback" not in p.stderr
 
 
 def test_without_dask_the_error_says_what_to_install(tmp_path):
-    code = ("import sys; sys.modules['distributed'] = None\n"
-            "from underactuated.sweep import sweep\n"
-            "try:\n"
-            f"    sweep({{'scenario': 'paper-4.1-obstacle', 'axes': {{'seed': [0]}}}}, out={str(tmp_path / 'o')!r})\n"
-            "except Exception as e:\n"
-            "    print(type(e).__name__, e)\n")
+    code = (
+        "import sys; sys.modules['distributed'] = None\n"
+        "from underactuated.sweep import sweep\n"
+        "try:\n"
+        f"    sweep({{'scenario': 'paper-4.1-obstacle', 'axes': {{'seed': [0]}}}}, out={str(tmp_path / 'o')!r})\n"
+        "except Exception as e:\n"
+        "    print(type(e).__name__, e)\n"
+    )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert "UnderactuatedError" in p.stdout and "pip install" in p.stdout and "[sweep]" in p.stdout
 
@@ -345,22 +376,38 @@ def _valid_and_equal(out: Path, seeds: list[int], settings: dict, check: set[str
 def test_a_worker_killed_mid_cell_loses_and_duplicates_nothing(tmp_path):
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    procs = [subprocess.Popen(["dask", "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs = [
+        subprocess.Popen(
+            ["dask", "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     try:
         for _ in range(2):
-            procs.append(subprocess.Popen(["dask", "worker", address, "--nthreads", "1", "--host", "127.0.0.1",
-                                           "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            procs.append(
+                subprocess.Popen(
+                    ["dask", "worker", address, "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"],
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
         seeds = [0, 1, 2, 3]
         f = _write_spec(tmp_path / "s.toml", SLOW, seeds)
         out = tmp_path / "out"
-        client = subprocess.Popen([sys.executable, "-m", "underactuated", "sweep", str(f), "--out", str(out),
-                                   "--scheduler", address], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                  text=True)
+        client = subprocess.Popen(
+            [sys.executable, "-m", "underactuated", "sweep", str(f), "--out", str(out), "--scheduler", address],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         # a cell in progress holds its run lock: kill the worker process that holds it
         # kill it once it has a checkpoint (the run lock says who runs it)
-        victim, cell = _wait(lambda: [(p, c) for p, c in _locks(out) if (out / "cells" / c / "checkpoint.json")
-                                      .is_file()], 120, "a cell to checkpoint")[0]
+        victim, cell = _wait(
+            lambda: [(p, c) for p, c in _locks(out) if (out / "cells" / c / "checkpoint.json").is_file()],
+            120,
+            "a cell to checkpoint",
+        )[0]
         assert victim not in (p.pid for p in procs)  # a worker process, not the scheduler or a nanny
         os.kill(victim, signal.SIGKILL)
         stdout, stderr = client.communicate(timeout=300)
@@ -399,8 +446,9 @@ def test_a_task_that_dies_with_its_worker_is_resubmitted(tmp_path):
     try:
         killer = threading.Thread(target=kill_one)
         killer.start()
-        table = sweep({"scenario": "paper-4.1-obstacle", "set": SLOW, "axes": {"seed": seeds}}, client, out=out,
-                      progress=False)
+        table = sweep(
+            {"scenario": "paper-4.1-obstacle", "set": SLOW, "axes": {"seed": seeds}}, client, out=out, progress=False
+        )
         killer.join()
     finally:
         client.close()
@@ -430,8 +478,9 @@ def test_a_killed_sweep_client_reruns_only_the_missing_cells(tmp_path):
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert f"{len(done)} complete already, {len(seeds) - len(done)} to run" in p.stderr
-    assert {q.parent.name: q.stat().st_mtime_ns for q in out.glob("cells/*/result.json") if q.parent.name in done} \
-        == done  # the finished cells were not run again
+    assert {
+        q.parent.name: q.stat().st_mtime_ns for q in out.glob("cells/*/result.json") if q.parent.name in done
+    } == done  # the finished cells were not run again
     _valid_and_equal(out, seeds, SLOW, cut)
 
 

@@ -15,9 +15,22 @@ REPO = Path(__file__).resolve().parents[1]
 def test_the_package_is_typed_and_mypy_is_clean(tmp_path):
     pytest.importorskip("mypy", reason='mypy comes with the test extra: pip install ".[test]"')
     assert (REPO / "underactuated" / "py.typed").is_file()
-    p = subprocess.run([sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache"),
-                        "--config-file", str(REPO / "pyproject.toml"), str(REPO / "underactuated")],
-                       capture_output=True, text=True, timeout=600, cwd=REPO)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mypy",
+            "--cache-dir",
+            str(tmp_path / "cache"),
+            "--config-file",
+            str(REPO / "pyproject.toml"),
+            str(REPO / "underactuated"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=REPO,
+    )
     assert p.returncode == 0, p.stdout[-3000:]
     assert "Success: no issues found" in p.stdout
 
@@ -38,8 +51,13 @@ def test_a_users_correct_calls_type_check(tmp_path):
         "tr = simulate(pscs.arm, pscs, genes=[0, 2, 1, 0], x0=np.zeros(6), x_goal=[1, 1, 1, 0, 0, 0])\n"
         "batch = simulate_batch(pscs.arm, pscs, [[0, 1], [2, 0]], np.zeros(6), [1, 1, 1, 0, 0, 0])\n"
         "t2, singular = pscs.torques([0, 2], np.zeros((2, 3)), np.zeros((2, 3)), [1, 1, 1, 0, 0, 0])\n"
-        "res = optimize(load_scenario('paper-4.1-obstacle', segments=20), seed=0, time_limit=60.0)\n")
-    p = subprocess.run([sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache"),
-                        "--ignore-missing-imports", str(user)], capture_output=True, text=True, timeout=600,
-                       cwd=tmp_path)
+        "res = optimize(load_scenario('paper-4.1-obstacle', segments=20), seed=0, time_limit=60.0)\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache"), "--ignore-missing-imports", str(user)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stdout[-3000:]

@@ -41,8 +41,14 @@ SPEC = ArmSpec(**SPEC_KWARGS)
 #: SPEC as a spatial chain: every kind of axis and direction (letters, negative, oblique).
 #: (from the keywords, not dataclasses.replace(SPEC, ...): SPEC's inertias are resolved tensors
 #: of links along x, which a replaced spec would keep as given)
-SPATIAL = ArmSpec(**{**SPEC_KWARGS, "axes": ["z", "-y", (1.0, 1.0, 0.0), "x"],
-                     "directions": ["x", "z", (0.0, -3.0, 4.0), "-y"], "name": "spatial_arm"})
+SPATIAL = ArmSpec(
+    **{
+        **SPEC_KWARGS,
+        "axes": ["z", "-y", (1.0, 1.0, 0.0), "x"],
+        "directions": ["x", "z", (0.0, -3.0, 4.0), "-y"],
+        "name": "spatial_arm",
+    }
+)
 ACTIVE_NAMES = {"joint1", "joint3"}
 PASSIVE_NAMES = {"joint2", "joint4"}
 
@@ -270,9 +276,7 @@ MALFORMED = {
         "not a serial chain: link 'link1' has several moving branches",
     ),
     "two-parents": (
-        extra(
-            f"<joint name='jx' type='revolute'><parent link='base_link'/><child link='link3'/>{LIMIT}</joint>"
-        ),
+        extra(f"<joint name='jx' type='revolute'><parent link='base_link'/><child link='link3'/>{LIMIT}</joint>"),
         "link 'link3' is the child of both",
     ),
     "loop": (
@@ -532,8 +536,9 @@ def test_spatial_joints_links_and_inertias_follow_axes_and_directions():
         np.testing.assert_allclose(cap0.origin[:3, 3], 0.0, atol=0)
         np.testing.assert_allclose(cap1.origin[:3, 3], np.multiply(lengths[i], directions[i]), atol=1e-15)
     # link 2 is a rod along z: m r²/2 about z, given izz (0.03 for the full tensor: unchanged) elsewhere
-    np.testing.assert_array_equal(links["link2"].inertial.inertia, [[0.01, 0.001, 0.0], [0.001, 0.02, 0.0],
-                                                                    [0.0, 0.0, 0.03]])
+    np.testing.assert_array_equal(
+        links["link2"].inertial.inertia, [[0.01, 0.001, 0.0], [0.001, 0.02, 0.0], [0.0, 0.0, 0.03]]
+    )
     rod4 = links["link4"].inertial.inertia  # izz = 0.002 given, along -y: axial about y
     np.testing.assert_allclose(rod4, np.diag([0.002, 0.5 * 0.01**2 / 2, 0.002]), rtol=0, atol=1e-18)
 

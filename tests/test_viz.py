@@ -24,8 +24,14 @@ from underactuated.search import result_metrics
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
     "--window-size=800,600",
 ]
 GENES = [0] * 5 + [2] * 5 + [1] * 5  # K = 15 segments
@@ -239,9 +245,17 @@ def test_any_urdf_gets_joint_markers_and_a_still_page(tmp_path):
 def _chromium_screenshot(url: str, png: Path, budget_ms: int) -> subprocess.CompletedProcess:
     with tempfile.TemporaryDirectory(prefix="chromium-profile-") as profile:
         return subprocess.run(
-            [str(CHROMIUM), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", f"--screenshot={png}",
-             f"--virtual-time-budget={budget_ms}", url],
-            capture_output=True, timeout=120, stdin=subprocess.DEVNULL,
+            [
+                str(CHROMIUM),
+                *CHROMIUM_FLAGS,
+                f"--user-data-dir={profile}",
+                f"--screenshot={png}",
+                f"--virtual-time-budget={budget_ms}",
+                url,
+            ],
+            capture_output=True,
+            timeout=120,
+            stdin=subprocess.DEVNULL,
         )
 
 
@@ -255,7 +269,7 @@ def _near(img: np.ndarray, rgba, tol: float = 0.12, shade: tuple[float, float] =
     core = ok[1:-1, 1:-1].copy()
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
-            core &= ok[1 + dy: ok.shape[0] - 1 + dy, 1 + dx: ok.shape[1] - 1 + dx]
+            core &= ok[1 + dy : ok.shape[0] - 1 + dy, 1 + dx : ok.shape[1] - 1 + dx]
     return int(core.sum())
 
 

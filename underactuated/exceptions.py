@@ -97,14 +97,18 @@ class RunInterrupted(KeyboardInterrupt):
     ``optimize(scenario, seed, checkpoint_dir=..., resume=True)``, or None without a checkpoint).
     """
 
-    def __init__(self, signal: str, generation: int, generations: int, checkpoint: object = None,
-                 stage: str | None = None):
+    def __init__(
+        self, signal: str, generation: int, generations: int, checkpoint: object = None, stage: str | None = None
+    ):
         # stage: where a later stage stopped ("in stage 2/4 (cmaes)", "after stage 3/4 (polish)")
         self.signal, self.generation, self.generations, self.checkpoint = signal, generation, generations, checkpoint
         self.stage = stage
         self.exit_code = 143 if signal == "SIGTERM" else 130
-        self.resume = None if checkpoint is None else (
-            f"optimize(scenario, seed, checkpoint_dir={str(Path(str(checkpoint)).parent)!r}, resume=True)")
+        self.resume = (
+            None
+            if checkpoint is None
+            else (f"optimize(scenario, seed, checkpoint_dir={str(Path(str(checkpoint)).parent)!r}, resume=True)")
+        )
         where = f"; checkpoint {checkpoint}" if checkpoint is not None else "; no checkpoint directory, nothing kept"
         when = f"after generation {generation}/{generations}" if stage is None else f"{stage}, the GA done"
         super().__init__(f"interrupted by {signal} {when}{where}")

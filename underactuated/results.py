@@ -112,8 +112,6 @@ class Result:
         return load_result(out)
 
 
-
-
 def dist_version(dist: str) -> str | None:
     """The installed version of the distribution ``dist``, or None."""
     try:
@@ -125,8 +123,10 @@ def dist_version(dist: str) -> str | None:
 def versions(*extra: str) -> dict[str, str]:
     """Python's and the installed versions of the toolkit, its dependencies and ``extra``."""
     out = {"python": platform.python_version()}
-    for key, dist in (("underactuated", "underactuated-psc"), *((d, d) for d in (
-            "pin", "coal", "numpy", "pymoo", "yourdfpy", "numba", *extra))):
+    for key, dist in (
+        ("underactuated", "underactuated-psc"),
+        *((d, d) for d in ("pin", "coal", "numpy", "pymoo", "yourdfpy", "numba", *extra)),
+    ):
         version = dist_version(dist)
         if version is not None:
             out[key] = version
@@ -160,9 +160,19 @@ def _trajectory_npz(result: Result) -> bytes:
 #: a load rebuilds and checks (version 2 files rebuild with Pinocchio's default gravity, as they ran).
 FORMAT_VERSION = 3
 #: Units of the trajectory's arrays and of the metrics.
-UNITS = {"t": "s", "q": "rad", "v": "rad/s", "tau": "N m", "tip": "m", "final_error": "rad",
-         "final_velocity_max": "rad/s", "min_clearance": "m", "max_path_deviation": "m", "peak_torque": "N m",
-         "wall_time_s": "s"}
+UNITS = {
+    "t": "s",
+    "q": "rad",
+    "v": "rad/s",
+    "tau": "N m",
+    "tip": "m",
+    "final_error": "rad",
+    "final_velocity_max": "rad/s",
+    "min_clearance": "m",
+    "max_path_deviation": "m",
+    "peak_torque": "N m",
+    "wall_time_s": "s",
+}
 
 
 def _trajectory_csv(result: Result) -> bytes:
@@ -199,7 +209,7 @@ def _loader(robot: str) -> dict[str, Any]:
 
     if not robot.startswith(ERD_PREFIX):
         return {}
-    return {"loader": {"name": "example-robot-data", "robot": robot[len(ERD_PREFIX):], "version": _erd_version()}}
+    return {"loader": {"name": "example-robot-data", "robot": robot[len(ERD_PREFIX) :], "version": _erd_version()}}
 
 
 def _result_json(result: Result) -> bytes:
@@ -214,10 +224,15 @@ def _result_json(result: Result) -> bytes:
         "genes": result.genes.tolist(),
         "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
         "versions": versions(),
-        "robot": {"source": result.scenario.config.robot, "file": "robot.urdf",
-                  "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(), "package_dirs": list(arm.package_dirs),
-                  **_loader(result.scenario.config.robot), "gravity_source": arm.gravity_source,
-                  "model": arm.facts()},
+        "robot": {
+            "source": result.scenario.config.robot,
+            "file": "robot.urdf",
+            "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(),
+            "package_dirs": list(arm.package_dirs),
+            **_loader(result.scenario.config.robot),
+            "gravity_source": arm.gravity_source,
+            "model": arm.facts(),
+        },
         "joints": {"names": list(arm.joint_names), "passive": [arm.joint_names[i] for i in arm.passive]},
         "units": UNITS,
         "metrics": result.metrics,
@@ -229,8 +244,7 @@ def _result_json(result: Result) -> bytes:
         raise UnderactuatedError(f"result.json cannot hold this result ({exc}); nothing was written") from exc
 
 
-def save_result(result: Result, out: str | Path, force: bool = False, figures: bool = True,
-                html: bool = False) -> Path:
+def save_result(result: Result, out: str | Path, force: bool = False, figures: bool = True, html: bool = False) -> Path:
     """Write ``result`` into the run directory ``out`` (module doc); return the path.
 
     Everything is rendered in memory first (a failure leaves the directory as it was); then an
@@ -246,13 +260,18 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
     """
     out = Path(out)
     if not result.scenario.arm.urdf:
-        raise UnderactuatedError("this run's arm was built from a Pinocchio model (Arm.from_pinocchio) and has no "
-                                 "URDF, so its run directory could not be loaded again; build the arm from its URDF "
-                                 "(Arm.from_urdf) to save runs")
+        raise UnderactuatedError(
+            "this run's arm was built from a Pinocchio model (Arm.from_pinocchio) and has no "
+            "URDF, so its run directory could not be loaded again; build the arm from its URDF "
+            "(Arm.from_urdf) to save runs"
+        )
     check_marker(out, "result.json", force)
     doc = _result_json(result)
-    files = {"trajectory.npz": _trajectory_npz(result), "trajectory.csv": _trajectory_csv(result),
-             "robot.urdf": result.scenario.arm.urdf.encode()}
+    files = {
+        "trajectory.npz": _trajectory_npz(result),
+        "trajectory.csv": _trajectory_csv(result),
+        "robot.urdf": result.scenario.arm.urdf.encode(),
+    }
     if figures:
         from .viz.plots import render_figures  # here, not at the top: keeps matplotlib out of `import underactuated`
 
@@ -260,8 +279,6 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
     if html:
         files[VIEW_FILES[0]] = static_html(result).encode()
     return write_marked(out, "result.json", doc, files, (*RESULT_FILES, *VIEW_FILES))
-
-
 
 
 # ------------------------------------------------------------------------------------ load
@@ -350,8 +367,9 @@ def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
             raise UnderactuatedError(f"{copy} is not the URDF this run used (its SHA-256 differs from result.json's)")
     facts = robot.get("model") if isinstance(robot, dict) else None
     if facts is not None and not (isinstance(facts, dict) and _is_vector(facts.get("gravity"), 3)):
-        raise UnderactuatedError(f"{path}: 'robot.model' must be an object with 'gravity' (3 numbers, m/s²), "
-                                 f"got {facts!r:.120}")
+        raise UnderactuatedError(
+            f"{path}: 'robot.model' must be an object with 'gravity' (3 numbers, m/s²), got {facts!r:.120}"
+        )
     try:
         config = ScenarioConfig.from_dict(doc["config"])
         if facts is not None and config.gravity is None:  # what the run was planned with (no URDF holds it)
@@ -366,25 +384,29 @@ def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
         raise UnderactuatedError(f"{path}: 'config' is not a valid scenario: {exc}") from exc
     except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError, RecursionError) as exc:
         raise UnderactuatedError(f"{path}: 'config' is not a valid scenario ({type(exc).__name__}: {exc})") from exc
-    if ecosystem and isinstance(robot, dict) and robot.get("sha256") not in (None, hashlib.sha256(
-            scenario.arm.urdf.encode()).hexdigest()):
+    if (
+        ecosystem
+        and isinstance(robot, dict)
+        and robot.get("sha256") not in (None, hashlib.sha256(scenario.arm.urdf.encode()).hexdigest())
+    ):
         loader = robot.get("loader") or {}
         raise UnderactuatedError(
             f"{path}: {config.robot} is not the URDF this run used: the run had example-robot-data "
-            f"{loader.get('version', '?')}, this machine has {_erd_version()}; its URDF is kept in {copy}")
+            f"{loader.get('version', '?')}, this machine has {_erd_version()}; its URDF is kept in {copy}"
+        )
     if facts is not None:
         now = scenario.arm.facts()
         differ = [k for k in now if facts.get(k) != now[k]]  # JSON keeps every float exactly
         if differ:
             raise UnderactuatedError(
                 f"{path}: the arm built again is not the one this run was planned on: "
-                + "; ".join(f"{k} {facts.get(k)!r:.80} -> {now[k]!r:.80}" for k in differ))
+                + "; ".join(f"{k} {facts.get(k)!r:.80} -> {now[k]!r:.80}" for k in differ)
+            )
     return scenario
 
 
 def _is_vector(x: Any, n: int) -> bool:
     return isinstance(x, list) and len(x) == n and all(_is_number(v) for v in x)
-
 
 
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:
@@ -434,9 +456,7 @@ def _trajectory_of(arrays: dict[str, np.ndarray], path: Path, scenario: Scenario
     if tip.ndim != 2 or tip.shape[0] != n1 or tip.shape[1] not in (0, 2, 3):
         raise bad("tip", f"({n1}, 2), ({n1}, 3) or ({n1}, 0)")
     if arrays["genes"].dtype.kind not in "iu" or not np.array_equal(arrays["genes"], genes):
-        raise UnderactuatedError(
-            f"{path}: its genes differ from result.json's: the directory mixes files of two runs"
-        )
+        raise UnderactuatedError(f"{path}: its genes differ from result.json's: the directory mixes files of two runs")
     flags = {}
     for key in ("stop", "diverged", "singular", "singular_events", "saturated_events"):
         a = arrays[key]
@@ -482,15 +502,26 @@ def load_result(out: str | Path) -> Result:
     D = scenario.space.n_real
     reals = doc.get("real_genes")
     if D == 0 and reals is not None:
-        raise UnderactuatedError(f"{path}: 'real_genes' must be null (its config's search has no real genes), "
-                                 f"got {reals!r:.80}")
-    if D > 0 and not (isinstance(reals, list) and len(reals) == D
-                      and all(_is_number(x) and 0 <= x <= 1 for x in reals)):
-        raise UnderactuatedError(f"{path}: 'real_genes' must be {D} numbers in [0, 1] (its config's search "
-                                 f"space), got {reals!r:.80}")
+        raise UnderactuatedError(
+            f"{path}: 'real_genes' must be null (its config's search has no real genes), got {reals!r:.80}"
+        )
+    if D > 0 and not (
+        isinstance(reals, list) and len(reals) == D and all(_is_number(x) and 0 <= x <= 1 for x in reals)
+    ):
+        raise UnderactuatedError(
+            f"{path}: 'real_genes' must be {D} numbers in [0, 1] (its config's search space), got {reals!r:.80}"
+        )
     npz = out / "trajectory.npz"
     tr = _trajectory_of(_read_arrays(npz), npz, scenario, genes)
     m = doc["metrics"]
     history = tuple(Generation(**h) for h in doc.get("history", []))
-    return Result(scenario, int(doc["seed"]), genes, float(m["fitness"]), m, tr, history,
-                  None if reals is None else np.asarray(reals, dtype=float))
+    return Result(
+        scenario,
+        int(doc["seed"]),
+        genes,
+        float(m["fitness"]),
+        m,
+        tr,
+        history,
+        None if reals is None else np.asarray(reals, dtype=float),
+    )

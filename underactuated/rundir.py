@@ -32,8 +32,16 @@ except ImportError:  # pragma: no cover - Windows
     fcntl = None  # type: ignore[assignment]
 
 
-RESULT_FILES = ("result.json", "trajectory.npz", "trajectory.csv", "robot.urdf", "ga_history.png", "joints.png",
-                "motion.png", "psc_timeline.png")
+RESULT_FILES = (
+    "result.json",
+    "trajectory.npz",
+    "trajectory.csv",
+    "robot.urdf",
+    "ga_history.png",
+    "joints.png",
+    "motion.png",
+    "psc_timeline.png",
+)
 
 
 #: The GA checkpoint of a run in progress (``checkpoint.json``; ``checkpoint.pkl`` of older runs).

@@ -35,8 +35,9 @@ def record(name: str, seed: int) -> dict:
         "fitness": res.fitness,
         "metrics": {k: v for k, v in res.metrics.items() if k not in TIMING},
         "trajectory": {k: digest(getattr(tr, k)) for k in ("q", "v", "tau", "active", "tip")},
-        "history": digest(np.array([[h.best_fitness, h.best_objective, h.best_violation, h.feasible_fraction]
-                                    for h in res.history])),
+        "history": digest(
+            np.array([[h.best_fitness, h.best_objective, h.best_violation, h.feasible_fraction] for h in res.history])
+        ),
     }
 
 

@@ -36,7 +36,7 @@ from ..scenario import Scenario, load_scenario
 from ..search import optimize
 from ..sim.engines import Engine, PinocchioEngine
 from ..sim.task import Task
-from .peer import full_length_population, side_by_side
+from .rates import full_length_population, side_by_side
 
 #: The benchmark's scenario and seed.
 SCENARIO = "paper-4.1-obstacle"
@@ -80,13 +80,16 @@ def _best_time(fn: Callable[[], Any], repeat: int) -> float:
 
 def _cold_compile_seconds() -> float | None:
     """First-call time of the kernels in a fresh process with an empty numba cache, s."""
-    code = ("import time; t = time.perf_counter(); from underactuated import load_scenario; "
-            f"load_scenario({SCENARIO!r}, backend='compiled').engine.warmup(); print(time.perf_counter() - t)")
+    code = (
+        "import time; t = time.perf_counter(); from underactuated import load_scenario; "
+        f"load_scenario({SCENARIO!r}, backend='compiled').engine.warmup(); print(time.perf_counter() - t)"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
         try:
-            out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                                 timeout=900, check=True)
+            out = subprocess.run(
+                [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900, check=True
+            )
         except (subprocess.SubprocessError, OSError):
             return None
     try:
@@ -100,8 +103,15 @@ def _spatial_spec(n: int) -> Any:
     from ..robot.spec import ArmSpec
 
     axes = [("z", "y", "x")[i % 3] for i in range(n)]
-    return ArmSpec(lengths=(0.3,) * n, masses=(0.3,) * n, coms=(0.15,) * n, passive=[n - 1], axes=axes,
-                   gravity=0.0, name=f"spatial{n}")
+    return ArmSpec(
+        lengths=(0.3,) * n,
+        masses=(0.3,) * n,
+        coms=(0.15,) * n,
+        passive=[n - 1],
+        axes=axes,
+        gravity=0.0,
+        name=f"spatial{n}",
+    )
 
 
 def _uniform_task(n: int, T: float, spatial: bool) -> Task:
@@ -154,8 +164,15 @@ def _ur5(T: float, B_comp: int, B_pin: int, repeat: int, rng: np.random.Generato
     n = arm.n
     x0 = np.r_[0.1, -1.0, 1.2, 0.3, 0.5, 0.2, np.zeros(n)]
     goal = np.r_[0.6, -0.6, 1.0, 0.0, 0.8, 0.5, np.zeros(n)]
-    task = Task(arm, partly_stable_controllers(arm, singular_policy="collocated"), x0, goal,
-                np.r_[np.full(n, 1e4), np.full(n, 100.0)], T, 0.01)
+    task = Task(
+        arm,
+        partly_stable_controllers(arm, singular_policy="collocated"),
+        x0,
+        goal,
+        np.r_[np.full(n, 1e4), np.full(n, 100.0)],
+        T,
+        0.01,
+    )
     engine = CompiledEngine(task, reuse=False)
     genes = full_length_population(engine, B_comp, 20, len(task.controllers), rng)
     engine.score(genes[:2])
@@ -164,10 +181,14 @@ def _ur5(T: float, B_comp: int, B_pin: int, repeat: int, rng: np.random.Generato
     pin = PinocchioEngine(task, threads=threads)
     t_pin = _best_time(lambda: pin.score(genes[:B_pin]), 1)
     rates = {"compiled": len(genes) / t_comp, "pinocchio": B_pin / t_pin}
-    return {"rollouts_per_s": rates, "threads": threads, "ratio": rates["compiled"] / rates["pinocchio"],
-            "steps": task.N,
-            "samples": {"compiled": len(genes), "pinocchio": B_pin},
-            "paper_run_s": 30_000 / rates["compiled"] * (10.0 / T)}
+    return {
+        "rollouts_per_s": rates,
+        "threads": threads,
+        "ratio": rates["compiled"] / rates["pinocchio"],
+        "steps": task.N,
+        "samples": {"compiled": len(genes), "pinocchio": B_pin},
+        "paper_run_s": 30_000 / rates["compiled"] * (10.0 / T),
+    }
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -188,7 +209,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         ``first_call_s`` (this process's first call: compile or numba-cache load), ``scaling``
         {3, 6, 12: compiled rollouts/s}, ``scaling_spatial`` (the same for a spatial chain),
         ``dynamics_ns`` {"planar", "spatial": {3, 6, 12, 24: ns per state of a stage's pieces}},
-        ``closed_form`` (``peer.side_by_side``: kernel and peer rollouts/s, ratio),
+        ``closed_form`` (``rates.side_by_side``: kernel and peer rollouts/s, ratio),
         ``ur5`` (compiled and batched Pinocchio rollouts/s, ratio, the time of a paper-sized run),
         ``T``, ``samples`` and ``machine``.
     """
@@ -237,20 +258,32 @@ def run(quick: bool = False) -> dict[str, Any]:
     ga_scenario = scenario.replace(backend="compiled", generations=3 if quick else scenario.generations)
     used = ga_scenario.engine
     out["paper_run_wall_s"] = paper_run_wall(scenario=ga_scenario)
-    out["paper_run"] = {"population": ga_scenario.population, "generations": ga_scenario.generations,
-                        "segments": K, "T": T, "backend": f"compiled (reuse={used.reuse})",
-                        "via": "Scenario.score", "work": dict(used.stats)}
+    out["paper_run"] = {
+        "population": ga_scenario.population,
+        "generations": ga_scenario.generations,
+        "segments": K,
+        "T": T,
+        "backend": f"compiled (reuse={used.reuse})",
+        "via": "Scenario.score",
+        "work": dict(used.stats),
+    }
 
     out["compile_s"] = None if quick else _cold_compile_seconds()
     out["scaling"] = {n: _scaling_rate(n, T, 20 if quick else 50, 2 if quick else 3, rng) for n in (3, 6, 12)}
-    out["scaling_spatial"] = {n: _scaling_rate(n, T, 20 if quick else 50, 2 if quick else 3, rng, spatial=True)
-                              for n in (3, 6, 12)}
-    out["dynamics_ns"] = {kind: {n: _dynamics_ns(n, kind == "spatial", 200 if quick else 2000) for n in (3, 6, 12, 24)}
-                          for kind in ("planar", "spatial")}
+    out["scaling_spatial"] = {
+        n: _scaling_rate(n, T, 20 if quick else 50, 2 if quick else 3, rng, spatial=True) for n in (3, 6, 12)
+    }
+    out["dynamics_ns"] = {
+        kind: {n: _dynamics_ns(n, kind == "spatial", 200 if quick else 2000) for n in (3, 6, 12, 24)}
+        for kind in ("planar", "spatial")
+    }
     out["closed_form"] = side_by_side(50 if quick else 400, 2 if quick else 5)
     out["ur5"] = _ur5(T, 20 if quick else 100, 4 if quick else 10, 2 if quick else 3, rng)
-    out["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count(),
-                      "processor": platform.processor() or platform.machine()}
+    out["machine"] = {
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+    }
     return out
 
 
@@ -277,42 +310,55 @@ def format_report(d: dict[str, Any]) -> str:
     lines.append(
         f"GA run, compiled + reuse ({pr.get('population', '?')} x {pr.get('generations', '?')}, "
         f"K = {pr.get('segments', '?')}, through {pr.get('via', '?')}): {d['paper_run_wall_s']:.2f} s wall, "
-        "GA overhead included")
+        "GA overhead included"
+    )
     if work.get("rows"):
         steps_total = work["steps_simulated"] + work["steps_saved"]
         saved = work["steps_saved"] / steps_total if steps_total else 0.0
         lines.append(
             f"  rows {work['rows']}, distinct {work['unique']}, from cache {work['cached']}, simulated "
             f"{work['simulated']} (resumed from a prefix {work['resumed']}); RK4 steps saved by resuming "
-            f"{100 * saved:.0f}%")
+            f"{100 * saved:.0f}%"
+        )
     compile_s = d.get("compile_s")
-    lines.append(f"numba first compile (empty cache, fresh process): "
-                 f"{'not measured' if compile_s is None else f'{compile_s:.1f} s'}; "
-                 f"first call in this process: {d.get('first_call_s', float('nan')):.2f} s")
+    lines.append(
+        f"numba first compile (empty cache, fresh process): "
+        f"{'not measured' if compile_s is None else f'{compile_s:.1f} s'}; "
+        f"first call in this process: {d.get('first_call_s', float('nan')):.2f} s"
+    )
     cf = d.get("closed_form")
     if cf:
-        lines.append(f"closed-form 3R peer (bench.peer, B = {cf['B']}): kernel {cf['kernel']:.4g}/s, peer "
-                     f"{cf['peer']:.4g}/s: kernel / peer = {cf['ratio']:.2f}")
+        lines.append(
+            f"closed-form 3R peer (bench.peer, B = {cf['B']}): kernel {cf['kernel']:.4g}/s, peer "
+            f"{cf['peer']:.4g}/s: kernel / peer = {cf['ratio']:.2f}"
+        )
     ur5 = d.get("ur5")
     if ur5:
         r5 = ur5["rollouts_per_s"]
-        lines.append(f"spatial ur5 (elbow passive, {ur5['steps']}-step rollouts, {ur5.get('threads', '?')} threads "
-                     f"each): compiled {r5['compiled']:.4g}/s, batched pinocchio {r5['pinocchio']:.3g}/s: "
-                     f"{ur5['ratio']:.0f}x; a 30,000-rollout run of 10-s rollouts: ~{ur5['paper_run_s']:.0f} s "
-                     "of scoring")
+        lines.append(
+            f"spatial ur5 (elbow passive, {ur5['steps']}-step rollouts, {ur5.get('threads', '?')} threads "
+            f"each): compiled {r5['compiled']:.4g}/s, batched pinocchio {r5['pinocchio']:.3g}/s: "
+            f"{ur5['ratio']:.0f}x; a 30,000-rollout run of 10-s rollouts: ~{ur5['paper_run_s']:.0f} s "
+            "of scoring"
+        )
     for key, label in (("scaling", "planar"), ("scaling_spatial", "spatial")):
         sc = d.get(key, {})
         if sc:
             base = sc.get(3) or next(iter(sc.values()))
-            lines.append(f"compiled scaling, {label} uniform arm, last joint passive, one obstacle: " + ", ".join(
-                f"n = {n}: {v:.4g}/s ({base / v:.2f}x the time of n = 3)" for n, v in sc.items()))
+            lines.append(
+                f"compiled scaling, {label} uniform arm, last joint passive, one obstacle: "
+                + ", ".join(f"n = {n}: {v:.4g}/s ({base / v:.2f}x the time of n = 3)" for n, v in sc.items())
+            )
     dyn = d.get("dynamics_ns", {})
     for kind, per in dyn.items():
         ns = {int(k): v for k, v in per.items()}
         if 6 in ns and 24 in ns:
             slope = math.log(ns[24] / ns[6]) / math.log(4.0)
-            lines.append(f"stage pieces per state, {kind} (kinematics, M, h, PSC, τ, LDLᵀ, tip): " + ", ".join(
-                f"n = {n}: {v:.0f} ns" for n, v in ns.items()) + f"; growth n = 6 -> 24 ~ n^{slope:.2f}")
+            lines.append(
+                f"stage pieces per state, {kind} (kinematics, M, h, PSC, τ, LDLᵀ, tip): "
+                + ", ".join(f"n = {n}: {v:.0f} ns" for n, v in ns.items())
+                + f"; growth n = 6 -> 24 ~ n^{slope:.2f}"
+            )
     return "\n".join(lines)
 
 

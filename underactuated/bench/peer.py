@@ -25,20 +25,14 @@ does only what ``paper-4.1-obstacle`` needs, with scalars instead of arrays:
 Anything else (another arm or split, gravity, friction, torque limits, a path, other obstacle
 shapes, another singular policy) raises ``ScenarioError``: use ``CompiledEngine``.
 
-``peer_score(genes)`` scores a population ``(B, K)``; ``peer_rate(B, repeat)`` measures its
-full-length rollouts/s as ``bench`` measures the kernel, and ``side_by_side(B, repeat)`` measures
-the kernel and the peer on the same population, alternating the timings (best of ``repeat``
-each), and reports the ratio kernel / peer. Measured agreement with ``CompiledEngine(task,
-reuse=False).score``: tests/test_bench_peer.py.
-
-    >>> from underactuated.bench import peer
-    >>> peer.side_by_side(400, 3)["ratio"]          # doctest: +SKIP
+``peer_score(genes)`` scores a population ``(B, K)``; ``bench.rates`` times it beside the
+kernel. Measured agreement with ``CompiledEngine(task, reuse=False).score``:
+tests/test_bench_peer.py.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -47,7 +41,7 @@ import numpy as np
 from numba import get_num_threads, njit, prange
 
 from ..exceptions import ScenarioError
-from ..kernel import ChainParams, CompiledEngine, geometry_params, planar_chain
+from ..kernel import ChainParams, geometry_params, planar_chain
 from ..kernel.params import KIND_SPHERE
 from ..scenario import load_scenario
 from ..sim.simulate import DIVERGENCE_BOUND
@@ -57,11 +51,8 @@ __all__ = [
     "SCENARIO",
     "PeerModel",
     "coefficients",
-    "full_length_population",
     "peer_model",
-    "peer_rate",
     "peer_score",
-    "side_by_side",
 ]
 
 #: The one scenario the peer is written for, and the benchmark's seed (as ``bench``).
@@ -73,24 +64,56 @@ PAPER_LAWS = (((0, 1), (2,)), ((0, 2), (1,)), ((1, 2), (0,)))
 GEOMETRY_SLACK = 1e-12
 
 # Layout of the parameter vector P.
-(P_A1, P_A2, P_A3, P_B1, P_B2, P_B3, P_B4, P_KP, P_KV, P_GQ, P_GV, P_WQ, P_WV, P_TOL,
- P_BASE, P_L1, P_L2, NP) = (0, 1, 2, 3, 4, 5, 6, 7, 10, 13, 16, 19, 22, 25, 26, 28, 29, 30)
+(P_A1, P_A2, P_A3, P_B1, P_B2, P_B3, P_B4, P_KP, P_KV, P_GQ, P_GV, P_WQ, P_WV, P_TOL, P_BASE, P_L1, P_L2, NP) = (
+    0,
+    1,
+    2,
+    3,
+    4,
+    5,
+    6,
+    7,
+    10,
+    13,
+    16,
+    19,
+    22,
+    25,
+    26,
+    28,
+    29,
+    30,
+)
 # Layout of a result row: then final q (3) and final v (3).
 (R_E, R_TERM, R_CLR, R_FERR, R_DIV, R_SING, R_NSING, R_STOP, NR) = range(9)
 
-KEYS = ("E", "terminal", "clearance", "final_error", "final_q", "final_v", "diverged", "singular", "stop",
-        "singular_events")
+KEYS = (
+    "E",
+    "terminal",
+    "clearance",
+    "final_error",
+    "final_q",
+    "final_v",
+    "diverged",
+    "singular",
+    "stop",
+    "singular_events",
+)
 
 
-def coefficients(mass: np.ndarray, lengths: np.ndarray, r: np.ndarray, izz: np.ndarray
-                 ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+def coefficients(
+    mass: np.ndarray, lengths: np.ndarray, r: np.ndarray, izz: np.ndarray
+) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
     """a1..a3 and b1..b4 of docs/errata.md from the link masses (3,) kg, the lengths l1, l2 (2,) m
     (joint-to-joint), the COM distances r (3,) m and the inertias about the COMs (3,) kg m²."""
     m1, m2, m3 = (float(x) for x in mass)
     l1, l2 = (float(x) for x in lengths)
     r1, r2, r3 = (float(x) for x in r)
-    a = (m1 * r1 * r1 + (m2 + m3) * l1 * l1 + float(izz[0]), m2 * r2 * r2 + m3 * l2 * l2 + float(izz[1]),
-         m3 * r3 * r3 + float(izz[2]))
+    a = (
+        m1 * r1 * r1 + (m2 + m3) * l1 * l1 + float(izz[0]),
+        m2 * r2 * r2 + m3 * l2 * l2 + float(izz[1]),
+        m3 * r3 * r3 + float(izz[2]),
+    )
     b = (m2 * l1 * r2, m3 * l1 * l2, m3 * l2 * r3, m3 * l1 * r3)
     return a, b
 
@@ -262,8 +285,9 @@ def _rollout(genes, N, dt, stop_on_singular, P, links, circles, x0, res):
                 nsing += 1.0
             if i == N:  # only stage 1 at the last sample (the kernel's torque of sample N)
                 break
-            b1, b2, b3, s = _stage(q1 + h * v1, q2 + h * v2, q3 + h * v3, v1 + h * a1, v2 + h * a2, v3 + h * a3,
-                                   gene, P)
+            b1, b2, b3, s = _stage(
+                q1 + h * v1, q2 + h * v2, q3 + h * v3, v1 + h * a1, v2 + h * a2, v3 + h * a3, gene, P
+            )
             if s:
                 nsing += 1.0
                 any_singular = True
@@ -290,8 +314,14 @@ def _rollout(genes, N, dt, stop_on_singular, P, links, circles, x0, res):
             o1 = v1 + sixth * (a1 + 2 * b1 + 2 * c1 + d1)
             o2 = v2 + sixth * (a2 + 2 * b2 + 2 * c2 + d2)
             o3 = v3 + sixth * (a3 + 2 * b3 + 2 * c3 + d3)
-            bad = not (abs(n1) < bound and abs(o1) < bound and abs(n2) < bound and abs(o2) < bound
-                       and abs(n3) < bound and abs(o3) < bound)  # also NaN and inf
+            bad = not (
+                abs(n1) < bound
+                and abs(o1) < bound
+                and abs(n2) < bound
+                and abs(o2) < bound
+                and abs(n3) < bound
+                and abs(o3) < bound
+            )  # also NaN and inf
             if bad or (stop_on_singular and any_singular):
                 alive = False  # this and every later sample repeat the state of sample i
                 stop = float(i)
@@ -399,22 +429,30 @@ class PeerModel:
         res = np.empty((B, NR + 6))
         nt = max(1, min(get_num_threads() if threads is None else int(threads), get_num_threads(), B))
         if B:
-            _score_batch(g, self.N, self.dt, self.stop_on_singular, self.params, self.links, self.circles, self.x0,
-                         res, nt)
+            _score_batch(
+                g, self.N, self.dt, self.stop_on_singular, self.params, self.links, self.circles, self.x0, res, nt
+            )
         return {
-            "E": res[:, R_E].copy(), "terminal": res[:, R_TERM].copy(), "clearance": res[:, R_CLR].copy(),
-            "final_error": res[:, R_FERR].copy(), "final_q": res[:, NR:NR + 3].copy(),
-            "final_v": res[:, NR + 3:NR + 6].copy(), "diverged": res[:, R_DIV] > 0.5,
-            "singular": res[:, R_SING] > 0.5, "stop": res[:, R_STOP].astype(np.int64),
+            "E": res[:, R_E].copy(),
+            "terminal": res[:, R_TERM].copy(),
+            "clearance": res[:, R_CLR].copy(),
+            "final_error": res[:, R_FERR].copy(),
+            "final_q": res[:, NR : NR + 3].copy(),
+            "final_v": res[:, NR + 3 : NR + 6].copy(),
+            "diverged": res[:, R_DIV] > 0.5,
+            "singular": res[:, R_SING] > 0.5,
+            "stop": res[:, R_STOP].astype(np.int64),
             "singular_events": res[:, R_NSING].astype(np.int64),
         }
 
 
 def _require(ok: bool, what: str) -> None:
     if not ok:
-        raise ScenarioError(f"the closed-form peer models only {SCENARIO!r} (the paper's 3R arm, joint 3 passive, "
-                            f"horizontal, frictionless, circles, no path, no torque limits): {what}; use "
-                            "CompiledEngine")
+        raise ScenarioError(
+            f"the closed-form peer models only {SCENARIO!r} (the paper's 3R arm, joint 3 passive, "
+            f"horizontal, frictionless, circles, no path, no torque limits): {what}; use "
+            "CompiledEngine"
+        )
 
 
 def peer_model(task: Task | None = None, chain: ChainParams | None = None) -> PeerModel:
@@ -444,10 +482,14 @@ def peer_model(task: Task | None = None, chain: ChainParams | None = None) -> Pe
     _require(bool(np.all(chain.sign == 1.0)), f"joint axes {chain.sign.tolist()} are not all +z")
     _require(bool(np.all(chain.gravity == 0.0)), f"in-plane gravity {chain.gravity.tolist()}")
     _require(bool(np.all(chain.damping == 0.0) and np.all(chain.friction == 0.0)), "joint damping or friction")
-    _require(bool(np.all(np.abs(chain.offset[1:, 1]) <= GEOMETRY_SLACK) and np.all(chain.offset[1:, 0] > 0)),
-             f"the joints are not along the links' x axes: offsets {chain.offset.tolist()}")
-    _require(bool(np.all(np.abs(chain.com[:, 1]) <= GEOMETRY_SLACK)),
-             f"the COMs are not on the links' x axes: {chain.com.tolist()}")
+    _require(
+        bool(np.all(np.abs(chain.offset[1:, 1]) <= GEOMETRY_SLACK) and np.all(chain.offset[1:, 0] > 0)),
+        f"the joints are not along the links' x axes: offsets {chain.offset.tolist()}",
+    )
+    _require(
+        bool(np.all(np.abs(chain.com[:, 1]) <= GEOMETRY_SLACK)),
+        f"the COMs are not on the links' x axes: {chain.com.tolist()}",
+    )
     lengths = chain.offset[1:, 0]
     a, b = coefficients(chain.mass, lengths, chain.com[:, 0], chain.izz)
     scene = task.scene
@@ -456,27 +498,30 @@ def peer_model(task: Task | None = None, chain: ChainParams | None = None) -> Pe
     _require(all(o.shape == "circle" for o in obstacles), f"obstacle shapes {[o.shape for o in obstacles]}")
     geom = geometry_params(arm, scene)
     obs = geom.obstacles
-    _require(bool(np.all(obs[:, 0] == KIND_SPHERE) and np.all(np.abs(obs[:, 3]) <= GEOMETRY_SLACK)),
-             "an obstacle is out of the arm's plane")
+    _require(
+        bool(np.all(obs[:, 0] == KIND_SPHERE) and np.all(np.abs(obs[:, 3]) <= GEOMETRY_SLACK)),
+        "an obstacle is out of the arm's plane",
+    )
     has = geom.links[:, 0] >= 0.0
-    _require(bool(np.all(np.abs(geom.links[has][:, [3, 6]]) <= GEOMETRY_SLACK) and np.all(chain.axial == 0.0)),
-             "a link capsule is out of the plane")
+    _require(
+        bool(np.all(np.abs(geom.links[has][:, [3, 6]]) <= GEOMETRY_SLACK) and np.all(chain.axial == 0.0)),
+        "a link capsule is out of the plane",
+    )
     P = np.zeros(NP)
-    P[P_A1:P_A3 + 1] = a
-    P[P_B1:P_B4 + 1] = b
-    P[P_KP:P_KP + 3] = family.kp
-    P[P_KV:P_KV + 3] = family.kv
-    P[P_GQ:P_GQ + 3] = task.goal[:3]
-    P[P_GV:P_GV + 3] = task.goal[3:]
-    P[P_WQ:P_WQ + 3] = task.weights[:3]
-    P[P_WV:P_WV + 3] = task.weights[3:]
+    P[P_A1 : P_A3 + 1] = a
+    P[P_B1 : P_B4 + 1] = b
+    P[P_KP : P_KP + 3] = family.kp
+    P[P_KV : P_KV + 3] = family.kv
+    P[P_GQ : P_GQ + 3] = task.goal[:3]
+    P[P_GV : P_GV + 3] = task.goal[3:]
+    P[P_WQ : P_WQ + 3] = task.weights[:3]
+    P[P_WV : P_WV + 3] = task.weights[3:]
     P[P_TOL] = family.singular_tol
-    P[P_BASE:P_BASE + 2] = chain.offset[0]
+    P[P_BASE : P_BASE + 2] = chain.offset[0]
     P[P_L1], P[P_L2] = lengths
     links = np.ascontiguousarray(geom.links[:, [0, 1, 2, 4, 5]], dtype=float)
     circles = np.ascontiguousarray(obs[:, [1, 2, 4]], dtype=float)
-    return PeerModel(P, links, circles, np.array(task.x0, dtype=float), int(task.N), float(task.dt), len(family),
-                     True)
+    return PeerModel(P, links, circles, np.array(task.x0, dtype=float), int(task.N), float(task.dt), len(family), True)
 
 
 @lru_cache(maxsize=1)
@@ -488,88 +533,3 @@ def peer_score(genes: Any, threads: int | None = None) -> dict[str, np.ndarray]:
     """Score ``genes (B, K)`` for ``paper-4.1-obstacle`` with the closed-form peer
     (``PeerModel.score``; the model is built once per process)."""
     return _default_model().score(genes, threads)
-
-
-# ---------------------------------------------------------------------------------- rates
-def full_length_population(engine: CompiledEngine, B: int, K: int, n_psc: int,
-                           rng: np.random.Generator) -> np.ndarray:
-    """B random sequences whose rollouts run to T, screened with the kernel (as ``bench`` does)."""
-    keep: list[np.ndarray] = []
-    for _ in range(20):
-        g = rng.integers(0, n_psc, (4 * B, K))
-        raw = engine.score(g)
-        keep.append(g[raw.stop == engine.N])
-        if sum(len(k) for k in keep) >= B:
-            break
-    else:  # rarely: pad with the always-defined collocated sequence
-        keep.append(np.zeros((B, K), dtype=np.int64))
-    return np.concatenate(keep)[:B]
-
-
-def _setup(B: int, seed: int, repeat: int = 1) -> tuple[CompiledEngine, PeerModel, np.ndarray]:
-    if int(B) < 1 or int(repeat) < 1:
-        raise ScenarioError(f"B = {B}, repeat = {repeat}: both must be >= 1")
-    scenario = load_scenario(SCENARIO)
-    engine = CompiledEngine(scenario.task, reuse=False)
-    model = peer_model(scenario.task)
-    genes = full_length_population(engine, B, scenario.segments, len(scenario.controllers),
-                                   np.random.default_rng(seed))
-    engine.score(genes[:2])  # compile or load both before timing
-    model.score(genes[:2])
-    return engine, model, genes
-
-
-def _timed(fn: Any) -> float:
-    start = time.perf_counter()
-    fn()
-    return time.perf_counter() - start
-
-
-def peer_rate(B: int = 400, repeat: int = 3, seed: int = SEED) -> float:
-    """The peer's full-length rollouts/s on ``B`` random full-length sequences of
-    ``paper-4.1-obstacle`` (best of ``repeat`` calls of ``PeerModel.score``), as ``bench`` times
-    ``CompiledEngine(task, reuse=False).score``."""
-    _, model, genes = _setup(B, seed, repeat)
-    best = min(_timed(lambda: model.score(genes)) for _ in range(max(1, repeat)))
-    return len(genes) / best
-
-
-def side_by_side(B: int = 400, repeat: int = 3, seed: int = SEED) -> dict[str, Any]:
-    """The kernel's and the peer's full-length rollouts/s on the same population, measured in one
-    run: the timings alternate (kernel, peer, kernel, ...), best of ``repeat`` each.
-
-    Returns:
-        ``kernel`` and ``peer`` (rollouts/s), ``ratio`` (kernel / peer: below 1, the peer is
-        faster), ``B``, ``repeat``, ``threads``, and ``max_abs_dE_rel``, ``max_abs_dq`` (the two
-        engines' disagreement on that population, relative E and rad).
-    """
-    engine, model, genes = _setup(B, seed, repeat)
-    t_kernel, t_peer = math.inf, math.inf
-    for _ in range(max(1, repeat)):
-        t_kernel = min(t_kernel, _timed(lambda: engine.score(genes)))
-        t_peer = min(t_peer, _timed(lambda: model.score(genes)))
-    raw, peer = engine.score(genes), model.score(genes)
-    rates = {"kernel": len(genes) / t_kernel, "peer": len(genes) / t_peer}
-    return {**rates, "ratio": rates["kernel"] / rates["peer"], "B": len(genes), "repeat": int(repeat),
-            "threads": int(get_num_threads()),
-            "max_abs_dE_rel": float(np.max(np.abs(peer["E"] - raw.E) / np.abs(raw.E))),
-            "max_abs_dq": float(np.max(np.abs(peer["final_q"] - raw.final_q)))}
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m underactuated.bench.peer [--B 400] [--repeat 3]``: print ``side_by_side``."""
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m underactuated.bench.peer", description=__doc__.splitlines()[0])
-    parser.add_argument("--B", type=int, default=400, help="population size")
-    parser.add_argument("--repeat", type=int, default=3, help="timings per engine (best of)")
-    args = parser.parse_args(argv)
-    d = side_by_side(args.B, args.repeat)
-    print(f"{SCENARIO}, B = {d['B']}, best of {d['repeat']}, {d['threads']} threads: kernel {d['kernel']:.4g}/s, "
-          f"peer {d['peer']:.4g}/s, kernel / peer = {d['ratio']:.3f} (max |dE|/E {d['max_abs_dE_rel']:.2e}, "
-          f"max |dq| {d['max_abs_dq']:.2e} rad)")
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

@@ -70,8 +70,17 @@ class ReuseCache:
             prefix[key] = slot
         self._next_slot = int((self._next_slot + len(keys)) % cap)
 
-    def score(self, genes: np.ndarray, n_psc: int, boundaries: np.ndarray, N: int, fresh: np.ndarray,
-              width: int, run: RunRows, stats: dict[str, int]) -> np.ndarray:
+    def score(
+        self,
+        genes: np.ndarray,
+        n_psc: int,
+        boundaries: np.ndarray,
+        N: int,
+        fresh: np.ndarray,
+        width: int,
+        run: RunRows,
+        stats: dict[str, int],
+    ) -> np.ndarray:
         """The result rows ``(B, width)`` of the validated population ``genes (B ≥ 1, K)``.
 
         Args:

@@ -51,13 +51,19 @@ PSC_TOLERANCE = 1e-9
 
 
 # ---------------------------------------------------------------------------------- the kernel's pieces
-def _probe(chain: ChainParams | SpatialParams, geometry: GeometryParams | None, q: np.ndarray,
-           v: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+def _probe(
+    chain: ChainParams | SpatialParams, geometry: GeometryParams | None, q: np.ndarray, v: np.ndarray | None = None
+) -> tuple[np.ndarray, ...]:
     """``rollout.probe`` with a dummy collocated controller (last joint passive, zero gains)."""
     q = np.ascontiguousarray(np.atleast_2d(q), dtype=float)
     v = np.zeros_like(q) if v is None else np.ascontiguousarray(np.atleast_2d(v), dtype=float)
-    return probe(q, v, np.zeros(q.shape[0], dtype=np.int64), probe_chain(chain),
-                 kernel_scene(geometry, chain.n, spatial=isinstance(chain, SpatialParams)))
+    return probe(
+        q,
+        v,
+        np.zeros(q.shape[0], dtype=np.int64),
+        probe_chain(chain),
+        kernel_scene(geometry, chain.n, spatial=isinstance(chain, SpatialParams)),
+    )
 
 
 def chain_dynamics(chain: ChainParams | SpatialParams, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,8 +72,9 @@ def chain_dynamics(chain: ChainParams | SpatialParams, q: np.ndarray, v: np.ndar
     return M, h
 
 
-def chain_geometry(chain: ChainParams | SpatialParams, geometry: GeometryParams | None,
-                   q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def chain_geometry(
+    chain: ChainParams | SpatialParams, geometry: GeometryParams | None, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's min signed link–obstacle distance (B,) (inf without obstacles) and tip
     position at states q (B, n): (B, 2) plane coordinates for a planar chain, (B, 3) world
     coordinates for a spatial one, m."""
@@ -84,18 +91,29 @@ def check_dynamics(arm: Arm, chain: ChainParams | SpatialParams, rng: np.random.
     v = rng.normal(0.0, 2.0, (states, n))
     M, h = chain_dynamics(chain, q, v)
     _, tip = chain_geometry(chain, None, q)
-    for name, ours, ref in (("M(q)", M, arm.mass_matrix(q)), ("h(q, v)", h, arm.bias(q, v)),
-                            ("tip position", tip, arm.tip_position(q))):
+    for name, ours, ref in (
+        ("M(q)", M, arm.mass_matrix(q)),
+        ("h(q, v)", h, arm.bias(q, v)),
+        ("tip position", tip, arm.tip_position(q)),
+    ):
         err = float(np.max(np.abs(ours - ref)))
         scale = max(1.0, float(np.max(np.abs(ref))))
         if not err <= DYNAMICS_TOLERANCE * scale:
             raise FastPathUnavailable(
                 f"{arm.name}: the {kind} kernel's {name} differs from Pinocchio's by {err:.3g} "
-                f"(allowed {DYNAMICS_TOLERANCE:g} x {scale:.3g})")
+                f"(allowed {DYNAMICS_TOLERANCE:g} x {scale:.3g})"
+            )
 
 
-def check_psc(arm: Arm, family: PSCFamily, J: np.ndarray, chain: ChainParams | SpatialParams, ctrl: np.ndarray,
-              rng: np.random.Generator, states: int = 24) -> None:
+def check_psc(
+    arm: Arm,
+    family: PSCFamily,
+    J: np.ndarray,
+    chain: ChainParams | SpatialParams,
+    ctrl: np.ndarray,
+    rng: np.random.Generator,
+    states: int = 24,
+) -> None:
     """The kernel's PSC law and singular test (joint table ``J``, PSC table ``ctrl``) against
     ``PSCFamily.accelerations`` at random states, for several ``singular_tol``."""
     n, P = arm.n, list(arm.passive)
@@ -113,15 +131,23 @@ def check_psc(arm: Arm, family: PSCFamily, J: np.ndarray, chain: ChainParams | S
         if not np.array_equal(sing, ref_sing):
             raise FastPathUnavailable(
                 f"the kernel's singular test differs from PSCFamily.accelerations at singular_tol = {tol:g} "
-                f"({int(np.count_nonzero(sing != ref_sing))} of {states} random states)")
+                f"({int(np.count_nonzero(sing != ref_sing))} of {states} random states)"
+            )
         err = float(np.max(np.abs(qdd - ref_qdd) / np.maximum(1.0, np.abs(ref_qdd))))
         if not err <= PSC_TOLERANCE:
-            raise FastPathUnavailable(f"the kernel's PSC accelerations differ from PSCFamily.accelerations "
-                                      f"by {err:.3g} (relative)")
+            raise FastPathUnavailable(
+                f"the kernel's PSC accelerations differ from PSCFamily.accelerations by {err:.3g} (relative)"
+            )
 
 
-def check_distances(arm: Arm, chain: ChainParams | SpatialParams, geo: GeometryParams, scene: Scene,
-                    rng: np.random.Generator, states: int = 8) -> None:
+def check_distances(
+    arm: Arm,
+    chain: ChainParams | SpatialParams,
+    geo: GeometryParams,
+    scene: Scene,
+    rng: np.random.Generator,
+    states: int = 8,
+) -> None:
     """The kernel's distance to each obstacle against coal's at random states
     (``DISTANCE_TOLERANCE``; boxes ``BOX_TOLERANCE``)."""
     if geo.obstacles.shape[0] == 0:
@@ -129,18 +155,27 @@ def check_distances(arm: Arm, chain: ChainParams | SpatialParams, geo: GeometryP
     q = rng.uniform(-math.pi, math.pi, (states, arm.n))
     dist = scene.distances(q)  # (S, links, obstacles)
     for k in range(geo.obstacles.shape[0]):
-        ours, _ = chain_geometry(chain, GeometryParams(geo.links, geo.obstacles[k:k + 1], geo.spatial), q)
+        ours, _ = chain_geometry(chain, GeometryParams(geo.links, geo.obstacles[k : k + 1], geo.spatial), q)
         ref = dist[:, :, k].min(axis=1)
         tol = BOX_TOLERANCE if geo.kinds[k] == KIND_BOX else DISTANCE_TOLERANCE
         err = float(np.max(np.abs(ours - ref)))
         if not err <= tol:
             raise FastPathUnavailable(
                 f"the kernel's distance to obstacle {k} ({scene.obstacles[k].shape}) differs from coal's "
-                f"by {err:.3g} m (allowed {tol:g} m)")
+                f"by {err:.3g} m (allowed {tol:g} m)"
+            )
 
 
-def self_check(arm: Arm, family: PSCFamily, scene: Scene | None, chain: ChainParams | SpatialParams,
-               geometry: GeometryParams, J: np.ndarray, ctrl: np.ndarray, seed: int) -> None:
+def self_check(
+    arm: Arm,
+    family: PSCFamily,
+    scene: Scene | None,
+    chain: ChainParams | SpatialParams,
+    geometry: GeometryParams,
+    J: np.ndarray,
+    ctrl: np.ndarray,
+    seed: int,
+) -> None:
     """Every check above, in order, with random states drawn from ``seed``.
 
     Raises:

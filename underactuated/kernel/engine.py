@@ -75,8 +75,16 @@ class CompiledEngine:
 
     name = "compiled"
 
-    def __init__(self, task: Task, *, reuse: bool = True, cache_records: int = 200_000,
-                 cache_results: int = 200_000, check: bool = True, seed: int = 20240605):
+    def __init__(
+        self,
+        task: Task,
+        *,
+        reuse: bool = True,
+        cache_records: int = 200_000,
+        cache_results: int = 200_000,
+        check: bool = True,
+        seed: int = 20240605,
+    ):
         arm, family = task.arm, task.controllers
         self.task, self.arm, self.n = task, arm, arm.n
         self.N = task.N
@@ -90,9 +98,15 @@ class CompiledEngine:
         J = joint_table(self.chain, family, task.goal, task.weights)
         if check:
             self_check(arm, family, task.scene, self.chain, self.geometry, J, ctrl, seed)
-        self._kchain = kernel_chain(self.chain, J, ctrl, np.array(arm.passive, dtype=np.int64),
-                                    family.singular_tol, family.singular_policy == "infeasible",
-                                    family.torque_limit is not None)
+        self._kchain = kernel_chain(
+            self.chain,
+            J,
+            ctrl,
+            np.array(arm.passive, dtype=np.int64),
+            family.singular_tol,
+            family.singular_policy == "infeasible",
+            family.torque_limit is not None,
+        )
         self._kscene = kernel_scene(self.geometry, self.n, task.path_points, isinstance(self.chain, SpatialParams))
         self._gains = gain_tables(family)
         self.reuse = bool(reuse)
@@ -101,8 +115,15 @@ class CompiledEngine:
         self._cache = ReuseCache(cache_results, cache_records)
         #: Work counters: rows asked for, distinct rows, rows served from the cache, rows
         #: simulated (of which resumed from a prefix), RK4 steps simulated and skipped.
-        self.stats = {"rows": 0, "unique": 0, "cached": 0, "simulated": 0, "resumed": 0,
-                      "steps_simulated": 0, "steps_saved": 0}
+        self.stats = {
+            "rows": 0,
+            "unique": 0,
+            "cached": 0,
+            "simulated": 0,
+            "resumed": 0,
+            "steps_simulated": 0,
+            "steps_saved": 0,
+        }
 
     # ------------------------------------------------------------------ caches
     def clear_cache(self) -> None:
@@ -126,8 +147,15 @@ class CompiledEngine:
         return start
 
     # ------------------------------------------------------------------ scoring
-    def _run(self, genes: np.ndarray, starts: np.ndarray, i0s: np.ndarray, store: bool,
-             grid: KernelGrid | None = None, schedule: Schedule | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def _run(
+        self,
+        genes: np.ndarray,
+        starts: np.ndarray,
+        i0s: np.ndarray,
+        store: bool,
+        grid: KernelGrid | None = None,
+        schedule: Schedule | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         B, K = genes.shape
         grid = self._grid if grid is None else grid
         res = np.empty((B, NRES + 2 * self.n))
@@ -172,8 +200,16 @@ class CompiledEngine:
             self.stats["simulated"] += B
             self.stats["steps_simulated"] += int(np.minimum(res[:, RES_STOP] + 1, self.N).sum())
             return self._unpack(res)
-        out = self._cache.score(g, len(self.task.controllers), self._grid.boundaries, self.N, self._fresh_start(),
-                                width, self._run, self.stats)
+        out = self._cache.score(
+            g,
+            len(self.task.controllers),
+            self._grid.boundaries,
+            self.N,
+            self._fresh_start(),
+            width,
+            self._run,
+            self.stats,
+        )
         return self._unpack(out)
 
     def _unpack(self, res: np.ndarray) -> RawScores:
@@ -184,8 +220,8 @@ class CompiledEngine:
             clearance=res[:, RES_CLR].copy() if self.has_obstacles else np.full(B, np.inf),
             deviation=res[:, RES_DEV].copy() if self.has_path else np.zeros(B),
             final_error=res[:, RES_FERR].copy(),
-            final_q=res[:, NRES:NRES + n].copy(),
-            final_v=res[:, NRES + n:NRES + 2 * n].copy(),
+            final_q=res[:, NRES : NRES + n].copy(),
+            final_v=res[:, NRES + n : NRES + 2 * n].copy(),
             diverged=res[:, RES_DIV] > 0.5,
             singular=res[:, RES_SING] > 0.5,
             stop=res[:, RES_STOP].astype(np.int64),
@@ -212,12 +248,22 @@ class CompiledEngine:
             seg, KP, KV = grid.boundaries, self._gains[0][0], self._gains[1][0]
         else:
             seg, KP, KV = (np.array(a[0], order="C") for a in (schedule.starts, schedule.kp, schedule.kv))
-        res, q, v, tau, active, tip = record_trajectory(g, seg, KP, KV, self._fresh_start(), grid, self._kchain,
-                                                        self._kscene)
+        res, q, v, tau, active, tip = record_trajectory(
+            g, seg, KP, KV, self._fresh_start(), grid, self._kchain, self._kscene
+        )
         return Trajectory(
-            t=np.arange(self.N + 1) * self.task.dt, q=q, v=v, tau=tau, active=active.astype(np.intp), tip=tip,
-            genes=g.astype(np.intp), diverged=bool(res[RES_DIV] > 0.5), singular=bool(res[RES_SING] > 0.5),
-            singular_events=int(res[RES_NSING]), saturated_events=int(res[RES_NSAT]), stop=int(res[RES_STOP]),
+            t=np.arange(self.N + 1) * self.task.dt,
+            q=q,
+            v=v,
+            tau=tau,
+            active=active.astype(np.intp),
+            tip=tip,
+            genes=g.astype(np.intp),
+            diverged=bool(res[RES_DIV] > 0.5),
+            singular=bool(res[RES_SING] > 0.5),
+            singular_events=int(res[RES_NSING]),
+            saturated_events=int(res[RES_NSAT]),
+            stop=int(res[RES_STOP]),
         )
 
     def warmup(self) -> float:
@@ -227,8 +273,16 @@ class CompiledEngine:
         grid = KernelGrid(self.N, self.task.dt, segment_boundaries(self.N, 1))
         genes = np.zeros((1, 1), dtype=np.int64)
         self._run(genes, self._fresh_start()[None, :].copy(), np.zeros(1, dtype=np.int64), True, grid)
-        record_trajectory(genes[0], grid.boundaries, self._gains[0][0], self._gains[1][0], self._fresh_start(), grid,
-                          self._kchain, self._kscene)
+        record_trajectory(
+            genes[0],
+            grid.boundaries,
+            self._gains[0][0],
+            self._gains[1][0],
+            self._fresh_start(),
+            grid,
+            self._kchain,
+            self._kscene,
+        )
         return time.perf_counter() - start
 
     # ------------------------------------------------------------------ the kernel's pieces

@@ -16,8 +16,7 @@ from numba import njit
 
 from .params import KIND_CAPSULE, KIND_SPHERE, S_CS, S_PX, S_PY, S_SN
 
-__all__ = ["min_clearance", "path_distance", "point_seg_distance", "seg_seg_distance", "segment_clearance",
-           "tip_point"]
+__all__ = ["min_clearance", "path_distance", "point_seg_distance", "seg_seg_distance", "segment_clearance", "tip_point"]
 
 
 @njit(cache=True, inline="always")
@@ -134,12 +133,15 @@ def _seg_box_signed(ax, ay, az, bx, by, bz, hx, hy, hz):
             s1 = 2.0 * i1 - 1.0
             for i2 in range(2):
                 s2 = 2.0 * i2 - 1.0
-                best = min(best, _seg_seg_distance_call(ax, ay, az, bx, by, bz,
-                                                        -hx, s1 * hy, s2 * hz, hx, s1 * hy, s2 * hz))
-                best = min(best, _seg_seg_distance_call(ax, ay, az, bx, by, bz,
-                                                        s1 * hx, -hy, s2 * hz, s1 * hx, hy, s2 * hz))
-                best = min(best, _seg_seg_distance_call(ax, ay, az, bx, by, bz,
-                                                        s1 * hx, s2 * hy, -hz, s1 * hx, s2 * hy, hz))
+                best = min(
+                    best, _seg_seg_distance_call(ax, ay, az, bx, by, bz, -hx, s1 * hy, s2 * hz, hx, s1 * hy, s2 * hz)
+                )
+                best = min(
+                    best, _seg_seg_distance_call(ax, ay, az, bx, by, bz, s1 * hx, -hy, s2 * hz, s1 * hx, hy, s2 * hz)
+                )
+                best = min(
+                    best, _seg_seg_distance_call(ax, ay, az, bx, by, bz, s1 * hx, s2 * hy, -hz, s1 * hx, s2 * hy, hz)
+                )
         return best
     # overlapping: penetration depth = least overlap over the separating axes (the box's face
     # normals and the cross products of the segment with the box's edges)
@@ -176,8 +178,11 @@ def segment_clearance(ax, ay, az, bx, by, bz, r, obs, best):
             hl = obs[k, 5]
             ca = obs[k, 8]
             sa = obs[k, 9]
-            dist = seg_seg_distance(ax, ay, az, bx, by, bz, ox - hl * ca, oy - hl * sa, oz,
-                                    ox + hl * ca, oy + hl * sa, oz) - r - obs[k, 4]
+            dist = (
+                seg_seg_distance(ax, ay, az, bx, by, bz, ox - hl * ca, oy - hl * sa, oz, ox + hl * ca, oy + hl * sa, oz)
+                - r
+                - obs[k, 4]
+            )
         else:  # box: the segment in box coordinates (a rotation about z)
             ca = obs[k, 8]
             sa = obs[k, 9]
@@ -185,9 +190,20 @@ def segment_clearance(ax, ay, az, bx, by, bz, r, obs, best):
             uy = ay - oy
             wx = bx - ox
             wy = by - oy
-            dist = _seg_box_signed(ca * ux + sa * uy, -sa * ux + ca * uy, az - oz,
-                                   ca * wx + sa * wy, -sa * wx + ca * wy, bz - oz,
-                                   obs[k, 5], obs[k, 6], obs[k, 7]) - r
+            dist = (
+                _seg_box_signed(
+                    ca * ux + sa * uy,
+                    -sa * ux + ca * uy,
+                    az - oz,
+                    ca * wx + sa * wy,
+                    -sa * wx + ca * wy,
+                    bz - oz,
+                    obs[k, 5],
+                    obs[k, 6],
+                    obs[k, 7],
+                )
+                - r
+            )
         if dist < best:
             best = dist
     return best

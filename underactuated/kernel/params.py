@@ -38,19 +38,40 @@ __all__ = [
 #: Obstacle kind codes (column 0 of the obstacle table).
 KIND_SPHERE, KIND_CAPSULE, KIND_BOX = 0, 1, 2
 #: Per-row result layout of the kernel (then final q (n) and final v (n)).
-(RES_E, RES_TERM, RES_CLR, RES_DEV, RES_FERR, RES_DIV, RES_SING, RES_NSING, RES_NSAT, RES_STOP,
- NRES) = range(11)
+(RES_E, RES_TERM, RES_CLR, RES_DEV, RES_FERR, RES_DIV, RES_SING, RES_NSING, RES_NSAT, RES_STOP, NRES) = range(11)
 #: Segment-boundary record layout after q (n) and v (n).
 (REC_E, REC_CLR, REC_DEV, REC_NSING, REC_NSAT, REC_ALIVE, REC_STOP, REC_DIV, REC_SING, NREC) = range(10)
 #: Columns of the joint table J (n, NJ).
-(J_SIGN, J_OX, J_OY, J_MASS, J_CX, J_CY, J_IZZ, J_DAMP, J_FRIC, J_KP, J_KV, J_LIM,
- J_GQ, J_GV, J_WQ, J_WV, NJ) = range(17)
+(J_SIGN, J_OX, J_OY, J_MASS, J_CX, J_CY, J_IZZ, J_DAMP, J_FRIC, J_KP, J_KV, J_LIM, J_GQ, J_GV, J_WQ, J_WV, NJ) = range(
+    17
+)
 #: Rows of the per-rollout scratch S (NS, n).
-(S_CS, S_SN, S_PX, S_PY, S_WX, S_WY, S_H, S_PD, S_QDD, S_TAU, S_B, S_JC, S_HX, S_HY,
- S_AX, S_AY, S_RHS, S_X, S_D, S_ID, S_W, NS) = range(22)
+(
+    S_CS,
+    S_SN,
+    S_PX,
+    S_PY,
+    S_WX,
+    S_WY,
+    S_H,
+    S_PD,
+    S_QDD,
+    S_TAU,
+    S_B,
+    S_JC,
+    S_HX,
+    S_HY,
+    S_AX,
+    S_AY,
+    S_RHS,
+    S_X,
+    S_D,
+    S_ID,
+    S_W,
+    NS,
+) = range(22)
 #: Rows of the per-rollout state array X (NX, n).
-(X_Q, X_V, X_QS, X_VS, X_V2, X_V3, X_V4, X_QN, X_VN, X_A1, X_A2, X_A3, X_A4, X_T1,
- NX) = range(15)
+(X_Q, X_V, X_QS, X_VS, X_V2, X_V3, X_V4, X_QN, X_VN, X_A1, X_A2, X_A3, X_A4, X_T1, NX) = range(15)
 #: Columns of the spatial joint table T3 (n, NT): the joint frame's fixed rotation (9, row-major)
 #: and translation (3) in its parent's frame, the unit axis in its own frame (3), the link's mass,
 #: COM in the joint frame (3) and inertia about the COM in the joint frame (xx, xy, xz, yy, yz, zz).
@@ -77,7 +98,8 @@ NO = 10
 #: only the joint-level columns (friction, gains, limits, goal, weights). Planar: ``T3`` (n, NT)
 #: zeros, ``gz = tipz = 0``.
 KernelChain = namedtuple(
-    "KernelChain", "J gx gy ctrl passive tol stop_on_singular has_limit tip_link tipx tipy spatial T3 gz tipz")
+    "KernelChain", "J gx gy ctrl passive tol stop_on_singular has_limit tip_link tipx tipy spatial T3 gz tipz"
+)
 #: What is measured besides E: the link table ``links`` (n, NL), the obstacle table ``obs``
 #: (O, NO) and the desired tip path ``path`` (P, d) (P = 0: none), plane coordinates (d = 2) for
 #: planar chains, world (d = 3) for spatial ones, m.
@@ -240,9 +262,17 @@ def planar_chain(arm: Arm) -> ChainParams:
     parent, frame = _tip_frame(arm)
     tip = to_plane(oMi[parent].act(np.asarray(frame.placement.translation)))[:2] - origin[parent - 1, :2]
     return ChainParams(
-        sign=sign, offset=offset, mass=mass, com=com, izz=izz, gravity=gravity,
-        damping=np.array(arm.damping, dtype=float), friction=np.array(arm.friction, dtype=float),
-        tip_link=parent - 1, tip=tip, axial=origin[:, 2].copy(),
+        sign=sign,
+        offset=offset,
+        mass=mass,
+        com=com,
+        izz=izz,
+        gravity=gravity,
+        damping=np.array(arm.damping, dtype=float),
+        friction=np.array(arm.friction, dtype=float),
+        tip_link=parent - 1,
+        tip=tip,
+        axial=origin[:, 2].copy(),
     )
 
 
@@ -289,8 +319,10 @@ def spatial_chain(arm: Arm) -> SpatialParams:
         j = i + 1
         local = joint_axis(model, j)
         if local is None:
-            raise FastPathUnavailable(f"{arm.name}: joint {model.names[j]} ({model.joints[j].shortname()}) is not "
-                                      "a revolute joint with a fixed axis")
+            raise FastPathUnavailable(
+                f"{arm.name}: joint {model.names[j]} ({model.joints[j].shortname()}) is not "
+                "a revolute joint with a fixed axis"
+            )
         place = model.jointPlacements[j]
         rotation[i] = np.asarray(place.rotation)
         offset[i] = np.asarray(place.translation)
@@ -301,10 +333,17 @@ def spatial_chain(arm: Arm) -> SpatialParams:
         inertia[i] = np.asarray(inert.inertia)
     parent, frame = _tip_frame(arm)
     return SpatialParams(
-        rotation=rotation, offset=offset, axis=axis, mass=mass, com=com, inertia=inertia,
+        rotation=rotation,
+        offset=offset,
+        axis=axis,
+        mass=mass,
+        com=com,
+        inertia=inertia,
         gravity=np.asarray(model.gravity.linear, dtype=float).copy(),
-        damping=np.array(arm.damping, dtype=float), friction=np.array(arm.friction, dtype=float),
-        tip_link=parent - 1, tip=np.asarray(frame.placement.translation, dtype=float).copy(),
+        damping=np.array(arm.damping, dtype=float),
+        friction=np.array(arm.friction, dtype=float),
+        tip_link=parent - 1,
+        tip=np.asarray(frame.placement.translation, dtype=float).copy(),
     )
 
 
@@ -342,7 +381,8 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
             if any(o.parentJoint == i + 1 for o in arm.collision_model.geometryObjects):
                 raise FastPathUnavailable(
                     f"{arm.name}: link {i + 1}'s collision geometry is not one capsule (a cylinder with "
-                    "two end spheres of its radius); the kernel models capsule links only")
+                    "two end spheres of its radius); the kernel models capsule links only"
+                )
             continue  # no geometry: the link has no collision pair in the Scene either
         r, a, b = cap
         if not planar:
@@ -352,7 +392,7 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
         links[i, 0] = float(r)
         for col, end in ((1, a), (4, b)):
             pt = to_plane(oMi[i + 1].act(np.asarray(end, dtype=float)))
-            links[i, col:col + 2] = pt[:2] - origin[:2]
+            links[i, col : col + 2] = pt[:2] - origin[:2]
             links[i, col + 2] = pt[2]
     for k, ob in enumerate(obstacles):
         place = ob.placement(arm)
@@ -372,17 +412,21 @@ def geometry_params(arm: Arm, scene: Scene | None) -> GeometryParams:
 
 
 # ---------------------------------------------------------------------------------- packing
-def joint_table(chain: ChainParams | SpatialParams, family: PSCFamily | None = None, goal: np.ndarray | None = None,
-                weights: np.ndarray | None = None) -> np.ndarray:
+def joint_table(
+    chain: ChainParams | SpatialParams,
+    family: PSCFamily | None = None,
+    goal: np.ndarray | None = None,
+    weights: np.ndarray | None = None,
+) -> np.ndarray:
     """The kernel's joint table J (n, NJ): the chain (planar columns zero for a spatial chain),
     the PSC gains and torque limits, the goal and the weights W (zero where not given)."""
     n = chain.n
     J = np.zeros((n, NJ))
     if isinstance(chain, ChainParams):
         J[:, J_SIGN] = chain.sign
-        J[:, J_OX:J_OY + 1] = chain.offset
+        J[:, J_OX : J_OY + 1] = chain.offset
         J[:, J_MASS] = chain.mass
-        J[:, J_CX:J_CY + 1] = chain.com
+        J[:, J_CX : J_CY + 1] = chain.com
         J[:, J_IZZ] = chain.izz
     J[:, J_DAMP] = chain.damping
     J[:, J_FRIC] = chain.friction
@@ -417,31 +461,53 @@ def controller_table(family: PSCFamily) -> np.ndarray:
 def spatial_table(chain: SpatialParams) -> np.ndarray:
     """The spatial joint table T3 (n, NT) of ``chain``."""
     T = np.zeros((chain.n, NT))
-    T[:, T_R:T_R + 9] = chain.rotation.reshape(chain.n, 9)
-    T[:, T_P:T_P + 3] = chain.offset
-    T[:, T_A:T_A + 3] = chain.axis
+    T[:, T_R : T_R + 9] = chain.rotation.reshape(chain.n, 9)
+    T[:, T_P : T_P + 3] = chain.offset
+    T[:, T_A : T_A + 3] = chain.axis
     T[:, T_M] = chain.mass
-    T[:, T_C:T_C + 3] = chain.com
+    T[:, T_C : T_C + 3] = chain.com
     I3 = chain.inertia
-    T[:, T_I:T_I + 6] = np.stack([I3[:, 0, 0], I3[:, 0, 1], I3[:, 0, 2], I3[:, 1, 1], I3[:, 1, 2], I3[:, 2, 2]], axis=1)
+    T[:, T_I : T_I + 6] = np.stack(
+        [I3[:, 0, 0], I3[:, 0, 1], I3[:, 0, 2], I3[:, 1, 1], I3[:, 1, 2], I3[:, 2, 2]], axis=1
+    )
     return T
 
 
-def kernel_chain(chain: ChainParams | SpatialParams, J: np.ndarray, ctrl: np.ndarray, passive: np.ndarray,
-                 tol: float, stop_on_singular: bool = False, has_limit: bool = False) -> KernelChain:
+def kernel_chain(
+    chain: ChainParams | SpatialParams,
+    J: np.ndarray,
+    ctrl: np.ndarray,
+    passive: np.ndarray,
+    tol: float,
+    stop_on_singular: bool = False,
+    has_limit: bool = False,
+) -> KernelChain:
     """The ``KernelChain`` of ``chain`` with the joint table ``J`` and the PSC table ``ctrl``."""
     if isinstance(chain, SpatialParams):
         spatial, T3 = True, spatial_table(chain)
     else:
         spatial, T3 = False, np.zeros((chain.n, NT))
     g = np.zeros(3)
-    g[:chain.gravity.shape[0]] = chain.gravity
+    g[: chain.gravity.shape[0]] = chain.gravity
     tip = np.zeros(3)
-    tip[:chain.tip.shape[0]] = chain.tip
-    return KernelChain(np.ascontiguousarray(J, dtype=float), float(g[0]), float(g[1]),
-                       np.ascontiguousarray(ctrl, dtype=np.int64), np.ascontiguousarray(passive, dtype=np.int64),
-                       float(tol), bool(stop_on_singular), bool(has_limit), int(chain.tip_link),
-                       float(tip[0]), float(tip[1]), spatial, np.ascontiguousarray(T3), float(g[2]), float(tip[2]))
+    tip[: chain.tip.shape[0]] = chain.tip
+    return KernelChain(
+        np.ascontiguousarray(J, dtype=float),
+        float(g[0]),
+        float(g[1]),
+        np.ascontiguousarray(ctrl, dtype=np.int64),
+        np.ascontiguousarray(passive, dtype=np.int64),
+        float(tol),
+        bool(stop_on_singular),
+        bool(has_limit),
+        int(chain.tip_link),
+        float(tip[0]),
+        float(tip[1]),
+        spatial,
+        np.ascontiguousarray(T3),
+        float(g[2]),
+        float(tip[2]),
+    )
 
 
 def probe_chain(chain: ChainParams | SpatialParams) -> KernelChain:
@@ -452,8 +518,9 @@ def probe_chain(chain: ChainParams | SpatialParams) -> KernelChain:
     return kernel_chain(chain, joint_table(chain), ctrl, np.array([n - 1], dtype=np.int64), 1e-2)
 
 
-def kernel_scene(geometry: GeometryParams | None, n: int, path: np.ndarray | None = None,
-                 spatial: bool = False) -> KernelScene:
+def kernel_scene(
+    geometry: GeometryParams | None, n: int, path: np.ndarray | None = None, spatial: bool = False
+) -> KernelScene:
     """The ``KernelScene`` of ``geometry`` (None: no obstacles) and the tip ``path`` (P, d) or None
     (d = 2 plane points for a planar chain, 3 world points for a spatial one: ``spatial``).
 
@@ -462,11 +529,15 @@ def kernel_scene(geometry: GeometryParams | None, n: int, path: np.ndarray | Non
             would read the wrong frames or past the path's columns).
     Arrays are private writable C-contiguous copies (one compiled signature for every caller)."""
     if geometry is not None and geometry.spatial != spatial:
-        raise ValueError(f"the geometry is a {'spatial' if geometry.spatial else 'planar'} chain's; the chain is "
-                         f"{'spatial' if spatial else 'planar'}")
+        raise ValueError(
+            f"the geometry is a {'spatial' if geometry.spatial else 'planar'} chain's; the chain is "
+            f"{'spatial' if spatial else 'planar'}"
+        )
     if path is not None and np.shape(path)[-1] != (3 if spatial else 2):
-        raise ValueError(f"a {'spatial' if spatial else 'planar'} chain's path is (P, {3 if spatial else 2}), "
-                         f"got shape {np.shape(path)}")
+        raise ValueError(
+            f"a {'spatial' if spatial else 'planar'} chain's path is (P, {3 if spatial else 2}), "
+            f"got shape {np.shape(path)}"
+        )
     links = np.zeros((n, NL)) if geometry is None else np.array(geometry.links, dtype=float, order="C")
     obs = np.zeros((0, NO)) if geometry is None else np.array(geometry.obstacles, dtype=float, order="C")
     pts = np.zeros((0, 3)) if path is None else np.array(path, dtype=float, order="C")

@@ -135,7 +135,8 @@ def probe(q, v, index, chain, scene):
         h[b] = S[S_H]
         if fused:  # the generated stage rollout_row runs (the checks see it)
             _c, singular[b], _sat, qdd[b, 0], qdd[b, 1], qdd[b, 2] = stage_3p1(
-                False, index[b], q[b], v[b], J, gx, gy, KP, KV, ctrl, passive, tol, has_limit, S)
+                False, index[b], q[b], v[b], J, gx, gy, KP, KV, ctrl, passive, tol, has_limit, S
+            )
             acc[b] = S[S_QDD]
             tau[b] = S[S_TAU]
             continue
@@ -309,8 +310,9 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
                         qs[j] = q[j]
                         vs[j] = v[j]
                 if fused:  # the whole stage in locals (unrolled.stage_3p1: the same operations)
-                    c, fell_back, saturated, _x0, _x1, _x2 = stage_3p1(st > 0, gene, qs, vs, J, gx, gy, KP, KV, ctrl,
-                                                                       passive, tol, has_limit, S)
+                    c, fell_back, saturated, _x0, _x1, _x2 = stage_3p1(
+                        st > 0, gene, qs, vs, J, gx, gy, KP, KV, ctrl, passive, tol, has_limit, S
+                    )
                     if fell_back:
                         nsing += 1.0
                         any_singular = True
@@ -398,8 +400,8 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
     res[RES_NSING] = nsing
     res[RES_NSAT] = nsat
     res[RES_STOP] = stop
-    res[NRES:NRES + n] = q
-    res[NRES + n:NRES + 2 * n] = v
+    res[NRES : NRES + n] = q
+    res[NRES + n : NRES + 2 * n] = v
 
 
 @njit(cache=True, parallel=True)
@@ -422,8 +424,23 @@ def score_batch(genes, segs, KPs, KVs, starts, i0s, grid, chain, scene, res, rec
         # private arrays only: reference counts of arrays shared by the threads (or of views
         # into them) would bounce between the cores at every step
         grid_t = KernelGrid(N, dt, boundaries.copy())
-        chain_t = KernelChain(J.copy(), gx, gy, ctrl.copy(), passive.copy(), tol, stop_on_singular, has_limit,
-                              tip_link, tipx, tipy, chain.spatial, chain.T3.copy(), chain.gz, chain.tipz)
+        chain_t = KernelChain(
+            J.copy(),
+            gx,
+            gy,
+            ctrl.copy(),
+            passive.copy(),
+            tol,
+            stop_on_singular,
+            has_limit,
+            tip_link,
+            tipx,
+            tipy,
+            chain.spatial,
+            chain.T3.copy(),
+            chain.gz,
+            chain.tipz,
+        )
         scene_t = KernelScene(links.copy(), obs.copy(), path.copy())
         res_b = np.empty(res.shape[1])
         recs_b = np.empty((recs.shape[1], recs.shape[2]))
@@ -437,8 +454,22 @@ def score_batch(genes, segs, KPs, KVs, starts, i0s, grid, chain, scene, res, rec
                 kp_t = KPs[b].copy()
             if KVs.shape[0] > 1:
                 kv_t = KVs[b].copy()
-            rollout_row(genes[b].copy(), seg_t, kp_t, kv_t, starts[b].copy(), i0s[b], grid_t, chain_t, scene_t, res_b,
-                        recs_b, store, record, out_t)
+            rollout_row(
+                genes[b].copy(),
+                seg_t,
+                kp_t,
+                kv_t,
+                starts[b].copy(),
+                i0s[b],
+                grid_t,
+                chain_t,
+                scene_t,
+                res_b,
+                recs_b,
+                store,
+                record,
+                out_t,
+            )
             res[b] = res_b
             if store:
                 recs[b] = recs_b
@@ -452,8 +483,13 @@ def record_trajectory(genes, seg, KP, KV, start, grid, chain, scene):
     n = chain.J.shape[0]
     res = np.empty(NRES + 2 * n)
     rec = np.empty((1, 1))
-    out = Recording(np.empty((N + 1, n)), np.empty((N + 1, n)), np.zeros((N + 1, n)), np.zeros(N + 1, dtype=np.int64),
-                    np.empty((N + 1, 3 if chain.spatial else 2)))
+    out = Recording(
+        np.empty((N + 1, n)),
+        np.empty((N + 1, n)),
+        np.zeros((N + 1, n)),
+        np.zeros(N + 1, dtype=np.int64),
+        np.empty((N + 1, 3 if chain.spatial else 2)),
+    )
     record = N >= 0  # True and store False, as run-time bools (see score_batch)
     rollout_row(genes, seg, KP, KV, start, N - N, grid, chain, scene, res, rec, not record, record, out)
     return res, out.q, out.v, out.tau, out.active, out.tip

@@ -214,8 +214,14 @@ def mass_matrix3(T3, W, M):
         fy = mc * uy - (hz * zx - hx * zz)
         fz = mc * uz - (hx * zy - hy * zx)
         for i in range(j + 1):
-            val = (W[W_Z + 0, i] * nx + W[W_Z + 1, i] * ny + W[W_Z + 2, i] * nz
-                   + W[W_U + 0, i] * fx + W[W_U + 1, i] * fy + W[W_U + 2, i] * fz)
+            val = (
+                W[W_Z + 0, i] * nx
+                + W[W_Z + 1, i] * ny
+                + W[W_Z + 2, i] * nz
+                + W[W_U + 0, i] * fx
+                + W[W_U + 1, i] * fy
+                + W[W_U + 2, i] * fz
+            )
             M[i, j] = val
             M[j, i] = val
 
@@ -301,8 +307,14 @@ def bias3(J, T3, gx, gy, gz, v, W, S):
         fx = fx + W[W_F + 3, i]
         fy = fy + W[W_F + 4, i]
         fz = fz + W[W_F + 5, i]
-        tau = (W[W_Z + 0, i] * nx + W[W_Z + 1, i] * ny + W[W_Z + 2, i] * nz
-               + W[W_U + 0, i] * fx + W[W_U + 1, i] * fy + W[W_U + 2, i] * fz)
+        tau = (
+            W[W_Z + 0, i] * nx
+            + W[W_Z + 1, i] * ny
+            + W[W_Z + 2, i] * nz
+            + W[W_U + 0, i] * fx
+            + W[W_U + 1, i] * fy
+            + W[W_U + 2, i] * fz
+        )
         vi = v[i]
         sg = 1.0 if vi > 0.0 else (-1.0 if vi < 0.0 else (0.0 if vi == 0.0 else vi))
         S[S_H, i] = tau + (J[i, J_DAMP] * vi + J[i, J_FRIC] * sg)
@@ -311,9 +323,11 @@ def bias3(J, T3, gx, gy, gz, v, W, S):
 @njit(cache=True, inline="always")
 def _to_world(W, i, x, y, z):
     """Point (x, y, z) of body i's frame in the world."""
-    return (W[W_P + 0, i] + (W[W_R + 0, i] * x + W[W_R + 1, i] * y + W[W_R + 2, i] * z),
-            W[W_P + 1, i] + (W[W_R + 3, i] * x + W[W_R + 4, i] * y + W[W_R + 5, i] * z),
-            W[W_P + 2, i] + (W[W_R + 6, i] * x + W[W_R + 7, i] * y + W[W_R + 8, i] * z))
+    return (
+        W[W_P + 0, i] + (W[W_R + 0, i] * x + W[W_R + 1, i] * y + W[W_R + 2, i] * z),
+        W[W_P + 1, i] + (W[W_R + 3, i] * x + W[W_R + 4, i] * y + W[W_R + 5, i] * z),
+        W[W_P + 2, i] + (W[W_R + 6, i] * x + W[W_R + 7, i] * y + W[W_R + 8, i] * z),
+    )
 
 
 @njit(cache=True, inline="always")

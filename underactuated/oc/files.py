@@ -15,8 +15,15 @@ from ..robot.model import Arm
 from .solve import Polished
 
 #: The files of a polished run directory (``save_polished``); ``polish.json`` is written last.
-POLISH_FILES = ("polish.json", "trajectory.npz", "trajectory.csv", "robot.urdf", "polish_joints.png",
-                "polish_motion.png", "animation.html")
+POLISH_FILES = (
+    "polish.json",
+    "trajectory.npz",
+    "trajectory.csv",
+    "robot.urdf",
+    "polish_joints.png",
+    "polish_motion.png",
+    "animation.html",
+)
 
 
 def _feedback_trajectory(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Any:
@@ -25,9 +32,20 @@ def _feedback_trajectory(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, 
     from ..sim.simulate import Trajectory
 
     N = q.shape[0] - 1
-    return Trajectory(t=t, q=q, v=v, tau=tau, active=np.full(N + 1, -1, dtype=np.intp), tip=arm.tip_position(q),
-                      genes=np.zeros(0, dtype=np.intp), diverged=not bool(np.all(np.isfinite(q))),
-                      singular=False, singular_events=0, saturated_events=0, stop=N)
+    return Trajectory(
+        t=t,
+        q=q,
+        v=v,
+        tau=tau,
+        active=np.full(N + 1, -1, dtype=np.intp),
+        tip=arm.tip_position(q),
+        genes=np.zeros(0, dtype=np.intp),
+        diverged=not bool(np.all(np.isfinite(q))),
+        singular=False,
+        singular_events=0,
+        saturated_events=0,
+        stop=N,
+    )
 
 
 def as_trajectory(polished: Polished, arm: Arm) -> Any:
@@ -47,11 +65,16 @@ def _one_after_the_other(sw: Any, pol: Any) -> Any:
     from dataclasses import replace
 
     dt = float(sw.t[1] - sw.t[0]) if len(sw.t) > 1 else 0.0
-    return replace(sw, t=np.concatenate([sw.t, sw.t[-1] + dt + pol.t]), q=np.concatenate([sw.q, pol.q]),
-                   v=np.concatenate([sw.v, pol.v]), tau=np.concatenate([sw.tau, pol.tau]),
-                   active=np.concatenate([sw.active, pol.active]),
-                   tip=None if sw.tip is None or pol.tip is None else np.concatenate([sw.tip, pol.tip]),
-                   stop=len(sw.t) + pol.stop)
+    return replace(
+        sw,
+        t=np.concatenate([sw.t, sw.t[-1] + dt + pol.t]),
+        q=np.concatenate([sw.q, pol.q]),
+        v=np.concatenate([sw.v, pol.v]),
+        tau=np.concatenate([sw.tau, pol.tau]),
+        active=np.concatenate([sw.active, pol.active]),
+        tip=None if sw.tip is None or pol.tip is None else np.concatenate([sw.tip, pol.tip]),
+        stop=len(sw.t) + pol.stop,
+    )
 
 
 def load_both(out: Any) -> tuple[Any, Any]:
@@ -69,8 +92,9 @@ def load_both(out: Any) -> tuple[Any, Any]:
         with np.load(out / "trajectory.npz") as z:
             arrays = {k: z[k] for k in ("t", "q", "v", "tau")}
     except (OSError, ValueError, KeyError) as exc:
-        raise PolishError(f"{out} is not a polished directory (polish.json and trajectory.npz of "
-                          f"'underactuated polish'): {exc}") from exc
+        raise PolishError(
+            f"{out} is not a polished directory (polish.json and trajectory.npz of 'underactuated polish'): {exc}"
+        ) from exc
     source = doc.get("source_run")
     run = Path(source) if source and (Path(source) / "result.json").exists() else out.parent
     result = load_result(run)
@@ -96,8 +120,11 @@ def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
         "genes": np.asarray(result.genes).tolist(),
         "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
         "versions": versions("crocoddyl"),
-        "joints": {"names": list(sc.arm.joint_names), "active": [sc.arm.joint_names[i] for i in polished.active],
-                   "passive": [sc.arm.joint_names[i] for i in sc.arm.passive]},
+        "joints": {
+            "names": list(sc.arm.joint_names),
+            "active": [sc.arm.joint_names[i] for i in polished.active],
+            "passive": [sc.arm.joint_names[i] for i in sc.arm.passive],
+        },
         "units": {**UNITS, "u": "N m", "K": "N m per state unit (rad, rad/s)"},
         "converged": polished.converged,
         "iterations": polished.iterations,
@@ -105,8 +132,17 @@ def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
         "stages": [{**dataclasses.asdict(s), "converged": s.converged} for s in polished.stages],
         "settings": dataclasses.asdict(polished.settings),
         "metrics": finite_or_null(polished.metrics),
-        "switching_metrics": {k: result.metrics.get(k) for k in (
-            "final_error", "final_velocity_max", "min_clearance", "max_path_deviation", "peak_torque", "objective")},
+        "switching_metrics": {
+            k: result.metrics.get(k)
+            for k in (
+                "final_error",
+                "final_velocity_max",
+                "min_clearance",
+                "max_path_deviation",
+                "peak_torque",
+                "objective",
+            )
+        },
     }
     return (json.dumps(doc, indent=2, allow_nan=False, default=_plain) + "\n").encode()
 
@@ -121,8 +157,16 @@ def _plain(x: Any) -> Any:
     raise TypeError(f"{type(x).__name__} is not JSON data")
 
 
-def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = False, figures: bool = True,
-                  html: bool = False, source: str | None = None) -> Any:
+def save_polished(
+    polished: Polished,
+    result: Any,
+    out: Any,
+    *,
+    force: bool = False,
+    figures: bool = True,
+    html: bool = False,
+    source: str | None = None,
+) -> Any:
     """Write a polished motion beside its switching run into the directory ``out``:
     ``polish.json`` (solver stages, iterations, wall time, settings, the replay's metrics and the
     switching run's for comparison), ``trajectory.npz`` (t, q, v, tau of the replay at dt, the
@@ -141,14 +185,26 @@ def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = Fa
     arm = result.scenario.arm
     doc = _polish_json(polished, result, source)
     buf = io.BytesIO()
-    np.savez_compressed(buf, t=polished.t, q=polished.q, v=polished.v, tau=polished.tau, u=polished.u, K=polished.K,
-                        xs=polished.xs, active=np.asarray(polished.active, dtype=np.int64))
+    np.savez_compressed(
+        buf,
+        t=polished.t,
+        q=polished.q,
+        v=polished.v,
+        tau=polished.tau,
+        u=polished.u,
+        K=polished.K,
+        xs=polished.xs,
+        active=np.asarray(polished.active, dtype=np.int64),
+    )
     names = [f"{k}_{j}" for k in ("q", "v", "tau") for j in arm.joint_names]
     rows = np.column_stack([polished.t, polished.q, polished.v, polished.tau])
     csv = io.StringIO()
     np.savetxt(csv, rows, delimiter=",", header=",".join(["t", *names]), comments="", fmt="%.17g")
-    files = {"trajectory.npz": buf.getvalue(), "trajectory.csv": csv.getvalue().encode(),
-             "robot.urdf": (arm.urdf or "").encode()}
+    files = {
+        "trajectory.npz": buf.getvalue(),
+        "trajectory.csv": csv.getvalue().encode(),
+        "robot.urdf": (arm.urdf or "").encode(),
+    }
     if figures:
         from ..viz.plots import render_polish_figures
 
@@ -157,8 +213,10 @@ def save_polished(polished: Polished, result: Any, out: Any, *, force: bool = Fa
         from ..viz import static_html
 
         T = result.scenario.T
-        title = (f"{result.scenario.name} (seed {result.seed}): the switching motion (0-{T:g} s), then its "
-                 f"optimal-control polish (from {T + result.scenario.dt:g} s); polished final error "
-                 f"{polished.metrics['final_error']:.2g} rad")
+        title = (
+            f"{result.scenario.name} (seed {result.seed}): the switching motion (0-{T:g} s), then its "
+            f"optimal-control polish (from {T + result.scenario.dt:g} s); polished final error "
+            f"{polished.metrics['final_error']:.2g} rad"
+        )
         files["animation.html"] = static_html(both_motions(result, polished), result.scenario, title=title).encode()
     return write_marked(out, "polish.json", doc, files, POLISH_FILES)

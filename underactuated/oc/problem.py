@@ -40,8 +40,10 @@ def check_inputs(result: Any, settings: PolishSettings) -> dict[str, Any]:
     for key in ("q", "v", "tau"):
         a = np.asarray(getattr(tr, key), dtype=float)
         if a.shape != (N + 1, n):
-            raise PolishError(f"result.trajectory.{key} has shape {a.shape}; the scenario's time grid needs "
-                              f"(N + 1, n) = ({N + 1}, {n})")
+            raise PolishError(
+                f"result.trajectory.{key} has shape {a.shape}; the scenario's time grid needs "
+                f"(N + 1, n) = ({N + 1}, {n})"
+            )
         if not np.all(np.isfinite(a)):
             raise PolishError(f"result.trajectory.{key} contains NaN or inf: no warm start")
     cannot = []
@@ -56,8 +58,14 @@ def check_inputs(result: Any, settings: PolishSettings) -> dict[str, Any]:
             cannot.append(f"obstacles with links {bad} that are not one capsule each (cylinder + two spheres)")
     if cannot:
         raise PolishError("the polish cannot express these scenario settings: " + "; ".join(cannot))
-    return {"scenario": sc, "arm": arm, "task": task, "margin": float(margin) + settings.clearance_buffer,
-            "x_warm": np.concatenate([tr.q, tr.v], axis=1), "u_warm": np.asarray(tr.tau)[:N, list(arm.active)]}
+    return {
+        "scenario": sc,
+        "arm": arm,
+        "task": task,
+        "margin": float(margin) + settings.clearance_buffer,
+        "x_warm": np.concatenate([tr.q, tr.v], axis=1),
+        "u_warm": np.asarray(tr.tau)[:N, list(arm.active)],
+    }
 
 
 # ---------------------------------------------------------------------------------- the problem
@@ -81,7 +89,7 @@ def _actuation_class(crocoddyl: Any) -> type:
         def calc(self, data: Any, x: np.ndarray, u: np.ndarray) -> None:
             tau = data.tau
             if self.damped:
-                tau[:] = -self.D * x[self.state.nq:]
+                tau[:] = -self.D * x[self.state.nq :]
                 tau[self.active] += u
             else:  # the passive entries stay 0 from createData
                 tau[self.active] = u
@@ -91,7 +99,7 @@ def _actuation_class(crocoddyl: Any) -> type:
             data.dtau_dx[:, :] = self.dtau_dx
 
         def commands(self, data: Any, x: np.ndarray, tau: np.ndarray) -> None:
-            data.u[:] = (tau + self.D * x[self.state.nq:])[self.active]
+            data.u[:] = (tau + self.D * x[self.state.nq :])[self.active]
 
         def torqueTransform(self, data: Any, x: np.ndarray, u: np.ndarray) -> None:  # noqa: N802
             data.Mtau[:, :] = self.S.T
@@ -180,10 +188,12 @@ def _distance_residual_class(crocoddyl: Any, _Data: type) -> type:
         """Distances of link points to one box or capsule obstacle ``(P,)``, m (negative inside a
         box: its penetration depth)."""
 
-        def __init__(self, state: Any, nu: int, points: list[tuple[int, np.ndarray]], obstacle: Obstacle,
-                     placement: pin.SE3):
-            crocoddyl.ResidualModelAbstract.__init__(self, state, sum(len(p) for _, p in points), nu,
-                                                     True, False, False)
+        def __init__(
+            self, state: Any, nu: int, points: list[tuple[int, np.ndarray]], obstacle: Obstacle, placement: pin.SE3
+        ):
+            crocoddyl.ResidualModelAbstract.__init__(
+                self, state, sum(len(p) for _, p in points), nu, True, False, False
+            )
             self.points = points  # (Pinocchio joint id, points (k, 3) in its frame)
             self.R, self.c = placement.rotation.copy(), placement.translation.copy()
             self.shape = obstacle.shape
@@ -232,7 +242,7 @@ def _distance_residual_class(crocoddyl: Any, _Data: type) -> type:
                 J = pin.getJointJacobian(model, pdata, j, pin.LOCAL_WORLD_ALIGNED)
                 arm = world - M.translation  # point offsets from the joint origin
                 # v_p = v_o + ω × arm: n·v_p = n·J_lin q̇ − (n × arm)·J_ang q̇
-                data.Rx[row:row + len(pts), : model.nv] = grad @ J[:3] - np.cross(grad, arm) @ J[3:]
+                data.Rx[row : row + len(pts), : model.nv] = grad @ J[:3] - np.cross(grad, arm) @ J[3:]
                 row += len(pts)
 
         def createData(self, collector: Any) -> Any:  # noqa: N802
@@ -273,8 +283,12 @@ def build_problem(result: Any, settings: PolishSettings | None = None) -> tuple[
     links = _link_points(arm, sc.scene, settings.point_spacing) if task.has_obstacles else []
     frames: list[list[int]] = []
     for j, pts, _, _ in links:
-        frames.append([model.addFrame(pin.Frame(f"polish_point_{j}_{i}", j, pin.SE3(np.eye(3), p), pin.OP_FRAME))
-                       for i, p in enumerate(pts)])
+        frames.append(
+            [
+                model.addFrame(pin.Frame(f"polish_point_{j}_{i}", j, pin.SE3(np.eye(3), p), pin.OP_FRAME))
+                for i, p in enumerate(pts)
+            ]
+        )
     state = crocoddyl.StateMultibody(model)
     actuation = _actuation_class(crocoddyl)(state, arm.active, arm.damping)
     nu = actuation.nu
@@ -290,30 +304,42 @@ def build_problem(result: Any, settings: PolishSettings | None = None) -> tuple[
                     alpha = math.sqrt((ob.radius + r + margin) ** 2 + s * s / 4)
                     for fid in ids:
                         res = crocoddyl.ResidualModelFrameTranslation(state, fid, placement.translation, nu)
-                        costs.addCost(f"clear_{k}_{fid}", crocoddyl.CostModelResidual(
-                            state, crocoddyl.ActivationModel2NormBarrier(3, alpha), res),
-                            settings.clearance_weight * scale)
+                        costs.addCost(
+                            f"clear_{k}_{fid}",
+                            crocoddyl.CostModelResidual(state, crocoddyl.ActivationModel2NormBarrier(3, alpha), res),
+                            settings.clearance_weight * scale,
+                        )
             else:
                 res = ConvexDistanceResidual(state, nu, [(j, pts) for j, pts, _, _ in links], ob, placement)
                 lower = np.concatenate([np.full(len(pts), r + margin + s / 2) for _, pts, r, s in links])
                 bounds = crocoddyl.ActivationBounds(lower, np.full(lower.size, np.inf))
-                costs.addCost(f"clear_{k}", crocoddyl.CostModelResidual(
-                    state, crocoddyl.ActivationModelQuadraticBarrier(bounds), res), settings.clearance_weight * scale)
+                costs.addCost(
+                    f"clear_{k}",
+                    crocoddyl.CostModelResidual(state, crocoddyl.ActivationModelQuadraticBarrier(bounds), res),
+                    settings.clearance_weight * scale,
+                )
         if task.path_points is not None:
             path = arm.from_plane(task.path_points) if arm.planar else np.asarray(task.path_points)
             res = PathResidual(state, nu, model.getFrameId(arm.tip_frame), np.asarray(path, dtype=float))
             costs.addCost("path", crocoddyl.CostModelResidual(state, res), settings.path_weights[0] * scale)
 
     running = crocoddyl.CostModelSum(state, nu)
-    running.addCost("control", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)),
-                    settings.control_weight)
+    running.addCost(
+        "control",
+        crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)),
+        settings.control_weight,
+    )
     state_weight = settings.state_weight_for(task.path_points is not None)
-    running.addCost("state", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelState(state, goal, nu)),
-                    state_weight)
+    running.addCost(
+        "state", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelState(state, goal, nu)), state_weight
+    )
     geometric(running, 1.0)
     terminal = crocoddyl.CostModelSum(state, nu)
-    terminal.addCost("goal", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelState(state, goal, nu)),
-                     settings.terminal_weights[0])
+    terminal.addCost(
+        "goal",
+        crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelState(state, goal, nu)),
+        settings.terminal_weights[0],
+    )
     geometric(terminal, dt)  # a node of the running cost's rate, so that x_N counts like the others
     dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, running)
     dam_T = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, terminal)

@@ -66,17 +66,28 @@ def require_crocoddyl() -> Any:
     if util.find_spec("crocoddyl") is None:
         problem = f"crocoddyl is not installed (the optimal-control polish needs it); install it with: {INSTALL_HINT}"
     elif croc_version in KNOWN_GOOD and pin_version not in KNOWN_GOOD[croc_version]:
-        problem = (f"crocoddyl {croc_version} does not run with Pinocchio {pin_version} (its wheel is built for "
-                   f"Pinocchio {', '.join(KNOWN_GOOD[croc_version])}; mixing them crashes); install the matching "
-                   f"pair with: {INSTALL_HINT}")
+        problem = (
+            f"crocoddyl {croc_version} does not run with Pinocchio {pin_version} (its wheel is built for "
+            f"Pinocchio {', '.join(KNOWN_GOOD[croc_version])}; mixing them crashes); install the matching "
+            f"pair with: {INSTALL_HINT}"
+        )
     elif croc_version not in KNOWN_GOOD:
         probe = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=300)
         if probe.returncode != 0:
             lines = probe.stderr.strip().splitlines()
-            why = lines[-1] if lines else (f"killed by signal {-probe.returncode}" if probe.returncode < 0
-                                           else f"exit status {probe.returncode}")
-            problem = (f"crocoddyl {croc_version or '(unknown version)'} fails a check with Pinocchio {pin_version} "
-                       f"({why}); install the tested pair with: {INSTALL_HINT}")
+            why = (
+                lines[-1]
+                if lines
+                else (
+                    f"killed by signal {-probe.returncode}"
+                    if probe.returncode < 0
+                    else f"exit status {probe.returncode}"
+                )
+            )
+            problem = (
+                f"crocoddyl {croc_version or '(unknown version)'} fails a check with Pinocchio {pin_version} "
+                f"({why}); install the tested pair with: {INSTALL_HINT}"
+            )
     if problem is not None:
         _checked = PolishUnavailable(problem)
         raise _checked
@@ -155,20 +166,34 @@ class PolishSettings:
         object.__setattr__(self, "terminal_weights", weights)
         if not weights or not all(math.isfinite(w) and w > 0 for w in weights):
             raise PolishError(f"PolishSettings.terminal_weights = {list(weights)}: one or more finite weights > 0")
-        for key in ("control_weight", "state_weight", "clearance_weight", "path_weight", "path_ramp", "point_spacing",
-                    "stop_tolerance", "init_reg"):
+        for key in (
+            "control_weight",
+            "state_weight",
+            "clearance_weight",
+            "path_weight",
+            "path_ramp",
+            "point_spacing",
+            "stop_tolerance",
+            "init_reg",
+        ):
             value = getattr(self, key)
             if value is None and key == "state_weight":  # None: the task's default (state_weight_for)
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value)
-                                                                                      and value > 0):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not (math.isfinite(value) and value > 0)
+            ):
                 raise PolishError(f"PolishSettings.{key} = {value!r}: must be a finite number > 0")
         for key in ("clearance_margin", "clearance_buffer", "cost_tolerance"):
             value = getattr(self, key)
             if value is None and key == "clearance_margin":
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value)
-                                                                                      and value >= 0):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not (math.isfinite(value) and value >= 0)
+            ):
                 raise PolishError(f"PolishSettings.{key} = {value!r}: must be a finite number >= 0")
         try:
             steps = tuple(float(a) for a in np.atleast_1d(np.asarray(self.line_search, dtype=float)))
@@ -176,11 +201,14 @@ class PolishSettings:
             raise PolishError(f"PolishSettings.line_search = {self.line_search!r}: step lengths in (0, 1]") from exc
         object.__setattr__(self, "line_search", steps)
         if not steps or steps[0] != 1.0 or not all(0 < b < a for a, b in zip(steps, steps[1:])):
-            raise PolishError(f"PolishSettings.line_search = {list(steps)}: decreasing step lengths in (0, 1], "
-                              "the first 1")
+            raise PolishError(
+                f"PolishSettings.line_search = {list(steps)}: decreasing step lengths in (0, 1], the first 1"
+            )
         if not (isinstance(self.reg_raise_below, (int, float)) and 0 < self.reg_raise_below < 0.5):
-            raise PolishError(f"PolishSettings.reg_raise_below = {self.reg_raise_below!r}: a step length in (0, 0.5) "
-                              "(FDDP lowers the regularisation above 0.5)")
+            raise PolishError(
+                f"PolishSettings.reg_raise_below = {self.reg_raise_below!r}: a step length in (0, 0.5) "
+                "(FDDP lowers the regularisation above 0.5)"
+            )
         if self.path_ramp > 1:
             raise PolishError(f"PolishSettings.path_ramp = {self.path_ramp!r}: a fraction in (0, 1]")
         for key, low in (("max_iterations", 1), ("cost_window", 1), ("substeps", 2)):
@@ -198,5 +226,6 @@ class PolishSettings:
     def path_weights(self) -> tuple[float, ...]:
         """The path weight of each continuation stage (``path_ramp`` up to ``path_weight``)."""
         k = len(self.terminal_weights)
-        return tuple(self.path_weight * self.path_ramp ** (1 - i / (k - 1)) if k > 1 else self.path_weight
-                     for i in range(k))
+        return tuple(
+            self.path_weight * self.path_ramp ** (1 - i / (k - 1)) if k > 1 else self.path_weight for i in range(k)
+        )

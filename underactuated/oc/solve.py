@@ -101,8 +101,9 @@ class Polished:
 
 
 # ---------------------------------------------------------------------------------- replay
-def replay(arm: Arm, x0: np.ndarray, u: np.ndarray, K: np.ndarray, xs: np.ndarray, dt: float,
-           substeps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def replay(
+    arm: Arm, x0: np.ndarray, u: np.ndarray, K: np.ndarray, xs: np.ndarray, dt: float, substeps: int = 1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Integrate the arm under the sampled feedback controller (u_k, K_k, xs_k).
 
     On [t_k, t_k+1) the active torques τ_A = u_k + K_k (xs_k − x(t_k)) are computed at t_k and
@@ -164,24 +165,66 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
     tip = arm.tip_position(q)
     deviation = task.path_deviation(tip[None])[0] if task.path_points is not None else 0.0
     raw = RawScores(
-        E=E, terminal=terminal, clearance=np.array([clearance]), deviation=np.array([deviation]),
-        final_error=np.array([np.abs(q[-1] - goal[:n]).max()]), final_q=q[-1:].copy(), final_v=v[-1:].copy(),
-        diverged=np.array([not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)))]), singular=np.array([False]),
-        stop=np.array([N]), singular_events=np.array([0]), saturated_events=np.array([0]))
-    tr = Trajectory(t=np.arange(N + 1) * task.dt, q=q, v=v, tau=tau, active=np.zeros(N + 1, dtype=np.intp), tip=tip,
-                    genes=np.asarray(genes), diverged=bool(raw.diverged[0]), singular=False, singular_events=0,
-                    saturated_events=0, stop=N)
-    m = result_metrics(scenario, np.asarray(genes), evaluate(raw, scenario.objective), tr, 0.0, 0, 0,
-                       backend=("polish", ""))
-    keep = ("final_q", "final_qd", "final_error", "final_velocity_max", "min_clearance", "max_path_deviation",
-            "peak_torque", "effort_limit", "effort_exceeded", "E", "terminal_cost", "objective", "feasible",
-            "infeasible_reasons")
+        E=E,
+        terminal=terminal,
+        clearance=np.array([clearance]),
+        deviation=np.array([deviation]),
+        final_error=np.array([np.abs(q[-1] - goal[:n]).max()]),
+        final_q=q[-1:].copy(),
+        final_v=v[-1:].copy(),
+        diverged=np.array([not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)))]),
+        singular=np.array([False]),
+        stop=np.array([N]),
+        singular_events=np.array([0]),
+        saturated_events=np.array([0]),
+    )
+    tr = Trajectory(
+        t=np.arange(N + 1) * task.dt,
+        q=q,
+        v=v,
+        tau=tau,
+        active=np.zeros(N + 1, dtype=np.intp),
+        tip=tip,
+        genes=np.asarray(genes),
+        diverged=bool(raw.diverged[0]),
+        singular=False,
+        singular_events=0,
+        saturated_events=0,
+        stop=N,
+    )
+    m = result_metrics(
+        scenario, np.asarray(genes), evaluate(raw, scenario.objective), tr, 0.0, 0, 0, backend=("polish", "")
+    )
+    keep = (
+        "final_q",
+        "final_qd",
+        "final_error",
+        "final_velocity_max",
+        "min_clearance",
+        "max_path_deviation",
+        "peak_torque",
+        "effort_limit",
+        "effort_exceeded",
+        "E",
+        "terminal_cost",
+        "objective",
+        "feasible",
+        "infeasible_reasons",
+    )
     return {k: m[k] for k in keep}
 
 
 # ---------------------------------------------------------------------------------- the solver
-def _solve_stage(crocoddyl: Any, solver: Any, xs: list[np.ndarray], us: list[np.ndarray], weight: float, reg: float,
-                 settings: PolishSettings, feasible: bool) -> tuple[StageInfo, float]:
+def _solve_stage(
+    crocoddyl: Any,
+    solver: Any,
+    xs: list[np.ndarray],
+    us: list[np.ndarray],
+    weight: float,
+    reg: float,
+    settings: PolishSettings,
+    feasible: bool,
+) -> tuple[StageInfo, float]:
     """Run FDDP from (xs, us) (a rollout if ``feasible``) in chunks of ``cost_window``
     iterations until a criterion of ``StageInfo.reason`` ends the stage; return its record and
     the regularisation reached."""
@@ -218,8 +261,15 @@ def _solve_stage(crocoddyl: Any, solver: Any, xs: list[np.ndarray], us: list[np.
             break
         last = cost if closed else None
     solver.setCallbacks([])
-    info = StageInfo(float(weight), count.n, float(solver.cost), float(solver.ffeas), float(solver.stop),
-                     time.perf_counter() - t0, reason)
+    info = StageInfo(
+        float(weight),
+        count.n,
+        float(solver.cost),
+        float(solver.ffeas),
+        float(solver.stop),
+        time.perf_counter() - t0,
+        reason,
+    )
     return info, reg
 
 
@@ -266,12 +316,20 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
         if path:
             costs["running"].costs["path"].weight = wp
             costs["terminal"].costs["path"].weight = wp * dt
-        stage, reg = _solve_stage(crocoddyl, solver, xs, us, w, reg, settings,
-                                  feasible=bool(stages) and stages[-1].gap <= 1e-12)
+        stage, reg = _solve_stage(
+            crocoddyl, solver, xs, us, w, reg, settings, feasible=bool(stages) and stages[-1].gap <= 1e-12
+        )
         xs, us = [np.array(x) for x in solver.xs], [np.array(u) for u in solver.us]
         stages.append(stage)
-        log.info("polish stage w=%.3g: %d iterations, cost %.6g, gap %.1e, %.1f s, ended by %s", w, stage.iterations,
-                 stage.cost, stage.gap, stage.wall_time_s, stage.reason)
+        log.info(
+            "polish stage w=%.3g: %d iterations, cost %.6g, gap %.1e, %.1f s, ended by %s",
+            w,
+            stage.iterations,
+            stage.cost,
+            stage.gap,
+            stage.wall_time_s,
+            stage.reason,
+        )
     try:  # the gains of the final iterate (those of the last iteration belong to the one before)
         solver.computeDirection(True)
     except Exception as exc:  # noqa: BLE001 - crocoddyl raises a plain RuntimeError
@@ -287,9 +345,12 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
     metrics["fine"] = motion_metrics(sc, qf, vf, tauf, result.genes)
     metrics["integration_gap"] = float(max(np.abs(q - qf).max(), np.abs(v - vf).max()))
     if not metrics["integration_gap"] <= INTEGRATION_WARNING:
-        log.warning("polish: the replay at dt/%d differs from the one at dt by %.3g (rad or rad/s): the controller "
-                    "relies on the integration error of dt; check metrics['fine'] before using it",
-                    settings.substeps, metrics["integration_gap"])
+        log.warning(
+            "polish: the replay at dt/%d differs from the one at dt by %.3g (rad or rad/s): the controller "
+            "relies on the integration error of dt; check metrics['fine'] before using it",
+            settings.substeps,
+            metrics["integration_gap"],
+        )
     metrics["substeps"] = settings.substeps
     metrics["clearance_points"] = inputs["points"]
     metrics["state_weight"] = inputs["state_weight"]
@@ -298,5 +359,18 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
     metrics["wall_time_s"] = wall_total
     metrics["iterations"] = [s.iterations for s in stages]
     metrics["converged"] = converged
-    return Polished(t=np.arange(N + 1) * dt, q=q, v=v, tau=tau, u=U, K=K, xs=X, active=arm.active, metrics=metrics,
-                    stages=tuple(stages), converged=converged, wall_time_s=wall_total, settings=settings)
+    return Polished(
+        t=np.arange(N + 1) * dt,
+        q=q,
+        v=v,
+        tau=tau,
+        u=U,
+        K=K,
+        xs=X,
+        active=arm.active,
+        metrics=metrics,
+        stages=tuple(stages),
+        converged=converged,
+        wall_time_s=wall_total,
+        settings=settings,
+    )

@@ -72,11 +72,12 @@ class Obstacle:
             raise ScenarioError(f"box obstacle size = {self.size!r}: 2 or 3 extents, each > 0 (m)")
         if not math.isfinite(self.angle):
             raise ScenarioError(f"obstacle angle = {self.angle}: must be finite (rad)")
-        for key, values in (("center", c), ("radius", (self.radius,)), ("length", (self.length,)),
-                            ("size", self.size)):
+        for key, values in (("center", c), ("radius", (self.radius,)), ("length", (self.length,)), ("size", self.size)):
             if any(abs(x) > OBSTACLE_MAX for x in values):
-                raise ScenarioError(f"obstacle {key} = {getattr(self, key)!r}: each value must be within "
-                                    f"±{OBSTACLE_MAX:g} m (beyond it coal's distances lose their digits)")
+                raise ScenarioError(
+                    f"obstacle {key} = {getattr(self, key)!r}: each value must be within "
+                    f"±{OBSTACLE_MAX:g} m (beyond it coal's distances lose their digits)"
+                )
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Obstacle:

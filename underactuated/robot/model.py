@@ -128,8 +128,9 @@ class Arm:
             return cls._from_parsed(parsed, passive, tip, package_dirs, gravity, spec=None, gravity_source="argument")
         declared = spec_beside(parsed)
         if declared is not None:
-            return cls._from_parsed(parsed, passive, tip, package_dirs, declared.gravity, spec=declared,
-                                    gravity_source="spec")
+            return cls._from_parsed(
+                parsed, passive, tip, package_dirs, declared.gravity, spec=declared, gravity_source="spec"
+            )
         return cls._from_parsed(parsed, passive, tip, package_dirs, None, spec=None)
 
     @classmethod
@@ -181,8 +182,10 @@ class Arm:
         if model.nq != model.nv or any(k not in _REVOLUTE for k in kinds):
             raise URDFError(f"not a chain of 1-DoF revolute joints: Pinocchio joint types {kinds}")
         if list(model.parents[1:]) != list(range(model.njoints - 1)):
-            raise URDFError(f"not a serial chain: joint parents {list(model.parents[1:])} (each joint's parent must "
-                            "be the one before it)")
+            raise URDFError(
+                f"not a serial chain: joint parents {list(model.parents[1:])} (each joint's parent must "
+                "be the one before it)"
+            )
         split = resolve_joints(passive, names)
         if not split:
             raise PassiveJointError(f"passive={passive!r} names no joint of {list(names)}")
@@ -197,10 +200,20 @@ class Arm:
             from ..exceptions import UnknownName
 
             raise UnknownName("tip frame", tip, frames)
-        return cls(name=name or model.name or "arm", model=model, collision_model=geoms[0], visual_model=geoms[1],
-                   passive=split, joint_names=names, damping=np.array(model.damping, dtype=float).copy(),
-                   friction=np.array(model.friction, dtype=float).copy(), tip_frame=tip, urdf="",
-                   passive_source="argument", gravity_source="pinocchio model")
+        return cls(
+            name=name or model.name or "arm",
+            model=model,
+            collision_model=geoms[0],
+            visual_model=geoms[1],
+            passive=split,
+            joint_names=names,
+            damping=np.array(model.damping, dtype=float).copy(),
+            friction=np.array(model.friction, dtype=float).copy(),
+            tip_frame=tip,
+            urdf="",
+            passive_source="argument",
+            gravity_source="pinocchio model",
+        )
 
     @classmethod
     def _from_parsed(
@@ -218,7 +231,7 @@ class Arm:
             split, source = resolve_joints(parsed.detected_passive, names), "urdf"
             if not split:
                 raise PassiveJointError(
-                    "the URDF marks no joint as passive (effort=\"0\" or no <transmission>); "
+                    'the URDF marks no joint as passive (effort="0" or no <transmission>); '
                     f"declare them with passive=[...] from {list(names)} or indices 0..{len(names) - 1}"
                 )
         else:
@@ -323,10 +336,16 @@ class Arm:
         def plain(values: Any) -> list[float | None]:  # JSON has no inf: an unbounded limit is null
             return [float(x) if math.isfinite(x) else None for x in np.asarray(values, dtype=float)]
 
-        return {"gravity": plain(self.gravity), "passive": [self.joint_names[i] for i in self.passive],
-                "lower": plain(m.lowerPositionLimit), "upper": plain(m.upperPositionLimit),
-                "velocity": plain(m.velocityLimit), "effort": plain(m.effortLimit),
-                "damping": plain(self.damping), "friction": plain(self.friction)}
+        return {
+            "gravity": plain(self.gravity),
+            "passive": [self.joint_names[i] for i in self.passive],
+            "lower": plain(m.lowerPositionLimit),
+            "upper": plain(m.upperPositionLimit),
+            "velocity": plain(m.velocityLimit),
+            "effort": plain(m.effortLimit),
+            "damping": plain(self.damping),
+            "friction": plain(self.friction),
+        }
 
     # ------------------------------------------------------------------ dynamics
     def _states(self, *arrays: np.ndarray) -> tuple[tuple[np.ndarray, ...], bool]:
@@ -435,8 +454,10 @@ class Arm:
         lines.append(f"passive: {[self.joint_names[i] for i in self.passive]}  (from {self.passive_source})")
         lines.append(f"total mass: {sum(masses):.4g} kg")
         g = self.gravity
-        lines.append(f"gravity: [{', '.join(f'{x:.6g}' for x in g)}] m/s² (|g| = {np.linalg.norm(g):.6g}; "
-                     f"from {GRAVITY_SOURCES.get(self.gravity_source, self.gravity_source)})")
+        lines.append(
+            f"gravity: [{', '.join(f'{x:.6g}' for x in g)}] m/s² (|g| = {np.linalg.norm(g):.6g}; "
+            f"from {GRAVITY_SOURCES.get(self.gravity_source, self.gravity_source)})"
+        )
         where = "in" if self.gravity_in_plane else "normal to"
         lines.append(f"plane: planar, gravity {where} the plane" if self.planar else "plane: spatial")
         lines.append(f"partly stable controllers: C({self.n}, {len(self.active)}) = {self.n_psc}")
@@ -466,19 +487,22 @@ def gravity_vector(gravity: Any) -> np.ndarray:
             raise URDFError(f"gravity = {gravity!r}: a magnitude must be finite and >= 0 (m/s², along −z)")
         g = np.array([0.0, 0.0, -float(g)])
     if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise URDFError(f"gravity = {gravity!r}: give a magnitude (m/s², along −z) or a world vector of 3 "
-                        "finite numbers (m/s²)")
+        raise URDFError(
+            f"gravity = {gravity!r}: give a magnitude (m/s², along −z) or a world vector of 3 finite numbers (m/s²)"
+        )
     if np.linalg.norm(g) > GRAVITY_MAX:
-        raise URDFError(f"gravity = {gravity!r}: |g| = {np.linalg.norm(g):.4g} m/s² exceeds {GRAVITY_MAX:g} "
-                        "(model.GRAVITY_MAX)")
+        raise URDFError(
+            f"gravity = {gravity!r}: |g| = {np.linalg.norm(g):.4g} m/s² exceeds {GRAVITY_MAX:g} (model.GRAVITY_MAX)"
+        )
     return g + 0.0  # no negative zeros
 
 
 def joint_axis(model: pin.Model, j: int) -> np.ndarray | None:
     """Unit axis of joint ``j`` (1-based Pinocchio index) in its own frame, or None if the joint
     has no fixed axis (a free-flyer, spherical or planar joint)."""
-    local = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
-             "JointModelRZ": (0.0, 0.0, 1.0)}.get(model.joints[j].shortname())
+    local = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}.get(
+        model.joints[j].shortname()
+    )
     if local is not None:
         return np.array(local)
     inner = model.joints[j].extract()

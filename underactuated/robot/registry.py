@@ -20,23 +20,38 @@ SPECS: dict[str, ArmSpec] = {
     # horizontal plane, joint3 passive.
     "paper-3r": ArmSpec.uniform(3, passive=["joint3"], length=0.3, mass=0.3, com=0.15, name="paper_3r"),
     "acrobot": ArmSpec(
-        lengths=(1.0, 2.0), masses=(1.0, 1.0), coms=(0.5, 1.0), passive=["joint1"],
-        plane="vertical", radius=0.03, name="acrobot",
+        lengths=(1.0, 2.0),
+        masses=(1.0, 1.0),
+        coms=(0.5, 1.0),
+        passive=["joint1"],
+        plane="vertical",
+        radius=0.03,
+        name="acrobot",
     ),
     "pendubot": ArmSpec(
-        lengths=(1.0, 2.0), masses=(1.0, 1.0), coms=(0.5, 1.0), passive=["joint2"],
-        plane="vertical", radius=0.03, name="pendubot",
+        lengths=(1.0, 2.0),
+        masses=(1.0, 1.0),
+        coms=(0.5, 1.0),
+        passive=["joint2"],
+        plane="vertical",
+        radius=0.03,
+        name="pendubot",
     ),
-    "4r-2passive": ArmSpec.uniform(
-        4, passive=["joint2", "joint4"], length=0.25, mass=0.25, name="arm_4r_2passive"
-    ),
+    "4r-2passive": ArmSpec.uniform(4, passive=["joint2", "joint4"], length=0.25, mass=0.25, name="arm_4r_2passive"),
     "5r": ArmSpec.uniform(5, passive=["joint5"], length=0.2, mass=0.2, name="arm_5r"),
     # A spatial arm with the paper's links: base yaw (z), a passive roll about link 1 (x), a pitch
     # (y) and a yaw (z) in the frame of the link before; zero gravity (a space manipulator: as in
     # the paper's horizontal plane, no gravity load, so every rest state is an equilibrium). With
     # this split every PSC is regular almost everywhere (none is singular at q = 0).
-    "spatial-4r": ArmSpec(lengths=(0.3,) * 4, masses=(0.3,) * 4, coms=(0.15,) * 4, passive=["joint2"],
-                          axes=("z", "x", "y", "z"), gravity=0.0, name="spatial_4r"),
+    "spatial-4r": ArmSpec(
+        lengths=(0.3,) * 4,
+        masses=(0.3,) * 4,
+        coms=(0.15,) * 4,
+        passive=["joint2"],
+        axes=("z", "x", "y", "z"),
+        gravity=0.0,
+        name="spatial_4r",
+    ),
 }
 
 

@@ -35,8 +35,12 @@ MAX_LINKS = 100
 INERTIA_MAX = MASS_BOUNDS[1] * LENGTH_BOUNDS[1] ** 2
 #: The unit vectors a joint axis or a link direction may be named by.
 UNIT_VECTORS: dict[str, tuple[float, float, float]] = {
-    "x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0),
-    "-x": (-1.0, 0.0, 0.0), "-y": (0.0, -1.0, 0.0), "-z": (0.0, 0.0, -1.0),
+    "x": (1.0, 0.0, 0.0),
+    "y": (0.0, 1.0, 0.0),
+    "z": (0.0, 0.0, 1.0),
+    "-x": (-1.0, 0.0, 0.0),
+    "-y": (0.0, -1.0, 0.0),
+    "-z": (0.0, 0.0, -1.0),
 }
 #: Default joint axis and link direction (in the joint's / link's own frame): the planar arm.
 DEFAULT_AXIS = UNIT_VECTORS["z"]
@@ -85,21 +89,28 @@ def _unit_vector(name: str, value: Any, what: str) -> tuple[float, float, float]
     return (float(arr[0]) + 0.0, float(arr[1]) + 0.0, float(arr[2]) + 0.0)  # + 0.0: no -0.0 in files
 
 
-def _unit_vectors(name: str, value: Any, n: int, default: tuple[float, float, float],
-                  what: str) -> tuple[tuple[float, float, float], ...]:
+def _unit_vectors(
+    name: str, value: Any, n: int, default: tuple[float, float, float], what: str
+) -> tuple[tuple[float, float, float], ...]:
     """Per-joint/per-link unit vectors: one value (a letter or a 3-sequence) for all, or n of them."""
     if value is None:
         return (default,) * n
     if isinstance(value, np.ndarray):
         value = value.tolist()
     per = "joint" if name == "axes" else "link"
-    numeric = isinstance(value, Sequence) and not isinstance(value, str) and len(value) > 0 and all(
-        isinstance(x, numbers.Real) and not isinstance(x, bool) for x in value)
+    numeric = (
+        isinstance(value, Sequence)
+        and not isinstance(value, str)
+        and len(value) > 0
+        and all(isinstance(x, numbers.Real) and not isinstance(x, bool) for x in value)
+    )
     if isinstance(value, str) or numeric:  # one value for all
         return (_unit_vector(name, value, what),) * n
     if not isinstance(value, Sequence):
-        raise SpecError(f"{name} = {value!r}: {what} must be one of {', '.join(UNIT_VECTORS)} or a non-zero "
-                        f"finite 3-vector, or a list of {n} of them (one per {per})")
+        raise SpecError(
+            f"{name} = {value!r}: {what} must be one of {', '.join(UNIT_VECTORS)} or a non-zero "
+            f"finite 3-vector, or a list of {n} of them (one per {per})"
+        )
     if len(value) not in (1, n):
         raise SpecError(f"{name} must be one value or {n} values (one per {per}), got {len(value)}: {value!r}")
     out = tuple(_unit_vector(f"{name}[{i}]", item, what) for i, item in enumerate(value))
@@ -180,8 +191,10 @@ class ArmSpec:
         if n < 2:
             raise SpecError(f"an arm needs n >= 2 links, got n = {n}")
         if n > MAX_LINKS:
-            raise SpecError(f"n = {n} links: at most {MAX_LINKS} are allowed (spec.MAX_LINKS; Pinocchio's data "
-                            "grows as n³: about 70 MB at 100 joints, 4 GB at 400)")
+            raise SpecError(
+                f"n = {n} links: at most {MAX_LINKS} are allowed (spec.MAX_LINKS; Pinocchio's data "
+                "grows as n³: about 70 MB at 100 joints, 4 GB at 400)"
+            )
         s = object.__setattr__
         s(self, "lengths", _floats("lengths", self.lengths, n))
         s(self, "masses", _floats("masses", self.masses, n))
@@ -199,15 +212,17 @@ class ArmSpec:
             s(self, key, _floats(key, default if value is None else value, n))
         for i, (length, mass, com) in enumerate(zip(self.lengths, self.masses, self.coms, strict=True)):
             if not LENGTH_BOUNDS[0] <= length <= LENGTH_BOUNDS[1]:
-                raise SpecError(f"lengths[{i}] = {length} m: link lengths must be in {LENGTH_BOUNDS[0]:g}"
-                                f"..{LENGTH_BOUNDS[1]:g} m (where coal's distances and the dynamics stay meaningful)")
-            if not MASS_BOUNDS[0] <= mass <= MASS_BOUNDS[1]:
-                raise SpecError(f"masses[{i}] = {mass} kg: link masses must be in {MASS_BOUNDS[0]:g}"
-                                f"..{MASS_BOUNDS[1]:g} kg (Pinocchio drops the COM of lighter links)")
-            if not 0.0 <= com <= length:
                 raise SpecError(
-                    f"coms[{i}] = {com} m lies outside link {i + 1} (allowed: 0 to {length} m)"
+                    f"lengths[{i}] = {length} m: link lengths must be in {LENGTH_BOUNDS[0]:g}"
+                    f"..{LENGTH_BOUNDS[1]:g} m (where coal's distances and the dynamics stay meaningful)"
                 )
+            if not MASS_BOUNDS[0] <= mass <= MASS_BOUNDS[1]:
+                raise SpecError(
+                    f"masses[{i}] = {mass} kg: link masses must be in {MASS_BOUNDS[0]:g}"
+                    f"..{MASS_BOUNDS[1]:g} kg (Pinocchio drops the COM of lighter links)"
+                )
+            if not 0.0 <= com <= length:
+                raise SpecError(f"coms[{i}] = {com} m lies outside link {i + 1} (allowed: 0 to {length} m)")
         for key in ("damping", "friction"):
             bad = [i for i, x in enumerate(getattr(self, key)) if x < 0]
             if bad:
@@ -228,8 +243,7 @@ class ArmSpec:
                 "active joints need an effort limit > 0"
             )
         s(self, "axes", _unit_vectors("axes", self.axes, n, DEFAULT_AXIS, "a joint axis"))
-        s(self, "directions", _unit_vectors("directions", self.directions, n, DEFAULT_DIRECTION,
-                                            "a link direction"))
+        s(self, "directions", _unit_vectors("directions", self.directions, n, DEFAULT_DIRECTION, "a link direction"))
         s(self, "inertias", self._resolve_inertias(n))
         if self.plane not in PLANES:
             raise SpecError(f"plane = {self.plane!r}; allowed: {', '.join(PLANES)}")
@@ -273,8 +287,10 @@ class ArmSpec:
                     f"(eigenvalues {eig.round(12).tolist()}); all eigenvalues must be > 0"
                 )
             if eig[2] > INERTIA_MAX:
-                raise SpecError(f"inertias[{i}] = {value!r}: principal moment {eig[2]:g} kg m² exceeds "
-                                f"{INERTIA_MAX:g} kg m² (the heaviest, longest link allowed)")
+                raise SpecError(
+                    f"inertias[{i}] = {value!r}: principal moment {eig[2]:g} kg m² exceeds "
+                    f"{INERTIA_MAX:g} kg m² (the heaviest, longest link allowed)"
+                )
             if eig[2] > (eig[0] + eig[1]) * (1 + 1e-9):
                 raise SpecError(
                     f"inertias[{i}] = {value!r}: principal moments {eig.round(12).tolist()} kg m² break the "

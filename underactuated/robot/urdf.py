@@ -137,8 +137,11 @@ def build_robot(spec: ArmSpec) -> yd.Robot:
                 type="revolute",
                 parent="base_link" if i == 0 else f"link{i}",
                 child=f"link{i + 1}",
-                origin=(_origin(rpy=base_rpy) if i == 0
-                        else _translation(_scaled(spec.lengths[i - 1], spec.directions[i - 1]))),
+                origin=(
+                    _origin(rpy=base_rpy)
+                    if i == 0
+                    else _translation(_scaled(spec.lengths[i - 1], spec.directions[i - 1]))
+                ),
                 axis=np.array(spec.axes[i], dtype=float),
                 dynamics=yd.Dynamics(damping=spec.damping[i], friction=spec.friction[i]),  # type: ignore[index]
                 limit=yd.Limit(
@@ -270,8 +273,10 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
         except OSError as exc:
             raise URDFError(f"cannot read URDF file {str(path)!r}: {exc}") from None
         if size > MAX_URDF_BYTES:
-            raise URDFError(f"URDF file {str(path)!r} has {size} bytes; at most {MAX_URDF_BYTES} are read "
-                            "(urdf.MAX_URDF_BYTES: a URDF keeps its meshes in separate files)")
+            raise URDFError(
+                f"URDF file {str(path)!r} has {size} bytes; at most {MAX_URDF_BYTES} are read "
+                "(urdf.MAX_URDF_BYTES: a URDF keeps its meshes in separate files)"
+            )
         try:
             text = path.read_bytes().decode("utf-8-sig")
         except UnicodeDecodeError as exc:
@@ -281,8 +286,10 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
         base_dir = path.resolve().parent
     text = text.lstrip()  # whitespace before an XML declaration is an error to libxml2, harmless here
     if len(text) > MAX_URDF_BYTES:
-        raise URDFError(f"URDF text has {len(text)} characters; at most {MAX_URDF_BYTES} are read "
-                        "(urdf.MAX_URDF_BYTES: a URDF keeps its meshes in separate files)")
+        raise URDFError(
+            f"URDF text has {len(text)} characters; at most {MAX_URDF_BYTES} are read "
+            "(urdf.MAX_URDF_BYTES: a URDF keeps its meshes in separate files)"
+        )
     try:
         parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
         root = etree.fromstring(text.encode(), parser=parser)
@@ -308,8 +315,7 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
     bad = [f"{j.name} ({j.type})" for j in movable if j.type != "revolute"]
     if bad:
         raise URDFError(
-            f"only revolute joints are supported (continuous, prismatic, floating ... are not); "
-            f"found {', '.join(bad)}"
+            f"only revolute joints are supported (continuous, prismatic, floating ... are not); found {', '.join(bad)}"
         )
     if not movable:
         raise URDFError("URDF has no revolute joint")
@@ -317,17 +323,18 @@ def parse_urdf(source: str | Path) -> ParsedURDF:
     if mimic:
         raise URDFError(f"mimic joints are not independent degrees of freedom: {', '.join(mimic)}")
     if len(movable) > MAX_LINKS:  # before the chain is walked and before Pinocchio's data (n³)
-        raise URDFError(f"URDF has {len(movable)} revolute joints; an arm may have at most {MAX_LINKS} "
-                        "(spec.MAX_LINKS; Pinocchio's data grows as n³: about 70 MB at 100 joints, 4 GB at 400)")
+        raise URDFError(
+            f"URDF has {len(movable)} revolute joints; an arm may have at most {MAX_LINKS} "
+            "(spec.MAX_LINKS; Pinocchio's data grows as n³: about 70 MB at 100 joints, 4 GB at 400)"
+        )
     chain = _serial_order(robot, movable)
     has_tx = bool(tx_joints)
     passive = tuple(
-        j.name
-        for j in chain
-        if (j.limit is not None and j.limit.effort == 0.0) or (has_tx and j.name not in tx_joints)
+        j.name for j in chain if (j.limit is not None and j.limit.effort == 0.0) or (has_tx and j.name not in tx_joints)
     )
-    return ParsedURDF(text, base_dir, robot, tuple(chain), passive,
-                      None if base_dir is None else base_dir / Path(str(source)).name)
+    return ParsedURDF(
+        text, base_dir, robot, tuple(chain), passive, None if base_dir is None else base_dir / Path(str(source)).name
+    )
 
 
 def spec_beside(parsed: ParsedURDF) -> ArmSpec | None:
@@ -364,8 +371,15 @@ _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "pla
 _SHAPES = {"box": (("size", 3),), "cylinder": (("radius", 1), ("length", 1)), "sphere": (("radius", 1),)}
 
 
-def _numbers(element: etree._Element, attr: str, count: int, where: str, required: bool = False,
-             minimum: float | None = None, bound: float | None = None) -> np.ndarray | None:
+def _numbers(
+    element: etree._Element,
+    attr: str,
+    count: int,
+    where: str,
+    required: bool = False,
+    minimum: float | None = None,
+    bound: float | None = None,
+) -> np.ndarray | None:
     """The ``count`` finite numbers of ``element``'s attribute ``attr`` (None if absent)."""
     raw = element.get(attr)
     if raw is None:
@@ -383,8 +397,10 @@ def _numbers(element: etree._Element, attr: str, count: int, where: str, require
     if minimum is not None and np.any(values < minimum):
         raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> must be >= {minimum:g}")
     if bound is not None and np.any(np.abs(values) > bound):
-        raise URDFError(f"{where}: <{element.tag} {attr}={raw!r}> must be within ±{bound:g} "
-                        "(larger values leave distances and dynamics without meaningful digits)")
+        raise URDFError(
+            f"{where}: <{element.tag} {attr}={raw!r}> must be within ±{bound:g} "
+            "(larger values leave distances and dynamics without meaningful digits)"
+        )
     return values
 
 
@@ -436,12 +452,14 @@ def _check_xml(root: etree._Element) -> None:
         raise URDFError("<robot> needs a 'name' attribute")
     elements = sum(1 for _ in root.iter())
     if elements > MAX_URDF_ELEMENTS:
-        raise URDFError(f"URDF has {elements} XML elements; at most {MAX_URDF_ELEMENTS} are read "
-                        "(urdf.MAX_URDF_ELEMENTS)")
+        raise URDFError(
+            f"URDF has {elements} XML elements; at most {MAX_URDF_ELEMENTS} are read (urdf.MAX_URDF_ELEMENTS)"
+        )
     n_joints = len(root.findall("joint"))
     if n_joints > MAX_URDF_JOINTS:
-        raise URDFError(f"URDF has {n_joints} <joint> elements; at most {MAX_URDF_JOINTS} are read "
-                        "(urdf.MAX_URDF_JOINTS)")
+        raise URDFError(
+            f"URDF has {n_joints} <joint> elements; at most {MAX_URDF_JOINTS} are read (urdf.MAX_URDF_JOINTS)"
+        )
     links: list[str] = []
     for link in root.findall("link"):
         name = _unique_name(link, links)
@@ -454,9 +472,11 @@ def _check_xml(root: etree._Element) -> None:
                 raise URDFError(f"{where}: <inertial> needs a <mass>")
             m = float(_numbers(mass, "value", 1, where, required=True, minimum=0.0)[0])  # type: ignore[index]
             if m != 0.0 and not URDF_MASS_BOUNDS[0] <= m <= URDF_MASS_BOUNDS[1]:
-                raise URDFError(f"{where}: <mass value={m:g}> kg is outside {URDF_MASS_BOUNDS[0]:g}.."
-                                f"{URDF_MASS_BOUNDS[1]:g} kg (or 0, massless): Pinocchio drops the centre of mass "
-                                "of lighter links")
+                raise URDFError(
+                    f"{where}: <mass value={m:g}> kg is outside {URDF_MASS_BOUNDS[0]:g}.."
+                    f"{URDF_MASS_BOUNDS[1]:g} kg (or 0, massless): Pinocchio drops the centre of mass "
+                    "of lighter links"
+                )
             inertia = inertial.find("inertia")
             if inertia is None:
                 raise URDFError(f"{where}: <inertial> needs an <inertia>")

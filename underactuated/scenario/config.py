@@ -25,8 +25,17 @@ from ..sim.simulate import time_grid
 from .space import SEARCH_KEYS, SearchSettings
 
 #: Settings that must be finite numbers (TOML integers are taken as floats).
-_FLOAT_KEYS = ("T", "dt", "terminal_weight", "penalty", "path_penalty", "path_tolerance", "clearance_margin",
-               "singular_tol", "replay_tolerance")
+_FLOAT_KEYS = (
+    "T",
+    "dt",
+    "terminal_weight",
+    "penalty",
+    "path_penalty",
+    "path_tolerance",
+    "clearance_margin",
+    "singular_tol",
+    "replay_tolerance",
+)
 #: Keys of the ``[ga]`` table.
 GA_KEYS = ("population", "generations", "mutation", "crossover", "checkpoint_every")
 
@@ -107,15 +116,19 @@ def _reference(fn: Any) -> str:
     """``"module:function"`` of a module-level function (what a saved run can import again)."""
     ref = f"{getattr(fn, '__module__', None)}:{getattr(fn, '__qualname__', None)}"
     if ref.startswith("__main__:"):
-        raise ScenarioError(f"cost term {fn!r} is defined in the script being run (__main__): no other process "
-                            "can import it; put it in a module and give \"module:function\"")
+        raise ScenarioError(
+            f"cost term {fn!r} is defined in the script being run (__main__): no other process "
+            'can import it; put it in a module and give "module:function"'
+        )
     try:
         same = _cost_term(ref) is fn
     except ScenarioError:
         same = False
     if not same:
-        raise ScenarioError(f"cost term {fn!r} cannot be kept with the scenario (a lambda, a local function or "
-                            "an object): define it at module level and give it, or \"module:function\"")
+        raise ScenarioError(
+            f"cost term {fn!r} cannot be kept with the scenario (a lambda, a local function or "
+            'an object): define it at module level and give it, or "module:function"'
+        )
     return ref
 
 
@@ -123,10 +136,15 @@ def _split_reference(ref: Any) -> tuple[str, str]:
     """``(module, function)`` of a ``cost_terms`` entry, or a ScenarioError naming the form."""
     import re
 
-    if not isinstance(ref, str) or not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", ref) or ref.startswith(
-            "__main__:"):
-        raise ScenarioError(f"cost_terms entry {ref!r}: a reference \"package.module:function\" to a function "
-                            "term(raw: RawScores) -> (B,) added to the objective (not in __main__)")
+    if (
+        not isinstance(ref, str)
+        or not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", ref)
+        or ref.startswith("__main__:")
+    ):
+        raise ScenarioError(
+            f'cost_terms entry {ref!r}: a reference "package.module:function" to a function '
+            "term(raw: RawScores) -> (B,) added to the objective (not in __main__)"
+        )
     module, name = ref.split(":")
     return module, name
 
@@ -139,8 +157,10 @@ def _cost_term(ref: Any) -> Any:
     try:
         fn = getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError, ValueError) as exc:
-        raise ScenarioError(f"cost_terms entry {ref!r} cannot be imported ({type(exc).__name__}: {exc}); it must "
-                            "be importable wherever the scenario runs (its workers and later loads too)") from None
+        raise ScenarioError(
+            f"cost_terms entry {ref!r} cannot be imported ({type(exc).__name__}: {exc}); it must "
+            "be importable wherever the scenario runs (its workers and later loads too)"
+        ) from None
     if not callable(fn):
         raise ScenarioError(f"cost_terms entry {ref!r} is not callable")
     return fn
@@ -228,10 +248,16 @@ class ScenarioConfig:
     def objective(self) -> ObjectiveSettings:
         """How raw scores become objective, constraints and fitness."""
         return ObjectiveSettings(
-            constraint=self.constraint, terminal_weight=self.terminal_weight, has_obstacles=bool(self.obstacles),
-            has_path=self.path is not None, penalty=self.penalty, path_penalty=self.path_penalty,
-            path_tolerance=self.path_tolerance, clearance_margin=self.clearance_margin,
-            final_tolerance=self.final_tolerance, rest_tolerance=self.rest_tolerance,
+            constraint=self.constraint,
+            terminal_weight=self.terminal_weight,
+            has_obstacles=bool(self.obstacles),
+            has_path=self.path is not None,
+            penalty=self.penalty,
+            path_penalty=self.path_penalty,
+            path_tolerance=self.path_tolerance,
+            clearance_margin=self.clearance_margin,
+            final_tolerance=self.final_tolerance,
+            rest_tolerance=self.rest_tolerance,
             cost_terms=tuple(_cost_term(ref) for ref in self.cost_terms),
         )
 
@@ -253,8 +279,12 @@ class ScenarioConfig:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name in _INTERNAL or (f.name in ("cost_terms", "package_dirs") and not v) or (
-                    f.name == "gravity" and v is None) or (f.name == "replay_tolerance" and v == _REPLAY_TOLERANCE):
+            if (
+                f.name in _INTERNAL
+                or (f.name in ("cost_terms", "package_dirs") and not v)
+                or (f.name == "gravity" and v is None)
+                or (f.name == "replay_tolerance" and v == _REPLAY_TOLERANCE)
+            ):
                 continue  # (defaults left out: the config of the paper's scenarios as before)
             if f.name == "obstacles":
                 v = [o.to_dict() for o in v]
@@ -304,8 +334,12 @@ class ScenarioConfig:
         top: dict[str, Any] = {}
         ga: dict[str, Any] = {}
         search: dict[str, Any] = {}
-        valid = sorted((SCENARIO_KEYS - {"name"}) | {f"ga.{k}" for k in GA_KEYS} | set(GA_KEYS)
-                       | {f"search.{k}" for k in SEARCH_KEYS})
+        valid = sorted(
+            (SCENARIO_KEYS - {"name"})
+            | {f"ga.{k}" for k in GA_KEYS}
+            | set(GA_KEYS)
+            | {f"search.{k}" for k in SEARCH_KEYS}
+        )
         for key, value in overrides.items():
             k = key[3:] if key.startswith("ga.") else key
             if key.startswith("search.") and key[7:] in SEARCH_KEYS:
@@ -354,7 +388,7 @@ def _check_sequences(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None
         put(key, _tuple(key, getattr(c, key)))
     put("cost_terms", tuple(_reference(t) if callable(t) else t for t in c.cost_terms))
     for ref in c.cost_terms:  # the form only: a reference is imported when the scenario scores
-        _split_reference(ref)      # (loading a run never runs code it names)
+        _split_reference(ref)  # (loading a run never runs code it names)
     for key in ("x0", "goal", "weights"):
         if getattr(c, key) is None:
             raise ScenarioError(f"{key} is required: a list of 2n numbers ([q; v])")
@@ -395,8 +429,15 @@ def _check_tables(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:
         unknown = sorted(set(c.search) - set(SEARCH_KEYS))
         if unknown:
             raise ScenarioError(f"unknown [search] keys {unknown}; allowed: {list(SEARCH_KEYS)}")
-        put("search", SearchSettings(**{k: tuple(v) if isinstance(v, list) else v  # type: ignore[arg-type]
-                                        for k, v in c.search.items()}))
+        put(
+            "search",
+            SearchSettings(
+                **{
+                    k: tuple(v) if isinstance(v, list) else v  # type: ignore[arg-type]
+                    for k, v in c.search.items()
+                }
+            ),
+        )
     elif not isinstance(c.search, SearchSettings):
         raise ScenarioError(f"search must be a [search] table, got {c.search!r}")
 
@@ -444,11 +485,12 @@ def _check_ranges(c: ScenarioConfig, steps: int) -> None:
     if rt is not None and not (isinstance(rt, float) and math.isfinite(rt) and rt > 0):
         raise ScenarioError(f"rest_tolerance = {rt!r}: must be > 0 rad/s (or absent)")
     md = c.search.min_duration
-    if md is not None and c.search.durations == "free" and c.segments * max(
-            1, math.ceil(md / c.dt - 1e-9)) > steps:
-        raise ScenarioError(f"search.min_duration = {md} s: K = {c.segments} segments of at least that "
-                            f"exceed T = {c.T} s; at most {steps // c.segments * c.dt:g} s "
-                            "(whole steps of dt)")
+    if md is not None and c.search.durations == "free" and c.segments * max(1, math.ceil(md / c.dt - 1e-9)) > steps:
+        raise ScenarioError(
+            f"search.min_duration = {md} s: K = {c.segments} segments of at least that "
+            f"exceed T = {c.T} s; at most {steps // c.segments * c.dt:g} s "
+            "(whole steps of dt)"
+        )
     if c.segments > round(c.T / c.dt):
         raise ScenarioError(f"segments = {c.segments} exceed the {round(c.T / c.dt)} time steps")
     if isinstance(c.path, str) and c.path != "tip-line":

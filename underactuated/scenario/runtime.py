@@ -103,19 +103,29 @@ class Runtime:
         if arm is None:
             arm = prev.arm if prev is not None and _same(old, config, _ARM_KEYS) else _load_arm(config)
         elif config.gravity is not None and not np.array_equal(arm.gravity, gravity_vector(config.gravity)):
-            raise ScenarioError(f"gravity = {config.gravity!r} differs from the Arm's own {arm.gravity.tolist()} "
-                                "m/s²: give it when making the Arm (Arm.from_urdf(..., gravity=...))")
+            raise ScenarioError(
+                f"gravity = {config.gravity!r} differs from the Arm's own {arm.gravity.tolist()} "
+                "m/s²: give it when making the Arm (Arm.from_urdf(..., gravity=...))"
+            )
         same_arm = prev is not None and arm is prev.arm
         if prev is not None and same_arm and _same(old, config, _CONTROLLER_KEYS):
             controllers = prev.controllers
         else:
             limit = config.torque_limit
             controllers = partly_stable_controllers(
-                arm, config.kp, config.kv, singular_tol=config.singular_tol, singular_policy=config.singular_policy,
+                arm,
+                config.kp,
+                config.kv,
+                singular_tol=config.singular_tol,
+                singular_policy=config.singular_policy,
                 torque_limit=np.array(limit) if isinstance(limit, tuple) else limit,
             )
-        if prev is not None and same_arm and controllers is prev.controllers and _same(
-                old, config, _TASK_KEYS + ("backend",)):
+        if (
+            prev is not None
+            and same_arm
+            and controllers is prev.controllers
+            and _same(old, config, _TASK_KEYS + ("backend",))
+        ):
             return prev
         n = arm.n
         for key in ("x0", "goal"):
@@ -127,11 +137,23 @@ class Runtime:
         w = np.asarray(config.weights, dtype=float)
         if w.shape != (2 * n,) or np.any(w < 0) or not np.all(np.isfinite(w)):
             raise ScenarioError(f"weights = {list(config.weights)}: need 2n = {2 * n} finite values >= 0")
-        scene = (prev.scene if prev is not None and same_arm and _same(old, config, ("obstacles",))
-                 else Scene.build(arm, config.obstacles))
+        scene = (
+            prev.scene
+            if prev is not None and same_arm and _same(old, config, ("obstacles",))
+            else Scene.build(arm, config.obstacles)
+        )
         path = _path_points(config, arm)
-        task = Task(arm, controllers, np.asarray(config.x0, dtype=float), np.asarray(config.goal, dtype=float), w,
-                    config.T, config.dt, scene if config.obstacles else None, path)
+        task = Task(
+            arm,
+            controllers,
+            np.asarray(config.x0, dtype=float),
+            np.asarray(config.goal, dtype=float),
+            w,
+            config.T,
+            config.dt,
+            scene if config.obstacles else None,
+            path,
+        )
         return cls(arm, controllers, scene, path, task, config.backend)
 
 
@@ -142,17 +164,22 @@ def _load_arm(config: ScenarioConfig) -> Arm:
     gravity = config.gravity if config.gravity is not None else config.robot_gravity
     try:
         if config.robot.startswith(ERD_PREFIX) and config.robot_file is None:
-            return Arm.from_example_robot_data(config.robot[len(ERD_PREFIX):], passive=passive, gravity=gravity)
+            return Arm.from_example_robot_data(config.robot[len(ERD_PREFIX) :], passive=passive, gravity=gravity)
         if config.robot.startswith(ARM_PREFIX) and config.robot_file is None:
             if config.robot_urdf is None:
                 raise ScenarioError(
                     f"robot = {config.robot!r} was an Arm object without a URDF (Arm.from_pinocchio): it "
-                    "cannot be built again; change the scenario with replace() on the Scenario itself")
-            return Arm.from_urdf(config.robot_urdf, passive=passive, package_dirs=config.package_dirs,
-                                 gravity=gravity)
-        dirs = None if config.package_dirs is None else [
-            str(Path(config.base_dir) / d) if config.base_dir and not Path(d).is_absolute() else d
-            for d in config.package_dirs]
+                    "cannot be built again; change the scenario with replace() on the Scenario itself"
+                )
+            return Arm.from_urdf(config.robot_urdf, passive=passive, package_dirs=config.package_dirs, gravity=gravity)
+        dirs = (
+            None
+            if config.package_dirs is None
+            else [
+                str(Path(config.base_dir) / d) if config.base_dir and not Path(d).is_absolute() else d
+                for d in config.package_dirs
+            ]
+        )
         if config.robot_file is not None and config.mesh_dirs:  # a run's copy: where its meshes were
             dirs = [*(dirs or []), *config.mesh_dirs]
         return Arm.from_urdf(config.robot_source, passive=passive, package_dirs=dirs, gravity=gravity)
@@ -175,4 +202,3 @@ def _path_points(config: ScenarioConfig, arm: Arm) -> np.ndarray | None:
     if pts.ndim != 2 or pts.shape[0] < 2 or pts.shape[1] != d or not np.all(np.isfinite(pts)):
         raise ScenarioError(f"path must be a list of >= 2 points of {d} coordinates (m), got {config.path!r}")
     return pts
-

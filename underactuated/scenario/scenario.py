@@ -45,13 +45,19 @@ class Scenario:
     config: ScenarioConfig
     runtime: Runtime
 
-    def __init__(self, config: ScenarioConfig | None = None, runtime: Runtime | None = None, /,
-                 **settings: Any) -> None:
+    def __init__(
+        self, config: ScenarioConfig | None = None, runtime: Runtime | None = None, /, **settings: Any
+    ) -> None:
         if config is not None:
-            if settings or not isinstance(config, ScenarioConfig) or not (runtime is None or isinstance(
-                    runtime, Runtime)):
-                raise ScenarioError("Scenario(config[, runtime]) takes a ScenarioConfig, or give keywords only: "
-                                    "Scenario(robot=..., x0=..., goal=..., weights=..., ...)")
+            if (
+                settings
+                or not isinstance(config, ScenarioConfig)
+                or not (runtime is None or isinstance(runtime, Runtime))
+            ):
+                raise ScenarioError(
+                    "Scenario(config[, runtime]) takes a ScenarioConfig, or give keywords only: "
+                    "Scenario(robot=..., x0=..., goal=..., weights=..., ...)"
+                )
             runtime = runtime if runtime is not None else Runtime.build(config)
         else:
             if runtime is not None:
@@ -266,6 +272,7 @@ class Scenario:
     path_points = property(lambda self: self.runtime.path_points, doc="desired tip path (P, d), m, or None")
     task = property(lambda self: self.runtime.task, doc="what the engines simulate and measure")
     engine = property(lambda self: self.runtime.engine, doc="the scoring engine the backend selects")
+
     @cached_property
     def objective(self) -> ObjectiveSettings:
         """The objective settings (built once: every scored batch reads them)."""
@@ -333,12 +340,16 @@ class Scenario:
         space = self.space
         if space.n_real == 0:
             if reals is not None and np.size(reals):
-                raise ScenarioError("this scenario has no real genes (search.gains = 'fixed', search.durations = "
-                                    "'equal'): pass reals=None")
+                raise ScenarioError(
+                    "this scenario has no real genes (search.gains = 'fixed', search.durations = "
+                    "'equal'): pass reals=None"
+                )
             return None
         if reals is None:
-            raise ScenarioError(f"this scenario has {space.n_real} real genes ({space.settings.gains} gains, "
-                                f"{space.settings.durations} durations): pass reals (B, {space.n_real}) in [0, 1]")
+            raise ScenarioError(
+                f"this scenario has {space.n_real} real genes ({space.settings.gains} gains, "
+                f"{space.settings.durations} durations): pass reals (B, {space.n_real}) in [0, 1]"
+            )
         try:
             U = np.atleast_2d(np.asarray(reals, dtype=float))
         except (TypeError, ValueError) as exc:
@@ -359,8 +370,9 @@ class Scenario:
         """Simulate ``genes (B, K)`` (with ``reals``) from x0 toward the goal with the reference
         engine."""
         g = self._shape(genes)
-        return self.runtime.reference.rollouts(g, kinematics=kinematics,
-                                               schedule=self.schedule(reals, g.shape[0] if g.ndim == 2 else 1))
+        return self.runtime.reference.rollouts(
+            g, kinematics=kinematics, schedule=self.schedule(reals, g.shape[0] if g.ndim == 2 else 1)
+        )
 
     def trajectory(self, genes: Any, engine: Engine | None = None, reals: Any = None) -> Trajectory:
         """The full trajectory (with tip positions) of one sequence ``(K,)`` (and its real genes

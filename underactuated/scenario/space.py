@@ -148,15 +148,19 @@ class SearchSettings:
         put("cmaes_rollouts", _per_stage("cmaes_rollouts", self.cmaes_rollouts, n_cma, _count))
         put("cmaes_sigma", _per_stage("cmaes_sigma", self.cmaes_sigma, n_cma, _step))
         if self.cmaes_population is not None:
-            put("cmaes_population", _per_stage("cmaes_population", self.cmaes_population, n_cma,
-                                               lambda key, x: _count(key, x, 4)))
+            put(
+                "cmaes_population",
+                _per_stage("cmaes_population", self.cmaes_population, n_cma, lambda key, x: _count(key, x, 4)),
+            )
         put("polish_rounds", _count("polish_rounds", self.polish_rounds))
         for key in ("repeat_if_improved", "ga_reals"):
             if not isinstance(getattr(self, key), bool):
                 raise ScenarioError(f"search.{key} = {getattr(self, key)!r}: must be true or false")
         if "cmaes" in self.stages and self.gains == "fixed" and self.durations == "equal":
-            raise ScenarioError("search.stages has 'cmaes', which tunes real genes, but there are none: set "
-                                "search.gains ('global' or 'per-psc') or search.durations = 'free'")
+            raise ScenarioError(
+                "search.stages has 'cmaes', which tunes real genes, but there are none: set "
+                "search.gains ('global' or 'per-psc') or search.durations = 'free'"
+            )
 
     def cmaes_budget(self, k: int) -> int:
         """The rollout budget of the k-th (0-based) ``"cmaes"`` stage."""
@@ -171,12 +175,20 @@ class SearchSettings:
         return None if self.cmaes_population is None else _pick(self.cmaes_population, k)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"gains": self.gains, "gain_range": list(self.gain_range), "durations": self.durations,
-                "min_duration": self.min_duration, "duration_ratio": self.duration_ratio, "stages": list(self.stages),
-                "cmaes_rollouts": list(self.cmaes_rollouts), "cmaes_sigma": list(self.cmaes_sigma),
-                "cmaes_population": None if self.cmaes_population is None else list(self.cmaes_population),
-                "polish_rounds": self.polish_rounds, "repeat_if_improved": self.repeat_if_improved,
-                "ga_reals": self.ga_reals}
+        return {
+            "gains": self.gains,
+            "gain_range": list(self.gain_range),
+            "durations": self.durations,
+            "min_duration": self.min_duration,
+            "duration_ratio": self.duration_ratio,
+            "stages": list(self.stages),
+            "cmaes_rollouts": list(self.cmaes_rollouts),
+            "cmaes_sigma": list(self.cmaes_sigma),
+            "cmaes_population": None if self.cmaes_population is None else list(self.cmaes_population),
+            "polish_rounds": self.polish_rounds,
+            "repeat_if_improved": self.repeat_if_improved,
+            "ga_reals": self.ga_reals,
+        }
 
 
 SEARCH_KEYS = tuple(SearchSettings.__dataclass_fields__)
@@ -202,7 +214,8 @@ class SearchSpace:
             raise ScenarioError(
                 f"search.min_duration = {self.settings.min_duration} s: K = {self.K} segments of at least "
                 f"{floor} steps exceed the N = {self.task.N} steps of T; at most "
-                f"{self.task.N // self.K * self.task.dt:g} s (whole steps of dt)")
+                f"{self.task.N // self.K * self.task.dt:g} s (whole steps of dt)"
+            )
 
     # ------------------------------------------------------------------ layout
     @property
@@ -246,7 +259,7 @@ class SearchSpace:
         fam = self.task.controllers
         C, n = len(fam), self.task.n
         lo, hi = self.settings.gain_range
-        s = lo * (hi / lo) ** np.clip(U[:, :self.n_gain], 0.0, 1.0)
+        s = lo * (hi / lo) ** np.clip(U[:, : self.n_gain], 0.0, 1.0)
         kp = np.ones((B, C, n))
         kv = np.ones((B, C, n))
         if self.settings.gains == "global":
@@ -257,8 +270,8 @@ class SearchSpace:
             half = C * m
             for c, psc in enumerate(fam):
                 cols = list(psc.regulated)
-                kp[:, c, cols] = s[:, c * m:(c + 1) * m]
-                kv[:, c, cols] = s[:, half + c * m:half + (c + 1) * m]
+                kp[:, c, cols] = s[:, c * m : (c + 1) * m]
+                kv[:, c, cols] = s[:, half + c * m : half + (c + 1) * m]
         return kp, kv
 
     def starts(self, reals: np.ndarray) -> np.ndarray:
@@ -266,7 +279,7 @@ class SearchSpace:
         starts at k·floor + ⌈share_k · (N − K·floor)⌉ with share_k the weights' cumulative share."""
         U = np.atleast_2d(np.asarray(reals, dtype=float))
         B, K, N, f = U.shape[0], self.K, self.task.N, self.floor_steps
-        w = 1.0 / (self.settings.duration_ratio - 1.0) + np.clip(U[:, self.n_gain:self.n_gain + K], 0.0, 1.0)
+        w = 1.0 / (self.settings.duration_ratio - 1.0) + np.clip(U[:, self.n_gain : self.n_gain + K], 0.0, 1.0)
         share = np.cumsum(w, axis=1)[:, :-1] / w.sum(axis=1, keepdims=True)
         out = np.zeros((B, K), dtype=np.int64)
         # ceil, as the paper's equal segments: equal weights give kernel.params.segment_boundaries
@@ -303,6 +316,11 @@ class SearchSpace:
         kp, kv, starts = (a[0] for a in self.tables(None if reals is None else np.asarray(reals, float)[None, :]))
         task = self.task
         edges = np.append(starts, task.N) * task.dt
-        return {"gains_mode": self.settings.gains, "durations_mode": self.settings.durations,
-                "kp": kp.tolist(), "kv": kv.tolist(),
-                "switching_times": (starts[1:] * task.dt).tolist(), "segment_durations": np.diff(edges).tolist()}
+        return {
+            "gains_mode": self.settings.gains,
+            "durations_mode": self.settings.durations,
+            "kp": kp.tolist(),
+            "kv": kv.tolist(),
+            "switching_times": (starts[1:] * task.dt).tolist(),
+            "segment_durations": np.diff(edges).tolist(),
+        }

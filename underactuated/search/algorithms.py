@@ -59,8 +59,16 @@ class _Best:
             self.reals = None if reals is None else np.asarray(reals[k]).copy()
             self.fitness, self.objective, self.violation = float(f[k]), float(ev.objective[k]), float(ev.violation[k])
         feas = np.asarray(ev.feasible)
-        self.steps.append(Step(self.used, self.fitness, self.objective, self.violation, float(feas.mean()),
-                               float(np.asarray(ev.objective)[feas].mean()) if feas.any() else None))
+        self.steps.append(
+            Step(
+                self.used,
+                self.fitness,
+                self.objective,
+                self.violation,
+                float(feas.mean()),
+                float(np.asarray(ev.objective)[feas].mean()) if feas.any() else None,
+            )
+        )
         return k
 
 
@@ -82,8 +90,16 @@ class StageResult:
 
 
 def _result(best: _Best, start_fitness: float) -> StageResult:
-    return StageResult(best.genes, best.reals, best.fitness, best.objective, best.violation, best.used,
-                       tuple(best.steps), bool(best.fitness < start_fitness))
+    return StageResult(
+        best.genes,
+        best.reals,
+        best.fitness,
+        best.objective,
+        best.violation,
+        best.used,
+        tuple(best.steps),
+        bool(best.fitness < start_fitness),
+    )
 
 
 def reflect(x: np.ndarray) -> np.ndarray:
@@ -93,8 +109,17 @@ def reflect(x: np.ndarray) -> np.ndarray:
     return np.where(t > 1.0, 2.0 - t, t)
 
 
-def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation, budget: int, sigma: float,
-          seed: int, stop: StopAsked | None = None, popsize: int | None = None) -> StageResult:
+def cmaes(
+    score: Scorer,
+    genes: np.ndarray,
+    reals: np.ndarray,
+    start: Evaluation,
+    budget: int,
+    sigma: float,
+    seed: int,
+    stop: StopAsked | None = None,
+    popsize: int | None = None,
+) -> StageResult:
     """CMA-ES (the ``cma`` package) on the real genes in [0, 1]^D with the sequence ``genes``
     fixed, from ``reals`` (scored ``start``: one row, not counted here), for at most ``budget``
     rollouts in whole generations of ``popsize`` rows (None: ``cma``'s default 4 + ⌊3 ln D⌋; a
@@ -105,8 +130,17 @@ def cmaes(score: Scorer, genes: np.ndarray, reals: np.ndarray, start: Evaluation
     from threadpoolctl import threadpool_limits
 
     rng = np.random.default_rng(seed)
-    opts = {"seed": np.nan, "randn": lambda *shape: rng.standard_normal(shape), "maxfevals": budget,
-            "verbose": -9, "verb_log": 0, "verb_disp": 0, "tolfun": 1e-14, "tolx": 1e-12, "CMA_active": True}
+    opts = {
+        "seed": np.nan,
+        "randn": lambda *shape: rng.standard_normal(shape),
+        "maxfevals": budget,
+        "verbose": -9,
+        "verb_log": 0,
+        "verb_disp": 0,
+        "tolfun": 1e-14,
+        "tolx": 1e-12,
+        "CMA_active": True,
+    }
     if popsize is not None:
         opts["popsize"] = int(popsize)
     es = cma.CMAEvolutionStrategy(np.clip(reals, 0.0, 1.0).tolist(), sigma, opts)
@@ -143,8 +177,15 @@ def neighbours(genes: np.ndarray, n_psc: int) -> np.ndarray:
     return out
 
 
-def polish(score: Scorer, genes: np.ndarray, reals: np.ndarray | None, start: Evaluation, n_psc: int, rounds: int,
-           stop: StopAsked | None = None) -> StageResult:
+def polish(
+    score: Scorer,
+    genes: np.ndarray,
+    reals: np.ndarray | None,
+    start: Evaluation,
+    n_psc: int,
+    rounds: int,
+    stop: StopAsked | None = None,
+) -> StageResult:
     """Best-improvement single-gene polish: each round scores all K·(C − 1) ``neighbours`` of the
     best sequence as one batch (the real genes fixed) and moves to the best of them if it is
     better (the first in order on a tie); stops after ``rounds`` rounds or at a local optimum of

@@ -47,12 +47,25 @@ def fingerprint(scenario: Scenario) -> dict[str, Any]:
     """What identifies the robot beyond its name or path: its URDF's SHA-256, its split and its
     gravity (m/s², which no URDF holds)."""
     arm = scenario.arm
-    return {"urdf_sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(), "passive": list(arm.passive),
-            "joints": list(arm.joint_names), "gravity": arm.gravity.tolist()}
+    return {
+        "urdf_sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(),
+        "passive": list(arm.passive),
+        "joints": list(arm.joint_names),
+        "gravity": arm.gravity.tolist(),
+    }
 
 
-def save(path: Path, algorithm: GA, scenario: Scenario, seed: int, history: list[Generation], elapsed: float,
-         rollouts: int, diverged: int, stages: dict[str, Any] | None = None) -> Path:
+def save(
+    path: Path,
+    algorithm: GA,
+    scenario: Scenario,
+    seed: int,
+    history: list[Generation],
+    elapsed: float,
+    rollouts: int,
+    diverged: int,
+    stages: dict[str, Any] | None = None,
+) -> Path:
     """Write the state after the last finished generation (and, once the GA is done, after the
     last finished stage: ``stages``, the next stage's index, the best row and the stage log) to
     ``path`` (atomically)."""
@@ -83,10 +96,13 @@ def save(path: Path, algorithm: GA, scenario: Scenario, seed: int, history: list
         "diverged": int(diverged),
     }
     if stages is not None:
-        doc["stages"] = {"next": int(stages["next"]), "genes": np.asarray(stages["genes"]).astype(int).tolist(),
-                         "reals": None if stages["reals"] is None else np.asarray(stages["reals"], float).tolist(),
-                         "log": stages["log"],
-                         **{k: stages[k] for k in ("ga_stopped", "stopped") if isinstance(stages.get(k), str)}}
+        doc["stages"] = {
+            "next": int(stages["next"]),
+            "genes": np.asarray(stages["genes"]).astype(int).tolist(),
+            "reals": None if stages["reals"] is None else np.asarray(stages["reals"], float).tolist(),
+            "log": stages["log"],
+            **{k: stages[k] for k in ("ga_stopped", "stopped") if isinstance(stages.get(k), str)},
+        }
     return atomic_write(path, (json.dumps(doc, allow_nan=True) + "\n").encode())
 
 
@@ -157,7 +173,8 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         if legacy.exists():
             raise UnderactuatedError(
                 f"{legacy} was written by an older version and is never loaded (a pickle can run code); "
-                "start afresh without --resume")
+                "start afresh without --resume"
+            )
         raise UnderactuatedError(f"nothing to resume: no checkpoint at {path}")
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
@@ -167,7 +184,8 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         if diffs:
             raise UnderactuatedError(
                 f"checkpoint {path} belongs to another run: {'; '.join(diffs)}. Resume with the same "
-                "scenario, settings and seed, or start afresh without --resume")
+                "scenario, settings and seed, or start afresh without --resume"
+            )
         P, K, D = scenario.population, scenario.segments, scenario.space.n_ga_real
         c = scenario.objective.n_constraints
         pop = doc["population"]
@@ -186,8 +204,11 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             raise ValueError("population.X holds real genes outside [0, 1]")
         for key in ("n_gen", "n_iter", "rank"):
             values = pop[key]
-            if not isinstance(values, list) or len(values) != P or not all(
-                    v is None or (isinstance(v, int) and not isinstance(v, bool)) for v in values):
+            if (
+                not isinstance(values, list)
+                or len(values) != P
+                or not all(v is None or (isinstance(v, int) and not isinstance(v, bool)) for v in values)
+            ):
                 raise ValueError(f"population.{key} must be {P} integers")
             state[key] = values
         evaluated = pop["evaluated"]
@@ -213,10 +234,11 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             state["stages"] = None
             state["history"] = [h for h in state["history"] if h.stage == "ga"]
             doc["rollouts"] = int(doc["rollouts"]) - later  # the GA's own count goes on
-        if state["stages"] is not None and generation != scenario.generations and not state["stages"].get(
-                "ga_stopped"):
-            raise ValueError(f"a stage block at GA generation {generation} of {scenario.generations}: the later "
-                             "stages start only after the whole GA")
+        if state["stages"] is not None and generation != scenario.generations and not state["stages"].get("ga_stopped"):
+            raise ValueError(
+                f"a stage block at GA generation {generation} of {scenario.generations}: the later "
+                "stages start only after the whole GA"
+            )
         rng = doc["rng"]
         if not isinstance(rng, dict) or rng.get("bit_generator") != "PCG64":
             raise ValueError("rng is not a PCG64 state")
@@ -225,8 +247,14 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
                 raise ValueError(f"{key} must be an integer >= 0")
         if not isinstance(doc["elapsed"], (int, float)) or not math.isfinite(doc["elapsed"]):
             raise ValueError("elapsed must be a number of seconds")
-        state.update(generation=generation, rng=rng, n_eval=doc["n_eval"], rollouts=doc["rollouts"],
-                     diverged=doc["diverged"], elapsed=float(doc["elapsed"]))
+        state.update(
+            generation=generation,
+            rng=rng,
+            n_eval=doc["n_eval"],
+            rollouts=doc["rollouts"],
+            diverged=doc["diverged"],
+            elapsed=float(doc["elapsed"]),
+        )
         return state
     except UnderactuatedError:
         raise
@@ -245,8 +273,13 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
     if not isinstance(nxt, int) or isinstance(nxt, bool) or not 1 <= nxt <= len(names):
         raise ValueError(f"stages.next {nxt!r} is not in 1..{len(names)}")
     genes = np.array(raw.get("genes"), dtype=float)
-    if genes.shape != (K,) or not np.all(np.isfinite(genes)) or np.any(genes != np.round(genes)) or \
-            genes.min() < 0 or genes.max() >= scenario.n_psc:
+    if (
+        genes.shape != (K,)
+        or not np.all(np.isfinite(genes))
+        or np.any(genes != np.round(genes))
+        or genes.min() < 0
+        or genes.max() >= scenario.n_psc
+    ):
         raise ValueError(f"stages.genes must be {K} PSC indices")
     genes = genes.astype(np.int64)
     reals = raw.get("reals")
@@ -257,19 +290,27 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
         if reals.shape != (D,) or not np.all((reals >= 0) & (reals <= 1)):
             raise ValueError(f"stages.reals must be {D} numbers in [0, 1]")
     log = raw.get("log")
-    if not isinstance(log, list) or len(log) != nxt or not all(
-            isinstance(e, dict) and e.get("stage") == names[i] for i, e in enumerate(log)):
+    if (
+        not isinstance(log, list)
+        or len(log) != nxt
+        or not all(isinstance(e, dict) and e.get("stage") == names[i] for i, e in enumerate(log))
+    ):
         raise ValueError(f"stages.log must hold the {nxt} stages done, {list(names[:nxt])}")
     for i, e in enumerate(log):
         ok = isinstance(e.get("rollouts"), int) and not isinstance(e.get("rollouts"), bool) and e["rollouts"] >= 0
         ok = ok and isinstance(e.get("fitness"), (int, float)) and not isinstance(e.get("fitness"), bool)
-        ok = ok and math.isfinite(e["fitness"]) and all(isinstance(e.get(k, False), bool)
-                                                        for k in ("skipped", "changed", "moved"))
+        ok = (
+            ok
+            and math.isfinite(e["fitness"])
+            and all(isinstance(e.get(k, False), bool) for k in ("skipped", "changed", "moved"))
+        )
         ok = ok and set(e) <= {"stage", "rollouts", "fitness", "skipped", "changed", "moved", "why"}
         ok = ok and isinstance(e.get("why", ""), str)
         if not ok:
-            raise ValueError(f"stages.log[{i}] must have stage, rollouts (integer >= 0), fitness (a number) and "
-                             "skipped / changed / moved (booleans)")
+            raise ValueError(
+                f"stages.log[{i}] must have stage, rollouts (integer >= 0), fitness (a number) and "
+                "skipped / changed / moved (booleans)"
+            )
     out = {"next": nxt, "genes": genes, "reals": reals, "log": log}
     for key in ("ga_stopped", "stopped"):  # the GA (or the search) ended early on purpose: by which rule
         if isinstance(raw.get(key), str):

@@ -66,8 +66,17 @@ class RunState:
         """Write ``checkpoint.json`` (atomically) with the state after the last finished step."""
         assert self.ckpt is not None  # only called with a checkpoint directory
         self.ckpt.parent.mkdir(parents=True, exist_ok=True)
-        checkpoint.save(self.ckpt, self.algorithm, self.scenario, self.seed, self.history, self.elapsed(),
-                        self.problem.rollouts, self.problem.diverged, self.stage_state)
+        checkpoint.save(
+            self.ckpt,
+            self.algorithm,
+            self.scenario,
+            self.seed,
+            self.history,
+            self.elapsed(),
+            self.problem.rollouts,
+            self.problem.diverged,
+            self.stage_state,
+        )
 
 
 def run_ga(run: RunState, rules: StopRules, signals: Signals, show: bool) -> str:
@@ -107,9 +116,20 @@ def run_ga(run: RunState, rules: StopRules, signals: Signals, show: bool) -> str
     genes, reals = run.problem.split(algorithm.opt[0].X)
     if reals is None and sc.space.n_real:  # a GA on the sequence alone: the neutral reals
         reals = sc.space.neutral[None, :]
-    run.stage_state = {"next": 1, "genes": genes[0], "reals": None if reals is None else reals[0],
-                       "log": [{"stage": "ga", "rollouts": run.problem.rollouts, "skipped": False, "moved": True,
-                                "fitness": history[-1].best_fitness}]}  # the GA's best, as scored
+    run.stage_state = {
+        "next": 1,
+        "genes": genes[0],
+        "reals": None if reals is None else reals[0],
+        "log": [
+            {
+                "stage": "ga",
+                "rollouts": run.problem.rollouts,
+                "skipped": False,
+                "moved": True,
+                "fitness": history[-1].best_fitness,
+            }
+        ],
+    }  # the GA's best, as scored
     if stopped != "generations":
         run.stage_state["ga_stopped"] = stopped  # (a resume knows the GA ended early on purpose)
     if stopped in ("callback", "time_limit"):  # the search ends here: the later stages are skipped

@@ -24,9 +24,17 @@ CROSS_CHECK_TOLERANCE = 1e-9
 
 
 #: The continuous scores compared by the cross-check: (metrics name, Evaluation or RawScores field).
-_CONTINUOUS = (("E", "E"), ("terminal_cost", "terminal"), ("objective", "objective"), ("fitness", "fitness"),
-               ("min_clearance", "clearance"), ("max_path_deviation", "deviation"), ("final_error", "final_error"),
-               ("final_q", "final_q"), ("final_qd", "final_v"))
+_CONTINUOUS = (
+    ("E", "E"),
+    ("terminal_cost", "terminal"),
+    ("objective", "objective"),
+    ("fitness", "fitness"),
+    ("min_clearance", "clearance"),
+    ("max_path_deviation", "deviation"),
+    ("final_error", "final_error"),
+    ("final_q", "final_q"),
+    ("final_qd", "final_v"),
+)
 #: The rollout's flags and counts, which must be equal.
 _DISCRETE = ("stop", "diverged", "singular", "singular_events", "saturated_events")
 
@@ -35,9 +43,16 @@ def _value(ev: Evaluation, attr: str) -> np.ndarray:
     return np.asarray(getattr(ev.raw, attr) if hasattr(ev.raw, attr) else getattr(ev, attr), dtype=float)[0]
 
 
-def cross_check(searched: Evaluation, reference: Evaluation, engine: str, reference_name: str,
-                settings: ObjectiveSettings, *, box_obstacles: bool = False, same_engine: bool = False
-                ) -> dict[str, Any]:
+def cross_check(
+    searched: Evaluation,
+    reference: Evaluation,
+    engine: str,
+    reference_name: str,
+    settings: ObjectiveSettings,
+    *,
+    box_obstacles: bool = False,
+    same_engine: bool = False,
+) -> dict[str, Any]:
     """Compare one sequence's scores from the search engine and the reference.
 
     Every continuous metric is compared by |a − b| / max(|a|, |b|, 1) (relative above 1,
@@ -95,8 +110,15 @@ def cross_check(searched: Evaluation, reference: Evaluation, engine: str, refere
 
 
 def result_metrics(
-    scenario: Scenario, genes: np.ndarray, ev: Evaluation, tr: Trajectory, wall: float, rollouts: int, diverged: int,
-    backend: tuple[str, str] | None = None, replay: dict[str, Any] | None = None,
+    scenario: Scenario,
+    genes: np.ndarray,
+    ev: Evaluation,
+    tr: Trajectory,
+    wall: float,
+    rollouts: int,
+    diverged: int,
+    backend: tuple[str, str] | None = None,
+    replay: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The ``metrics`` object of ``result.json`` for the best sequence: its scores ``ev`` and
     its trajectory ``tr``, both from one engine; ``backend`` is (name, reason) of the engine
@@ -116,36 +138,38 @@ def result_metrics(
     over = [arm.joint_names[j] for j in arm.active if peak[j] > effort[j]]
     clearance = float(ev.clearance[0]) if scenario.obstacles else None
     deviation = float(ev.deviation[0]) if scenario.path is not None else None
-    return finite_or_null({
-        "final_q": tr.q[-1].tolist(),
-        "final_qd": tr.v[-1].tolist(),
-        "final_error": float(ev.final_error[0]),
-        "fitness": float(ev.fitness[0]),
-        "E": float(ev.E[0]),
-        "min_clearance": clearance,
-        "max_path_deviation": deviation,
-        "switches": int(np.count_nonzero(np.diff(genes))),
-        "peak_torque": peak.tolist(),
-        "effort_limit": [float(x) if math.isfinite(x) else None for x in effort],
-        "effort_exceeded": over,
-        "wall_time_s": float(wall),
-        "rollouts": int(rollouts),
-        "diverged_fraction": float(diverged / rollouts) if rollouts else 0.0,
-        "feasible": not reasons,
-        "infeasible_reasons": reasons,
-        "search_feasible": bool(ev.feasible[0]),
-        "objective": float(ev.objective[0]),
-        "terminal_cost": float(ev.terminal[0]),
-        # a correctly rounded sum, not BLAS's dot, whose kernel (and last bit) depends on the CPU
-        "final_velocity_norm": math.sqrt(math.fsum(float(x) * float(x) for x in tr.v[-1])),
-        "final_velocity_max": float(np.abs(tr.v[-1]).max()),
-        "singular_events": int(tr.singular_events),
-        "diverged": bool(tr.diverged),
-        "constraint": scenario.constraint,
-        "backend": name,
-        "backend_reason": reason,
-        **({} if replay is None else {"replay": replay}),
-    })
+    return finite_or_null(
+        {
+            "final_q": tr.q[-1].tolist(),
+            "final_qd": tr.v[-1].tolist(),
+            "final_error": float(ev.final_error[0]),
+            "fitness": float(ev.fitness[0]),
+            "E": float(ev.E[0]),
+            "min_clearance": clearance,
+            "max_path_deviation": deviation,
+            "switches": int(np.count_nonzero(np.diff(genes))),
+            "peak_torque": peak.tolist(),
+            "effort_limit": [float(x) if math.isfinite(x) else None for x in effort],
+            "effort_exceeded": over,
+            "wall_time_s": float(wall),
+            "rollouts": int(rollouts),
+            "diverged_fraction": float(diverged / rollouts) if rollouts else 0.0,
+            "feasible": not reasons,
+            "infeasible_reasons": reasons,
+            "search_feasible": bool(ev.feasible[0]),
+            "objective": float(ev.objective[0]),
+            "terminal_cost": float(ev.terminal[0]),
+            # a correctly rounded sum, not BLAS's dot, whose kernel (and last bit) depends on the CPU
+            "final_velocity_norm": math.sqrt(math.fsum(float(x) * float(x) for x in tr.v[-1])),
+            "final_velocity_max": float(np.abs(tr.v[-1]).max()),
+            "singular_events": int(tr.singular_events),
+            "diverged": bool(tr.diverged),
+            "constraint": scenario.constraint,
+            "backend": name,
+            "backend_reason": reason,
+            **({} if replay is None else {"replay": replay}),
+        }
+    )
 
 
 def finite_or_null(metrics: dict[str, Any]) -> dict[str, Any]:

@@ -96,17 +96,30 @@ def optimize(
         def halt() -> str | None:  # between stages: a callback that asked to stop, or the time limit
             return rules.reason(run.history, run.elapsed(), in_ga=False)
 
-        run_stages(scenario, run.problem, run.stage_state, run.history, seed, signals, rules.see,
-                   run.save_checkpoint if ckpt is not None else None, ckpt, show, halt)
+        run_stages(
+            scenario,
+            run.problem,
+            run.stage_state,
+            run.history,
+            seed,
+            signals,
+            rules.see,
+            run.save_checkpoint if ckpt is not None else None,
+            ckpt,
+            show,
+            halt,
+        )
         stopped = str(run.stage_state.get("stopped") or stopped)
     return _finish(run, engine, passed, stopped, setup)
 
 
 def _checkpoint_file(scenario: Scenario, checkpoint_dir: str | Path | None) -> Path | None:
     if checkpoint_dir is not None and not scenario.arm.urdf:
-        raise UnderactuatedError("this arm was built from a Pinocchio model (Arm.from_pinocchio) and has no URDF: a "
-                                 "checkpoint could not tell it from another; run without checkpoint_dir, or build "
-                                 "the arm from its URDF")
+        raise UnderactuatedError(
+            "this arm was built from a Pinocchio model (Arm.from_pinocchio) and has no URDF: a "
+            "checkpoint could not tell it from another; run without checkpoint_dir, or build "
+            "the arm from its URDF"
+        )
     return Path(checkpoint_dir) / checkpoint.FILE if checkpoint_dir is not None else None
 
 
@@ -123,8 +136,10 @@ def _prepared(scenario: Scenario, engine: Engine | None) -> tuple[Engine, bool]:
         from ..kernel.engine import compiled_cache_present
 
         if compiled_cache_present() is False:
-            log.warning("compiling the numba kernel: about a minute on 2 cores, once; later runs load it from the "
-                        "cache in about a second")
+            log.warning(
+                "compiling the numba kernel: about a minute on 2 cores, once; later runs load it from the "
+                "cache in about a second"
+            )
     engine.warmup()
     return engine, passed
 
@@ -142,8 +157,17 @@ def _finish(run: RunState, engine: Engine, passed: bool, stopped: str, setup: fl
     ev = evaluate(raw, scenario.objective)
     wall = run.elapsed()  # the re-scoring included, as the GA's own
     replay = replay_check(scenario, genes, reals, trajectory, ev, engine.name)
-    metrics = result_metrics(scenario, genes, ev, trajectory, wall, run.problem.rollouts, run.problem.diverged,
-                             (engine.name, "engine passed to optimize") if passed else None, replay)
+    metrics = result_metrics(
+        scenario,
+        genes,
+        ev,
+        trajectory,
+        wall,
+        run.problem.rollouts,
+        run.problem.diverged,
+        (engine.name, "engine passed to optimize") if passed else None,
+        replay,
+    )
     if stopped != "generations":  # (a run to its last generation has no such key: the paper's metrics)
         metrics["stopped"] = stopped
     metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
@@ -151,8 +175,15 @@ def _finish(run: RunState, engine: Engine, passed: bool, stopped: str, setup: fl
     metrics["stages"] = [dict(entry) for entry in state["log"]]
     metrics["schedule"] = scenario.space.describe(reals)
     boxes = any(o.shape == "box" for o in scenario.obstacles)
-    check = cross_check(searched, ev, engine.name, reference.name, scenario.objective, box_obstacles=boxes,
-                        same_engine=engine is reference)
+    check = cross_check(
+        searched,
+        ev,
+        engine.name,
+        reference.name,
+        scenario.objective,
+        box_obstacles=boxes,
+        same_engine=engine is reference,
+    )
     metrics["cross_check"] = check
     result = Result(scenario, run.seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(run.history), reals)
     if not check["agree"]:

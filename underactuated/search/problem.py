@@ -63,10 +63,10 @@ class MixedSampling(Sampling):
 
     def _do(self, problem, n_samples, random_state=None, **kwargs):
         X = np.empty((n_samples, problem.n_var))
-        X[:, :self.K] = random_state.integers(0, self.C, (n_samples, self.K))
-        X[:, self.K:] = random_state.random((n_samples, problem.n_var - self.K))
+        X[:, : self.K] = random_state.integers(0, self.C, (n_samples, self.K))
+        X[:, self.K :] = random_state.random((n_samples, problem.n_var - self.K))
         if n_samples:  # the scenario's own gains and (where N/K allows it exactly) equal segments
-            X[0, self.K:] = self.neutral
+            X[0, self.K :] = self.neutral
         return X
 
 
@@ -89,8 +89,15 @@ class MixedCrossover(Crossover):
         if n_var > K:
             D = n_var - K
             ones = np.ones((n_matings, 1))
-            R = cross_sbx(X[:, :, K:].astype(float), np.zeros(D), np.ones(D), self.eta * ones, 0.5 * ones,
-                          0.5 * ones, random_state=random_state)
+            R = cross_sbx(
+                X[:, :, K:].astype(float),
+                np.zeros(D),
+                np.ones(D),
+                self.eta * ones,
+                0.5 * ones,
+                0.5 * ones,
+                random_state=random_state,
+            )
             Q[:, do, K:] = R[:, do]
         return Q
 
@@ -116,8 +123,15 @@ class MixedMutation(Mutation):
         if X.shape[1] > K:
             D = X.shape[1] - K
             ones = np.ones(len(X))
-            X[:, K:] = mut_pm(X[:, K:], np.zeros(D), np.ones(D), self.eta * ones, self.real_rate * ones,
-                              at_least_once=False, random_state=random_state)
+            X[:, K:] = mut_pm(
+                X[:, K:],
+                np.zeros(D),
+                np.ones(D),
+                self.eta * ones,
+                self.real_rate * ones,
+                at_least_once=False,
+                random_state=random_state,
+            )
         return X
 
 
@@ -133,8 +147,7 @@ class SwitchingProblem(Problem):
         if D == 0:
             bounds = {"xl": 0, "xu": scenario.n_psc - 1, "vtype": int}
         else:
-            bounds = {"xl": np.zeros(K + D), "xu": np.r_[np.full(K, scenario.n_psc - 1.0), np.ones(D)],
-                      "vtype": float}
+            bounds = {"xl": np.zeros(K + D), "xu": np.r_[np.full(K, scenario.n_psc - 1.0), np.ones(D)], "vtype": float}
         super().__init__(n_var=K + D, n_obj=1, n_ieq_constr=scenario.objective.n_constraints, **bounds)
 
     def score(self, genes: np.ndarray, reals: np.ndarray | None) -> Evaluation:

@@ -35,9 +35,12 @@ class Progress:
         eta = took / done * (self.total - line.generation)
         rate = (rollouts - self.rollouts0) / took if took > 0 else 0.0
         state = f"best {line.best_objective:.4g}" + (
-            "" if line.best_violation <= 0 else f" (infeasible, cv {line.best_violation:.3g})")
-        return (f"{line.generation}/{self.total} gen  {state}  feasible {line.feasible_fraction:.0%}  "
-                f"{rate:,.0f} rollouts/s  {took:.0f}s, ETA {eta:.0f}s")
+            "" if line.best_violation <= 0 else f" (infeasible, cv {line.best_violation:.3g})"
+        )
+        return (
+            f"{line.generation}/{self.total} gen  {state}  feasible {line.feasible_fraction:.0%}  "
+            f"{rate:,.0f} rollouts/s  {took:.0f}s, ETA {eta:.0f}s"
+        )
 
     def update(self, line: Generation, rollouts: int) -> None:
         if self.enabled:

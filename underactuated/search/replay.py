@@ -89,8 +89,17 @@ def _summary(scenario: Scenario, ev: Evaluation, E: float) -> dict[str, Any]:
 
 def fine_task(task: Task, factor: int = FACTOR) -> Task:
     """The same task at ``dt / factor`` (same arm, controllers, states, weights, scene, path)."""
-    return Task(task.arm, task.controllers, task.x0, task.goal, task.weights, task.T, task.dt / factor,
-                task.scene, task.path_points)
+    return Task(
+        task.arm,
+        task.controllers,
+        task.x0,
+        task.goal,
+        task.weights,
+        task.T,
+        task.dt / factor,
+        task.scene,
+        task.path_points,
+    )
 
 
 def fine_engine(task: Task, searched_with: str) -> Engine:
@@ -107,8 +116,15 @@ def fine_engine(task: Task, searched_with: str) -> Engine:
     return PinocchioEngine(task)
 
 
-def replay_check(scenario: Scenario, genes: np.ndarray, reals: np.ndarray | None, coarse: Trajectory,
-                 coarse_ev: Evaluation, searched_with: str = "pinocchio", factor: int = FACTOR) -> dict[str, Any]:
+def replay_check(
+    scenario: Scenario,
+    genes: np.ndarray,
+    reals: np.ndarray | None,
+    coarse: Trajectory,
+    coarse_ev: Evaluation,
+    searched_with: str = "pinocchio",
+    factor: int = FACTOR,
+) -> dict[str, Any]:
     """Replay one answer (``genes (K,)``, ``reals (D,)`` or None) at ``dt / factor`` and compare
     it with its trajectory ``coarse`` and scores ``coarse_ev`` at dt (module doc), on the kernel
     when ``searched_with`` is ``"compiled"``, else on the reference.
@@ -124,8 +140,7 @@ def replay_check(scenario: Scenario, genes: np.ndarray, reals: np.ndarray | None
     steps = task.N * factor
     fine_dt = task.dt / factor
     if steps > MAX_REPLAY_STEPS:
-        why = (f"the replay would take {steps} RK4 steps (at most {MAX_REPLAY_STEPS}, "
-               "replay.MAX_REPLAY_STEPS)")
+        why = f"the replay would take {steps} RK4 steps (at most {MAX_REPLAY_STEPS}, replay.MAX_REPLAY_STEPS)"
         log.warning("not replayed at dt/%d: %s", factor, why)
         return {"dt": fine_dt, "factor": factor, "skipped": why, "passed": True, "reasons": []}
     kp, kv, starts = scenario.space.tables(None if reals is None else np.asarray(reals, dtype=float)[None, :])
@@ -141,8 +156,10 @@ def replay_check(scenario: Scenario, genes: np.ndarray, reals: np.ndarray | None
     reasons = [f"at dt/{factor}: {why}" for why in violations(scenario, ev)]
     tol = scenario.config.replay_tolerance
     if not dq_end <= tol:
-        reasons.append(f"the replay at dt/{factor} ends {dq_end:.3g} rad away from the plan (replay_tolerance "
-                       f"{tol:g} rad): the plan depends on the time step")
+        reasons.append(
+            f"the replay at dt/{factor} ends {dq_end:.3g} rad away from the plan (replay_tolerance "
+            f"{tol:g} rad): the plan depends on the time step"
+        )
     return {
         "dt": fine_dt,
         "factor": factor,
@@ -152,8 +169,11 @@ def replay_check(scenario: Scenario, genes: np.ndarray, reals: np.ndarray | None
         "final_q_difference": dq_end,
         "tolerance": tol,
         "at_dt": _summary(scenario, coarse_ev, float(coarse_ev.E[0])),
-        "at_fine_dt": _summary(scenario, ev, float(state_cost(fine.q[None, ::factor], fine.v[None, ::factor],
-                                                                task.goal, task.weights)[0][0])),
+        "at_fine_dt": _summary(
+            scenario,
+            ev,
+            float(state_cost(fine.q[None, ::factor], fine.v[None, ::factor], task.goal, task.weights)[0][0]),
+        ),
         "passed": not reasons,
         "reasons": reasons,
     }

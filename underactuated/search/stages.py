@@ -91,9 +91,17 @@ class CMAESStage:
     def run(self, job: StageJob) -> algorithms.StageResult:
         assert job.reals is not None  # a "cmaes" stage needs real genes (SearchSettings checks)
         s = job.search
-        return algorithms.cmaes(job.score, job.genes, job.reals, job.start, s.cmaes_budget(job.cma_index),
-                                s.cmaes_step(job.cma_index), stage_seed(job.seed, job.index), job.stop,
-                                popsize=s.cmaes_popsize(job.cma_index))
+        return algorithms.cmaes(
+            job.score,
+            job.genes,
+            job.reals,
+            job.start,
+            s.cmaes_budget(job.cma_index),
+            s.cmaes_step(job.cma_index),
+            stage_seed(job.seed, job.index),
+            job.stop,
+            popsize=s.cmaes_popsize(job.cma_index),
+        )
 
 
 class RefineStage:
@@ -105,8 +113,9 @@ class RefineStage:
         return None
 
     def run(self, job: StageJob) -> algorithms.StageResult:
-        return algorithms.polish(job.score, job.genes, job.reals, job.start, job.n_psc, job.search.polish_rounds,
-                                 job.stop)
+        return algorithms.polish(
+            job.score, job.genes, job.reals, job.start, job.n_psc, job.search.polish_rounds, job.stop
+        )
 
 
 #: The stages a scenario's ``search.stages`` may name after ``"ga"``.
@@ -115,17 +124,34 @@ STAGES: dict[str, Stage] = {"cmaes": CMAESStage(), "polish": RefineStage()}
 
 def skip_rest(scenario: Scenario, state: dict[str, Any], why: str) -> None:
     """Record the stages not yet run as skipped (the search was stopped by ``why``)."""
-    for name in scenario.search.stages[int(state["next"]):]:
-        state["log"].append({"stage": name, "rollouts": 0, "skipped": True, "moved": False,
-                             "fitness": state["log"][-1]["fitness"], "why": f"stopped by {why}"})
+    for name in scenario.search.stages[int(state["next"]) :]:
+        state["log"].append(
+            {
+                "stage": name,
+                "rollouts": 0,
+                "skipped": True,
+                "moved": False,
+                "fitness": state["log"][-1]["fitness"],
+                "why": f"stopped by {why}",
+            }
+        )
     state["next"] = len(scenario.search.stages)
     state["stopped"] = why
 
 
-def run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, Any], history: list[Generation],
-               seed: int, signals: Signals, callback: Callable[[Generation], Any] | None,
-               save: Callable[[], None] | None, ckpt: Path | None, show: bool,
-               halt: Callable[[], str | None] = lambda: None) -> None:
+def run_stages(
+    scenario: Scenario,
+    problem: SwitchingProblem,
+    state: dict[str, Any],
+    history: list[Generation],
+    seed: int,
+    signals: Signals,
+    callback: Callable[[Generation], Any] | None,
+    save: Callable[[], None] | None,
+    ckpt: Path | None,
+    show: bool,
+    halt: Callable[[], str | None] = lambda: None,
+) -> None:
     """Run the stages after the GA from ``state["next"]`` on, updating ``state`` (the best row,
     the stage log) and ``history``; checkpoint after each; a signal stops the stage in progress
     (it reruns from its start on resume); ``halt()`` names a reason to skip the rest, or None."""
@@ -150,23 +176,46 @@ def run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, A
             entry.update(rollouts=0, skipped=True, fitness=state["log"][-1]["fitness"], moved=False, why=declined)
         else:
             start = problem.score(genes[None, :], None if reals is None else reals[None, :])
-            job = StageJob(problem.score, genes, reals, start, index, cma_index, seed,
-                           lambda: signals.received is not None, search, scenario.n_psc, tuple(state["log"]))
+            job = StageJob(
+                problem.score,
+                genes,
+                reals,
+                start,
+                index,
+                cma_index,
+                seed,
+                lambda: signals.received is not None,
+                search,
+                scenario.n_psc,
+                tuple(state["log"]),
+            )
             try:
                 res = stage.run(job)
             except algorithms.Stopped:
                 rerun = "; --resume reruns it from its start" if ckpt is not None else ""
-                raise RunInterrupted(str(signals.received), scenario.generations, scenario.generations, ckpt,
-                                     f"in stage {index + 1}/{len(names)} ({name}{rerun})") from None
+                raise RunInterrupted(
+                    str(signals.received),
+                    scenario.generations,
+                    scenario.generations,
+                    ckpt,
+                    f"in stage {index + 1}/{len(names)} ({name}{rerun})",
+                ) from None
             state["genes"], state["reals"] = res.genes, res.reals
             # moved: the sequence changed since the last CMA-ES that ran (which clears it)
             moved = name == "polish" and (res.changed or bool(state["log"][-1].get("moved", True)))
-            entry.update(rollouts=problem.rollouts - done_before, fitness=res.fitness, changed=res.changed,
-                         moved=moved)
+            entry.update(rollouts=problem.rollouts - done_before, fitness=res.fitness, changed=res.changed, moved=moved)
             base = history[-1].evaluations if history else 0
             for step in res.steps:
-                line = Generation(len(history) + 1, base + 1 + step.rollouts, step.best_fitness, step.best_objective,
-                                  step.best_violation, step.feasible_fraction, step.mean_objective_feasible, name)
+                line = Generation(
+                    len(history) + 1,
+                    base + 1 + step.rollouts,
+                    step.best_fitness,
+                    step.best_objective,
+                    step.best_violation,
+                    step.feasible_fraction,
+                    step.mean_objective_feasible,
+                    name,
+                )
                 history.append(line)
                 if callback is not None:
                     callback(line)
@@ -174,12 +223,19 @@ def run_stages(scenario: Scenario, problem: SwitchingProblem, state: dict[str, A
         state["next"] = index + 1
         if save is not None:
             save()
-        said = (f"stage {index + 1}/{len(names)} {name}: best fitness {entry['fitness']:.6g}"
-                f"{' (skipped)' if entry['skipped'] else ''}, {entry['rollouts']} rollouts")
+        said = (
+            f"stage {index + 1}/{len(names)} {name}: best fitness {entry['fitness']:.6g}"
+            f"{' (skipped)' if entry['skipped'] else ''}, {entry['rollouts']} rollouts"
+        )
         if show:
             sys.stderr.write(said + "\n")
         else:
             log.info(said)
         if signals.received is not None:
-            raise RunInterrupted(signals.received, scenario.generations, scenario.generations, ckpt,
-                                 f"after stage {index + 1}/{len(names)} ({name})")
+            raise RunInterrupted(
+                signals.received,
+                scenario.generations,
+                scenario.generations,
+                ckpt,
+                f"after stage {index + 1}/{len(names)} ({name})",
+            )

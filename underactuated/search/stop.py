@@ -88,14 +88,18 @@ class Stagnation:
         if not in_ga:
             return False
         ga = [h.best_fitness for h in history if h.stage == "ga"]
-        return len(ga) > self.window and not min(ga[-self.window:]) < min(ga[:-self.window])
+        return len(ga) > self.window and not min(ga[-self.window :]) < min(ga[: -self.window])
 
 
 class StopRules:
     """The stop rules of one search, asked in order (module doc); each argument None is off."""
 
-    def __init__(self, callback: Callable[[Generation], Any] | None = None, time_limit: float | None = None,
-                 stagnation: int | None = None):
+    def __init__(
+        self,
+        callback: Callable[[Generation], Any] | None = None,
+        time_limit: float | None = None,
+        stagnation: int | None = None,
+    ):
         rules: list[CallbackRule | TimeLimit | Stagnation] = []
         if callback is not None:
             rules.append(CallbackRule(callback))

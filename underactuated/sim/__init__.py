@@ -15,6 +15,22 @@ from .objectives import Evaluation, ObjectiveSettings, RawScores, evaluate
 from .simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
 from .task import Schedule, Task
 
-__all__ = ["PSC", "BatchTrajectory", "Engine", "Evaluation", "ObjectiveSettings", "PSCFamily", "PinocchioEngine",
-           "RawScores", "Schedule", "Task", "Trajectory", "default_gains", "evaluate", "make_engine",
-           "partly_stable_controllers", "simulate", "simulate_batch"]
+__all__ = [
+    "PSC",
+    "BatchTrajectory",
+    "Engine",
+    "Evaluation",
+    "ObjectiveSettings",
+    "PSCFamily",
+    "PinocchioEngine",
+    "RawScores",
+    "Schedule",
+    "Task",
+    "Trajectory",
+    "default_gains",
+    "evaluate",
+    "make_engine",
+    "partly_stable_controllers",
+    "simulate",
+    "simulate_batch",
+]

@@ -214,8 +214,13 @@ class PSCFamily:
         return qdd, singular
 
     def torques(
-        self, index: ArrayLike, q: ArrayLike, v: ArrayLike, goal: ArrayLike,
-        a_goal: ArrayLike | None = None, gains: tuple[ArrayLike, ArrayLike] | None = None,
+        self,
+        index: ArrayLike,
+        q: ArrayLike,
+        v: ArrayLike,
+        goal: ArrayLike,
+        a_goal: ArrayLike | None = None,
+        gains: tuple[ArrayLike, ArrayLike] | None = None,
     ) -> tuple[Any, Any]:
         """The torques PSC ``index`` applies in states (q, v), as the simulator applies them:
         τ = M(q) q̈ + h(q, v) with the PSC's q̈ (PD law on S toward ``goal``, the passive rows
@@ -255,13 +260,23 @@ class PSCFamily:
         if gains is not None:
             kp, kv = (np.asarray(g, dtype=float) for g in gains)
             if kp.shape != (len(self), n) or kv.shape != (len(self), n):
-                raise SimulationError(f"gains must be (kp, kv), each ({len(self)}, {n}) (per PSC and joint), got "
-                                      f"{kp.shape} and {kv.shape}")
+                raise SimulationError(
+                    f"gains must be (kp, kv), each ({len(self)}, {n}) (per PSC and joint), got "
+                    f"{kp.shape} and {kv.shape}"
+                )
             B = qb.shape[0]
             per_state = (np.broadcast_to(kp, (B, *kp.shape)), np.broadcast_to(kv, (B, *kv.shape)))
-        qdd, singular = self.accelerations(idx, qb, vb, M[:, P, :], h[:, P], q_goal, v_goal,
-                                              None if a_goal is None else np.asarray(a_goal, dtype=float),
-                                              gains=per_state)
+        qdd, singular = self.accelerations(
+            idx,
+            qb,
+            vb,
+            M[:, P, :],
+            h[:, P],
+            q_goal,
+            v_goal,
+            None if a_goal is None else np.asarray(a_goal, dtype=float),
+            gains=per_state,
+        )
         tau = np.einsum("bij,bj->bi", M, qdd) + h
         tau[:, P] = 0.0
         tau, _ = self.saturate(tau)
@@ -336,7 +351,8 @@ def partly_stable_controllers(
     if math.comb(arm.n, m) > MAX_PSCS:
         raise SimulationError(
             f"C({arm.n}, {m}) = {math.comb(arm.n, m)} partly stable controllers; at most {MAX_PSCS} are generated "
-            f"(controllers.MAX_PSCS): make fewer joints passive or use fewer links")
+            f"(controllers.MAX_PSCS): make fewer joints passive or use fewer links"
+        )
     sets = [active] + [S for S in itertools.combinations(range(arm.n), m) if S != active]
     controllers = tuple(
         PSC(index=k, regulated=S, free=tuple(i for i in range(arm.n) if i not in S), collocated=(S == active))

@@ -75,9 +75,17 @@ def raw_scores(task: Task, bt: BatchTrajectory) -> RawScores:
         deviation = np.zeros(B)
     final_error = np.abs(bt.q[:, -1] - task.goal[:n]).max(axis=1)
     return RawScores(
-        E=E, terminal=terminal, clearance=clearance, deviation=deviation, final_error=final_error,
-        final_q=bt.q[:, -1].copy(), final_v=bt.v[:, -1].copy(), diverged=bt.diverged.copy(),
-        singular=bt.singular.copy(), stop=bt.stop.copy(), singular_events=bt.singular_events.copy(),
+        E=E,
+        terminal=terminal,
+        clearance=clearance,
+        deviation=deviation,
+        final_error=final_error,
+        final_q=bt.q[:, -1].copy(),
+        final_v=bt.v[:, -1].copy(),
+        diverged=bt.diverged.copy(),
+        singular=bt.singular.copy(),
+        stop=bt.stop.copy(),
+        singular_events=bt.singular_events.copy(),
         saturated_events=bt.saturated_events.copy(),
     )
 
@@ -107,19 +115,49 @@ class PinocchioEngine:
         task = self.task
         x0 = np.broadcast_to(task.x0, (g.shape[0], 2 * task.n))
         if self.pooled or g.shape[0] <= 1:
-            return rollout(self._dynamics, task.controllers, g.astype(np.intp), x0, task.goal, task.N, task.dt,
-                           kinematics, schedule)
+            return rollout(
+                self._dynamics,
+                task.controllers,
+                g.astype(np.intp),
+                x0,
+                task.goal,
+                task.N,
+                task.dt,
+                kinematics,
+                schedule,
+            )
 
         def row(a: np.ndarray, b: int) -> np.ndarray:
-            return a if a.shape[0] == 1 else a[b:b + 1]
+            return a if a.shape[0] == 1 else a[b : b + 1]
 
-        parts = [self._rollouts(g[b:b + 1], kinematics, None if schedule is None else Schedule(
-            row(schedule.kp, b), row(schedule.kv, b), row(schedule.starts, b))) for b in range(g.shape[0])]
+        parts = [
+            self._rollouts(
+                g[b : b + 1],
+                kinematics,
+                None
+                if schedule is None
+                else Schedule(row(schedule.kp, b), row(schedule.kv, b), row(schedule.starts, b)),
+            )
+            for b in range(g.shape[0])
+        ]
         return BatchTrajectory(
-            t=parts[0].t, tip=np.concatenate([p.tip for p in parts]) if kinematics else None,
-            **{k: np.concatenate([getattr(p, k) for p in parts])
-               for k in ("q", "v", "tau", "active", "genes", "diverged", "singular", "singular_events",
-                         "saturated_events", "stop")},
+            t=parts[0].t,
+            tip=np.concatenate([p.tip for p in parts]) if kinematics else None,
+            **{
+                k: np.concatenate([getattr(p, k) for p in parts])
+                for k in (
+                    "q",
+                    "v",
+                    "tau",
+                    "active",
+                    "genes",
+                    "diverged",
+                    "singular",
+                    "singular_events",
+                    "saturated_events",
+                    "stop",
+                )
+            },
         )
 
     def rollouts(self, genes: Any, kinematics: bool = False, schedule: Schedule | None = None) -> BatchTrajectory:

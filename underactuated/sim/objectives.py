@@ -208,8 +208,10 @@ def _evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     for term in s.cost_terms:  # the user's terms, (B,) each
         value = np.asarray(term(raw), dtype=float)
         if value.shape != F.shape:
-            raise ScenarioError(f"cost term {getattr(term, '__name__', term)!r} returned shape {value.shape}; "
-                                f"it must return one number per row {F.shape}")
+            raise ScenarioError(
+                f"cost term {getattr(term, '__name__', term)!r} returned shape {value.shape}; "
+                f"it must return one number per row {F.shape}"
+            )
         F = F + value
     if s.constraint == "penalty":
         if s.has_obstacles:

@@ -208,8 +208,9 @@ def check_inputs(
         x0 = np.asarray(x0, dtype=float)
         x_goal = np.asarray(x_goal, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise SimulationError(f"x0 and x_goal must be arrays of numbers (2n,) = [q; v], got {x0!r}, {x_goal!r}"
-                              ) from exc
+        raise SimulationError(
+            f"x0 and x_goal must be arrays of numbers (2n,) = [q; v], got {x0!r}, {x_goal!r}"
+        ) from exc
     if x0.ndim not in (1, 2) or x0.shape[-1] != 2 * n:
         raise SimulationError(f"x0 must be (2n,) = ({2 * n},) [q; v] or (B, {2 * n}), got shape {x0.shape}")
     if x0.ndim == 2 and x0.shape[0] != g.shape[0]:
@@ -301,8 +302,10 @@ def rollout(
         a4, _, s4 = stage(rows, qi + dt * v3, v4, gene)
         q_next = qi + dt / 6.0 * (vi + 2 * v2 + 2 * v3 + v4)
         v_next = vi + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        bad = ~(np.all(np.isfinite(q_next) & (np.abs(q_next) < DIVERGENCE_BOUND), axis=1)
-                & np.all(np.isfinite(v_next) & (np.abs(v_next) < DIVERGENCE_BOUND), axis=1))
+        bad = ~(
+            np.all(np.isfinite(q_next) & (np.abs(q_next) < DIVERGENCE_BOUND), axis=1)
+            & np.all(np.isfinite(v_next) & (np.abs(v_next) < DIVERGENCE_BOUND), axis=1)
+        )
         sing = (s1 | s2 | s3 | s4) if stop_on_singular else np.zeros(rows.size, dtype=bool)
         halt = bad | sing
         q[rows, i + 1] = np.where(halt[:, None], qi, q_next)
@@ -315,10 +318,10 @@ def rollout(
             alive[dead] = False
     for row in np.flatnonzero(stop < N):
         s = stop[row]
-        q[row, s + 1:] = q[row, s]
-        v[row, s + 1:] = v[row, s]
-        tau[row, s + 1:] = tau[row, s]
-        active[row, s + 1:] = active[row, s]
+        q[row, s + 1 :] = q[row, s]
+        v[row, s + 1 :] = v[row, s]
+        tau[row, s + 1 :] = tau[row, s]
+        active[row, s + 1 :] = active[row, s]
     tip = arm.tip_position(q.reshape(-1, n)).reshape(B, N + 1, -1) if kinematics else None
     return BatchTrajectory(
         t=np.arange(N + 1) * dt,

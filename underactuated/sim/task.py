@@ -97,7 +97,8 @@ class Task:
                 raise SimulationError(
                     f"path_points of shape {pts.shape}: the tip of {self.arm.name} is "
                     f"{'a plane point (x, y)' if d == 2 else 'a world point (x, y, z)'}, "
-                    f"so the path must be (P >= 2, {d})")
+                    f"so the path must be (P >= 2, {d})"
+                )
             pts.setflags(write=False)
             object.__setattr__(self, "path_points", pts)
 

@@ -57,8 +57,8 @@ def _short(value: Any) -> str:
 @dataclass(frozen=True)
 class _Arm:
     label: str
-    robot: str                 # a shipped name or an absolute file path ("" for a generated arm)
-    urdf: str | None           # the generated URDF
+    robot: str  # a shipped name or an absolute file path ("" for a generated arm)
+    urdf: str | None  # the generated URDF
     n: int
     settings: tuple[tuple[str, Any], ...] = ()
 
@@ -89,8 +89,10 @@ def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
     if isinstance(value, str):
         value = {"robot": value}
     if not isinstance(value, Mapping):
-        raise ScenarioError(f"{value!r}: an arm is a robot name, a URDF file or a table such as "
-                            "{ links = 4, passive = [-1] } or { robot = \"paper-3r\", passive = [\"joint2\"] }")
+        raise ScenarioError(
+            f"{value!r}: an arm is a robot name, a URDF file or a table such as "
+            '{ links = 4, passive = [-1] } or { robot = "paper-3r", passive = ["joint2"] }'
+        )
     table = dict(value)
     settings = table.pop("set", {})
     if not isinstance(settings, Mapping):
@@ -115,8 +117,9 @@ def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
     if unknown:
         raise ScenarioError(f"unknown arm keys {unknown}; allowed: robot, {', '.join(sorted(fields))}")
     if "links" not in table or "passive" not in table:
-        raise ScenarioError("an arm table needs links (an integer or a list) and passive (0-based indices, "
-                            "negative from the tip)")
+        raise ScenarioError(
+            "an arm table needs links (an integer or a list) and passive (0-based indices, negative from the tip)"
+        )
     links = table.pop("links")
     counts = links if isinstance(links, list) else [links]
     if not counts:
@@ -193,8 +196,10 @@ def _combinations(spec: SweepSpec, axes: list[tuple[str, list[Any]]]) -> list[tu
     sizes = [len(v) for _, v in axes]
     if spec.mode == "zip":
         if len(set(sizes)) > 1:
-            raise ScenarioError(f"mode = \"zip\" needs axes of equal length, got "
-                                f"{ {k: len(v) for k, v in axes} } (an arm table with a list of links counts each)")
+            raise ScenarioError(
+                f'mode = "zip" needs axes of equal length, got '
+                f"{ {k: len(v) for k, v in axes} } (an arm table with a list of links counts each)"
+            )
         return [(i,) * len(axes) for i in range(sizes[0])]
     total = math.prod(sizes)
     if total > MAX_CELLS:
@@ -261,8 +266,10 @@ def cells(spec: SweepSpec) -> list[Cell]:
             over = {**_adapt(base.config, arm.n, set(over) | set(arm_over)), **arm_over, **over}
             over["robot"] = arm.robot if arm.urdf is None else "arm.urdf"
         reuse = (base_name, None if arm is None else arm.label)
-        scenario = _named(f"cell {index} ({label})", lambda base=base, over=over, arm=arm, reuse=reuse: _build(
-            base, over, arm, previous.get(reuse)))
+        scenario = _named(
+            f"cell {index} ({label})",
+            lambda base=base, over=over, arm=arm, reuse=reuse: _build(base, over, arm, previous.get(reuse)),
+        )
         previous[reuse] = scenario
         _named(f"cell {index} ({label})", lambda sc=scenario: check_work(sc))
         config = scenario.config.to_dict()
@@ -271,14 +278,20 @@ def cells(spec: SweepSpec) -> list[Cell]:
         seed = base.seed if seed is None else int(seed)
         # the identity: what the run depends on; a file robot by its content, not its path
         same = dict(config, robot=config["robot"] if not Path(str(config["robot"])).is_absolute() else "<file>")
-        identity = {"config": same, "seed": seed, "robot": hashlib.sha256(scenario.arm.urdf.encode()).hexdigest(),
-                    "version": __version__}
-        out.append(Cell(index, tuple(values), config, seed, None if arm is None else arm.urdf, digest(identity),
-                        spec.figures))
+        identity = {
+            "config": same,
+            "seed": seed,
+            "robot": hashlib.sha256(scenario.arm.urdf.encode()).hexdigest(),
+            "version": __version__,
+        }
+        out.append(
+            Cell(index, tuple(values), config, seed, None if arm is None else arm.urdf, digest(identity), spec.figures)
+        )
     unique = len({c.key for c in out})
     if unique != len(out):
-        raise ScenarioError(f"the sweep has {len(out) - unique} duplicate cells (same config and seed): "
-                            "remove repeated axis values")
+        raise ScenarioError(
+            f"the sweep has {len(out) - unique} duplicate cells (same config and seed): remove repeated axis values"
+        )
     return out
 
 

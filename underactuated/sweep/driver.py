@@ -38,8 +38,10 @@ log = logging.getLogger("underactuated.sweep")
 
 
 def _install_hint() -> str:
-    return ("sweeps run on Dask: install the sweep extra (pip install \".[sweep]\" in the source tree) or "
-            "pip install 'dask[distributed]'")
+    return (
+        'sweeps run on Dask: install the sweep extra (pip install ".[sweep]" in the source tree) or '
+        "pip install 'dask[distributed]'"
+    )
 
 
 def _require_dask() -> Any:
@@ -68,19 +70,27 @@ def claim(out: Path, spec: SweepSpec, cells_: Sequence[Cell]) -> None:
         if held.get("identity") != identity and held.get("version") not in (None, __version__):
             raise UnderactuatedError(
                 f"{str(out)!r} holds the sweep {held.get('name')!r} made by underactuated {held['version']} (this is "
-                f"{__version__}): its cells would all run again; give another --out")
+                f"{__version__}): its cells would all run again; give another --out"
+            )
         if held.get("identity") != identity:
             raise UnderactuatedError(
                 f"{str(out)!r} holds another sweep ({held.get('name')!r}, {len(held.get('cells', []))} cells, "
-                "other settings); give another --out, or remove that folder to start it afresh")
+                "other settings); give another --out, or remove that folder to start it afresh"
+            )
         return
     if out.is_dir() and any(out.iterdir()):
-        raise UnderactuatedError(f"sweep folder {str(out)!r} exists, is not empty and holds no sweep; give "
-                                 "another --out")
+        raise UnderactuatedError(
+            f"sweep folder {str(out)!r} exists, is not empty and holds no sweep; give another --out"
+        )
     out.mkdir(parents=True, exist_ok=True)
     written = {**spec.to_dict(), "axes": [k for k, _ in spec.axes], "values": {k: list(v) for k, v in spec.axes}}
-    doc = {"name": spec.name, "identity": identity, "version": __version__, "spec": written,
-           "cells": [{"cell": c.dirname, "key": c.key, "values": dict(c.values), "seed": c.seed} for c in cells_]}
+    doc = {
+        "name": spec.name,
+        "identity": identity,
+        "version": __version__,
+        "spec": written,
+        "cells": [{"cell": c.dirname, "key": c.key, "values": dict(c.values), "seed": c.seed} for c in cells_],
+    }
     atomic_write(mark, (json.dumps(doc, indent=2) + "\n").encode())
 
 
@@ -93,8 +103,9 @@ def local_client(workers: int | None) -> tuple[Any, Any]:
     n = workers or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
     env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
-        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                           dashboard_address=":0", silence_logs=logging.ERROR)
+        cluster = distributed.LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
+        )
     client = distributed.Client(cluster)
     client.run(prepare_worker)  # the imports, on every worker at once, before the first cell
     return cluster, client
@@ -106,8 +117,10 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
     try:
         return distributed.Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
-        raise UnderactuatedError(f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s "
-                                 f"({type(exc).__name__}: {exc}); is `dask scheduler` running there?") from None
+        raise UnderactuatedError(
+            f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s "
+            f"({type(exc).__name__}: {exc}); is `dask scheduler` running there?"
+        ) from None
 
 
 class _Reporter:
@@ -136,9 +149,12 @@ class _Reporter:
         what = "ok" if row["status"] == "ok" else f"FAILED: {row['error']}"
         what += " (resumed from its checkpoint)" if row.get("resumed") else ""
         t = row.get("cell_time_s")
-        self.say(f"[{finished + self.skipped}/{self.total}] done {self.done + self.skipped}, failed {self.failed}, "
-                 f"remaining {remaining}, ETA {_clock(eta)}  cell {row['cell']} ({label}) {what}"
-                 + (f" in {t:.1f} s" if t is not None else "") + (f" on {row['worker']}" if row.get("worker") else ""))
+        self.say(
+            f"[{finished + self.skipped}/{self.total}] done {self.done + self.skipped}, failed {self.failed}, "
+            f"remaining {remaining}, ETA {_clock(eta)}  cell {row['cell']} ({label}) {what}"
+            + (f" in {t:.1f} s" if t is not None else "")
+            + (f" on {row['worker']}" if row.get("worker") else "")
+        )
 
     def close(self) -> None:
         log.removeHandler(self.handler)
@@ -170,9 +186,13 @@ def default_out(spec: SweepSpec) -> Path:
 def _retryable() -> tuple[type[BaseException], ...]:
     """Errors of a task that died outside its cell: its worker was lost, or the cell was busy."""
     kinds: list[type[BaseException]] = [CellBusy]
-    for module, name in (("distributed", "KilledWorker"), ("distributed.scheduler", "KilledWorker"),
-                         ("distributed.comm.core", "CommClosedError"), ("distributed.client", "FutureCancelledError"),
-                         ("concurrent.futures", "CancelledError")):
+    for module, name in (
+        ("distributed", "KilledWorker"),
+        ("distributed.scheduler", "KilledWorker"),
+        ("distributed.comm.core", "CommClosedError"),
+        ("distributed.client", "FutureCancelledError"),
+        ("concurrent.futures", "CancelledError"),
+    ):
         with contextlib.suppress(ImportError, AttributeError):
             kinds.append(getattr(__import__(module, fromlist=[name]), name))
     return tuple(kinds)
@@ -214,8 +234,12 @@ def sweep(
     todo = list(todo) if todo is not None else cells(spec)  # every check before the folder is touched
     distributed = _require_dask()
     out = Path(out) if out is not None else default_out(spec)
-    if not (isinstance(connect_timeout, (int, float)) and not isinstance(connect_timeout, bool)
-            and math.isfinite(connect_timeout) and connect_timeout > 0):
+    if not (
+        isinstance(connect_timeout, (int, float))
+        and not isinstance(connect_timeout, bool)
+        and math.isfinite(connect_timeout)
+        and connect_timeout > 0
+    ):
         raise UnderactuatedError(f"connect_timeout = {connect_timeout!r}: seconds > 0")
     # unreachable: before the folder is claimed
     own = connect(scheduler, connect_timeout) if client is None and scheduler is not None else None
@@ -227,15 +251,22 @@ def sweep(
         for cell in todo:
             doc = complete(out / "cells" / cell.dirname, cell)
             if doc is not None:
-                rows[cell.index] = cell_row(cell, out / "cells" / cell.dirname, doc, status="ok", reused=True,
-                                            **_cell_info(out / "cells" / cell.dirname))
+                rows[cell.index] = cell_row(
+                    cell,
+                    out / "cells" / cell.dirname,
+                    doc,
+                    status="ok",
+                    reused=True,
+                    **_cell_info(out / "cells" / cell.dirname),
+                )
         reporter = _Reporter(out, len(todo), len(rows), progress is not False)
     except BaseException:
         if own is not None:
             own.close()
         raise
-    reporter.say(f"sweep {spec.name}: {len(todo)} cells, {len(rows)} complete already, {len(todo) - len(rows)} to run "
-                 f"-> {out}")
+    reporter.say(
+        f"sweep {spec.name}: {len(todo)} cells, {len(rows)} complete already, {len(todo) - len(rows)} to run -> {out}"
+    )
     try:
         pending = [c for c in todo if c.index not in rows]
         if pending:
@@ -246,13 +277,21 @@ def sweep(
                 cluster, client = local_client(workers)
                 own = client
             n = len(client.nthreads())
-            reporter.say(f"dask: {client.scheduler.address}, {n} workers"
-                         + (f", started in {time.perf_counter() - started:.1f} s" if cluster is not None else "")
-                         + ("; waiting for workers to join" if n == 0 else ""))
+            reporter.say(
+                f"dask: {client.scheduler.address}, {n} workers"
+                + (f", started in {time.perf_counter() - started:.1f} s" if cluster is not None else "")
+                + ("; waiting for workers to join" if n == 0 else "")
+            )
 
             def submit(c: Cell) -> Any:
-                return client.submit(run_cell, c, str(out), __version__, pure=False,
-                                     key=f"underactuated-cell-{c.dirname}-{os.urandom(3).hex()}")
+                return client.submit(
+                    run_cell,
+                    c,
+                    str(out),
+                    __version__,
+                    pure=False,
+                    key=f"underactuated-cell-{c.dirname}-{os.urandom(3).hex()}",
+                )
 
             retryable = _retryable()
             futures = {submit(c): c for c in pending}
@@ -265,8 +304,10 @@ def sweep(
                 except retryable as exc:  # the task died outside the cell (its worker, a busy lock)
                     if tries[c.index] < spec.retries:
                         tries[c.index] += 1
-                        reporter.say(f"cell {c.dirname} ({c.label()}): {type(exc).__name__}: {exc}; resubmitted "
-                                     f"({tries[c.index]} of {spec.retries})")
+                        reporter.say(
+                            f"cell {c.dirname} ({c.label()}): {type(exc).__name__}: {exc}; resubmitted "
+                            f"({tries[c.index]} of {spec.retries})"
+                        )
                         again = submit(c)
                         futures[again] = c
                         queue.add(again)
@@ -283,8 +324,10 @@ def sweep(
         reporter.say(f"sweep {spec.name}: {len(table.ok())} ok, {len(table.failed())} failed; wrote {out / TABLE_CSV}")
         return table
     except KeyboardInterrupt:
-        reporter.say(f"sweep {spec.name}: interrupted with {len(todo) - len(rows)} cells not finished; "
-                     "finished cells are kept, the same command continues")
+        reporter.say(
+            f"sweep {spec.name}: interrupted with {len(todo) - len(rows)} cells not finished; "
+            "finished cells are kept, the same command continues"
+        )
         raise
     finally:
         if own is not None:

@@ -80,8 +80,9 @@ class SweepSpec:
         if not isinstance(axes, Mapping):
             raise ScenarioError(f"axes must be a table of lists ([axes] seed = [0, 1]), got {axes!r}")
         if "scenario" not in data and "scenario" not in axes:
-            raise ScenarioError("scenario is missing: the base scenario (a built-in name or a scenario TOML), "
-                                "or a scenario axis")
+            raise ScenarioError(
+                "scenario is missing: the base scenario (a built-in name or a scenario TOML), or a scenario axis"
+            )
         settings = data.get("set", {})
         if not isinstance(settings, Mapping):
             raise ScenarioError(f"set must be a table of scenario settings ([set] generations = 50), got {settings!r}")
@@ -91,16 +92,29 @@ class SweepSpec:
             if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, (list, tuple)):
                 raise ScenarioError(f"axis {key!r} must be a list of values, got {values!r}")
             items.append((str(key), tuple(values)))
-        return cls(scenario=data.get("scenario", ""), axes=tuple(items), mode=data.get("mode", "product"),
-                   set=tuple((str(k), v) for k, v in settings.items()), figures=data.get("figures", False),
-                   retries=data.get("retries", 2), description=str(data.get("description", "")), name=name,
-                   base_dir=base_dir)
+        return cls(
+            scenario=data.get("scenario", ""),
+            axes=tuple(items),
+            mode=data.get("mode", "product"),
+            set=tuple((str(k), v) for k, v in settings.items()),
+            figures=data.get("figures", False),
+            retries=data.get("retries", 2),
+            description=str(data.get("description", "")),
+            name=name,
+            base_dir=base_dir,
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (``from_dict`` reads it back)."""
-        return {"scenario": self.scenario, "mode": self.mode, "set": dict(self.set),
-                "axes": {k: list(v) for k, v in self.axes}, "figures": self.figures, "retries": self.retries,
-                "description": self.description}
+        return {
+            "scenario": self.scenario,
+            "mode": self.mode,
+            "set": dict(self.set),
+            "axes": {k: list(v) for k, v in self.axes},
+            "figures": self.figures,
+            "retries": self.retries,
+            "description": self.description,
+        }
 
     def resolve(self, value: str) -> str:
         """The absolute path of a file ``value`` names (relative to the sweep file's folder, else to

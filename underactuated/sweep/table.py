@@ -15,8 +15,21 @@ from ..exceptions import UnderactuatedError
 from .spec import SWEEP_FILE, TABLE_JSONL
 
 #: Columns of every row before the axes and the metrics.
-ROW_HEAD = ("cell", "index", "status", "error", "worker", "cell_time_s", "started", "finished", "reused", "resumed",
-            "run_dir", "seed", "n_joints")
+ROW_HEAD = (
+    "cell",
+    "index",
+    "status",
+    "error",
+    "worker",
+    "cell_time_s",
+    "started",
+    "finished",
+    "reused",
+    "resumed",
+    "run_dir",
+    "seed",
+    "n_joints",
+)
 
 
 # ------------------------------------------------------------------------------------ table
@@ -64,16 +77,31 @@ class SweepTable:
         """The table of ``docs/results.md``: the axes, then final error, min clearance, max path
         deviation, feasible, E, switches and the cell's wall time."""
         f = lambda x: "–" if x is None else f"{x:.4f}"  # noqa: E731
-        head = [*self.axes, "final error (rad)", "min clearance (m)", "max deviation (m)", "feasible", "E",
-                "switches", "wall (s)"]
+        head = [
+            *self.axes,
+            "final error (rad)",
+            "min clearance (m)",
+            "max deviation (m)",
+            "feasible",
+            "E",
+            "switches",
+            "wall (s)",
+        ]
         lines = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
         for r in self.rows:
             cells = [str(r.get(f"axis.{a}")) for a in self.axes]
             if r["status"] != "ok":
                 cells += [f"failed: {r['error']}"] + [""] * 6
             else:
-                cells += [f"{r['final_error']:.4f}", f(r.get("min_clearance")), f(r.get("max_path_deviation")),
-                          str(r["feasible"]), f"{r['E']:.4g}", str(r["switches"]), f"{r['wall_time_s']:.1f}"]
+                cells += [
+                    f"{r['final_error']:.4f}",
+                    f(r.get("min_clearance")),
+                    f(r.get("max_path_deviation")),
+                    str(r["feasible"]),
+                    f"{r['E']:.4g}",
+                    str(r["switches"]),
+                    f"{r['wall_time_s']:.1f}",
+                ]
             lines.append("| " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 
@@ -97,8 +125,13 @@ def read_table(out: str | Path) -> SweepTable:
 
 # ------------------------------------------------------------------------------------ figures
 #: Metrics of the summary figure, with their axis labels.
-SUMMARY_METRICS = (("final_error", "final error (rad)"), ("E", "E"), ("min_clearance", "min clearance (m)"),
-                   ("max_path_deviation", "max path deviation (m)"), ("wall_time_s", "wall time (s)"))
+SUMMARY_METRICS = (
+    ("final_error", "final error (rad)"),
+    ("E", "E"),
+    ("min_clearance", "min clearance (m)"),
+    ("max_path_deviation", "max path deviation (m)"),
+    ("wall_time_s", "wall time (s)"),
+)
 
 
 def summary_figure(table: SweepTable) -> bytes | None:
@@ -111,8 +144,16 @@ def summary_figure(table: SweepTable) -> bytes | None:
     others = [a for a in table.axes if a != "seed"]
     if not rows or not others:
         return None
-    x_axis = next((a for a in others if all(isinstance(r.get(f"axis.{a}"), (int, float))
-                                            and not isinstance(r.get(f"axis.{a}"), bool) for r in rows)), None)
+    x_axis = next(
+        (
+            a
+            for a in others
+            if all(
+                isinstance(r.get(f"axis.{a}"), (int, float)) and not isinstance(r.get(f"axis.{a}"), bool) for r in rows
+            )
+        ),
+        None,
+    )
     if x_axis is None and "arm" in others:
         x_key, x_label, x_axis = "n_joints", "joints", "arm"
     elif x_axis is None:

@@ -25,10 +25,21 @@ from .spec import SWEEP_FILE
 
 # ------------------------------------------------------------------------------------- rows
 def cell_row(cell: Cell, run_dir: Path, doc: Mapping[str, Any] | None, **info: Any) -> dict[str, Any]:
-    row: dict[str, Any] = {"cell": cell.dirname, "index": cell.index, "status": "failed", "error": None,
-                           "worker": None, "cell_time_s": None, "started": None, "finished": None,
-                           "reused": False, "resumed": False, "run_dir": str(run_dir),
-                           "seed": cell.seed, "n_joints": None}
+    row: dict[str, Any] = {
+        "cell": cell.dirname,
+        "index": cell.index,
+        "status": "failed",
+        "error": None,
+        "worker": None,
+        "cell_time_s": None,
+        "started": None,
+        "finished": None,
+        "reused": False,
+        "resumed": False,
+        "run_dir": str(run_dir),
+        "seed": cell.seed,
+        "n_joints": None,
+    }
     row.update({f"axis.{k}": v for k, v in cell.values})
     row.update(info)
     if doc is not None:
@@ -82,17 +93,32 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
     root = Path(out)
     run_dir = root / "cells" / cell.dirname
     if version is not None and version != __version__:
-        return cell_row(cell, run_dir, None, worker=worker, error=(
-            f"this worker has underactuated {__version__}, the sweep {version}: install the same version on every "
-            "worker"))
+        return cell_row(
+            cell,
+            run_dir,
+            None,
+            worker=worker,
+            error=(
+                f"this worker has underactuated {__version__}, the sweep {version}: install the same version on every "
+                "worker"
+            ),
+        )
     if not (root / SWEEP_FILE).is_file():
-        return cell_row(cell, run_dir, None, worker=worker, error=(
-            f"the sweep folder {str(root)!r} is not visible on worker {worker}: workers need the folder on a "
-            "shared file system"))
+        return cell_row(
+            cell,
+            run_dir,
+            None,
+            worker=worker,
+            error=(
+                f"the sweep folder {str(root)!r} is not visible on worker {worker}: workers need the folder on a "
+                "shared file system"
+            ),
+        )
     done = complete(run_dir, cell)
     if done is not None:
-        return cell_row(cell, run_dir, done, status="ok", reused=True, worker=worker,
-                        cell_time_s=time.perf_counter() - start)
+        return cell_row(
+            cell, run_dir, done, status="ok", reused=True, worker=worker, cell_time_s=time.perf_counter() - start
+        )
     with _CELL_LOCK:
         if nthreads:  # on a worker: its threads for the kernel, one cell at a time (else the caller's)
             import numba  # loaded with the kernel on first use, not by import underactuated(.sweep)
@@ -102,8 +128,9 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
         try:
             with _take(run_dir, worker) as lock:
                 mark = {"key": cell.key, "index": cell.index, "values": dict(cell.values), "seed": cell.seed}
-                atomic_write(run_dir / "cell.json", (json.dumps({**mark, "running_on": worker}, indent=2)
-                                                     + "\n").encode())
+                atomic_write(
+                    run_dir / "cell.json", (json.dumps({**mark, "running_on": worker}, indent=2) + "\n").encode()
+                )
                 base_dir = None
                 if cell.urdf is not None:
                     atomic_write(run_dir / "arm.urdf", cell.urdf.encode())
@@ -111,19 +138,33 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
                 scenario = Scenario.from_config(ScenarioConfig.from_dict(dict(cell.config), base_dir=base_dir))
                 resume = (run_dir / CHECKPOINT).is_file()
                 # an EngineMismatch run is kept for inspection, as `run` keeps it (and run again later)
-                run_into(scenario, run_dir, seed=cell.seed, resume=resume, progress=False, figures=cell.figures,
-                         lock=lock)
+                run_into(
+                    scenario, run_dir, seed=cell.seed, resume=resume, progress=False, figures=cell.figures, lock=lock
+                )
                 doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
                 took = time.perf_counter() - start
-                info = {"worker": worker, "cell_time_s": took, "started": began, "finished": time.time(),
-                        "resumed": resume}
+                info = {
+                    "worker": worker,
+                    "cell_time_s": took,
+                    "started": began,
+                    "finished": time.time(),
+                    "resumed": resume,
+                }
                 atomic_write(run_dir / "cell.json", (json.dumps({**mark, **info}, indent=2) + "\n").encode())
             return cell_row(cell, run_dir, doc, status="ok", **info)
         except CellBusy:
             raise  # not the cell's failure: the sweep submits it again
         except Exception as exc:  # noqa: BLE001 - a cell's own failure is its row, the sweep goes on
-            return cell_row(cell, run_dir, None, worker=worker, error=f"{type(exc).__name__}: {exc}",
-                            cell_time_s=time.perf_counter() - start, started=began, finished=time.time())
+            return cell_row(
+                cell,
+                run_dir,
+                None,
+                worker=worker,
+                error=f"{type(exc).__name__}: {exc}",
+                cell_time_s=time.perf_counter() - start,
+                started=began,
+                finished=time.time(),
+            )
 
 
 class CellBusy(UnderactuatedError):

@@ -111,8 +111,10 @@ def _resolve(
     if trajectory is not None:
         n_psc = len(content.family())
         if trajectory.active.size and (trajectory.active.min() < NO_PSC or trajectory.active.max() >= n_psc):
-            raise ViewerError(f"the trajectory's active PSC indices must be in {NO_PSC}..{n_psc - 1} (the arm's "
-                              f"{n_psc} PSCs; {NO_PSC}: none in force, as in a polished motion)")
+            raise ViewerError(
+                f"the trajectory's active PSC indices must be in {NO_PSC}..{n_psc - 1} (the arm's "
+                f"{n_psc} PSCs; {NO_PSC}: none in force, as in a polished motion)"
+            )
     return content, trajectory
 
 
@@ -241,8 +243,9 @@ class Viewer:
             self._playback.stop()
             self._playback = None
 
-    def load(self, arm: Arm | None = None, *, scenario: Scenario | None = None,
-             trajectory: Trajectory | None = None) -> Viewer:
+    def load(
+        self, arm: Arm | None = None, *, scenario: Scenario | None = None, trajectory: Trajectory | None = None
+    ) -> Viewer:
         """Draw ``arm`` (or the scenario's arm, obstacles and path) afresh; return self."""
         self._check()
         self._stop_playback()
@@ -251,8 +254,13 @@ class Viewer:
         self._drawing = Drawing(self.vis, content, trajectory)
         return self
 
-    def show(self, arm_or_q: Arm | Sequence[float] | np.ndarray, q: Sequence[float] | np.ndarray | None = None,
-             *, scenario: Scenario | None = None) -> Viewer:
+    def show(
+        self,
+        arm_or_q: Arm | Sequence[float] | np.ndarray,
+        q: Sequence[float] | np.ndarray | None = None,
+        *,
+        scenario: Scenario | None = None,
+    ) -> Viewer:
         """Show a configuration: ``show(arm, q)``, or ``show(q)`` for the arm loaded last.
 
         Args:
@@ -271,8 +279,11 @@ class Viewer:
             raise ViewerError("show(arm, q): the configuration q is missing")
         if arm is None and scenario is None and self._drawing is None:
             raise ViewerError("no arm loaded yet: call show(arm, q)")
-        if (self._drawing is None or (arm is not None and self._drawing.arm is not arm)
-                or (scenario is not None and self._drawing.content.scenario is not scenario)):
+        if (
+            self._drawing is None
+            or (arm is not None and self._drawing.arm is not arm)
+            or (scenario is not None and self._drawing.content.scenario is not scenario)
+        ):
             self.load(arm, scenario=scenario)
         drawing = self._drawing
         assert drawing is not None
@@ -376,15 +387,15 @@ class Viewer:
 
 
 # ------------------------------------------------------------------------------ functions
-def show(arm: Arm, q: Sequence[float] | np.ndarray, *, viewer: Viewer | None = None,
-         scenario: Scenario | None = None) -> Viewer:
+def show(
+    arm: Arm, q: Sequence[float] | np.ndarray, *, viewer: Viewer | None = None, scenario: Scenario | None = None
+) -> Viewer:
     """Show ``arm`` at ``q (n,)``, rad, in ``viewer`` (a new ``Viewer`` if None; close it when done)."""
     viewer = viewer or Viewer()
     return viewer.show(arm, q, scenario=scenario)
 
 
-def animate(source: RunLike | Trajectory, speed: float = 1.0, *, viewer: Viewer | None = None,
-            **kwargs: Any) -> Viewer:
+def animate(source: RunLike | Trajectory, speed: float = 1.0, *, viewer: Viewer | None = None, **kwargs: Any) -> Viewer:
     """Play ``source`` in ``viewer`` (a new ``Viewer`` if None); see ``Viewer.animate``."""
     viewer = viewer or Viewer()
     viewer.animate(source, speed, **kwargs)
@@ -454,8 +465,9 @@ def export_html(
     return atomic_write(out, text.encode("utf-8"))
 
 
-def html_cell(source: RunLike | Trajectory | None, scenario: Scenario | None = None, *, height: int = 400,
-              **kwargs: Any):
+def html_cell(
+    source: RunLike | Trajectory | None, scenario: Scenario | None = None, *, height: int = 400, **kwargs: Any
+):
     """An IPython ``HTML`` iframe holding ``static_html(...)``: works with no server, e.g.
     with a remote kernel or in a notebook saved with its outputs."""
     from IPython.display import HTML

@@ -60,8 +60,13 @@ def plot_history(history: Sequence[GenerationLike]) -> Figure:
     return fig
 
 
-def plot_joints(tr: Trajectory, goal: np.ndarray | None = None, passive: Sequence[int] = (),
-                names: Sequence[str] | None = None, torque_limit: np.ndarray | None = None) -> Figure:
+def plot_joints(
+    tr: Trajectory,
+    goal: np.ndarray | None = None,
+    passive: Sequence[int] = (),
+    names: Sequence[str] | None = None,
+    torque_limit: np.ndarray | None = None,
+) -> Figure:
     """Joint angles (rad), velocities (rad/s) and the active joints' torques (N m, with the
     torque limits dashed when set) against time; joints by ``names`` (default q1..qn)."""
     n = tr.q.shape[1]
@@ -159,8 +164,9 @@ def plot_motion(
     return fig
 
 
-def _plot_motion_3d(arm: Arm, tr: Trajectory, idx: np.ndarray, obstacles: Sequence[Obstacle],
-                    path: np.ndarray | None) -> Figure:
+def _plot_motion_3d(
+    arm: Arm, tr: Trajectory, idx: np.ndarray, obstacles: Sequence[Obstacle], path: np.ndarray | None
+) -> Figure:
     """``plot_motion`` of a spatial arm: the links in world coordinates on 3-D axes."""
     fig = plt.figure(figsize=(6.5, 6), constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
@@ -169,8 +175,14 @@ def _plot_motion_3d(arm: Arm, tr: Trajectory, idx: np.ndarray, obstacles: Sequen
         shade = 0.25 + 0.75 * k / max(len(pts) - 1, 1)
         ax.plot(p[:, 0], p[:, 1], p[:, 2], "-", color=plt.cm.viridis(shade), lw=1.2, alpha=0.8, gid="pose")
     for j in arm.passive:
-        ax.scatter(*pts[-1, j], facecolors="none", edgecolors="C3", s=40,
-                   label="passive joint" if j == arm.passive[0] else None, gid="pose")
+        ax.scatter(
+            *pts[-1, j],
+            facecolors="none",
+            edgecolors="C3",
+            s=40,
+            label="passive joint" if j == arm.passive[0] else None,
+            gid="pose",
+        )
     tip = arm.frame_positions(tr.q, [arm.tip_frame])[:, 0]
     ax.plot(tip[:, 0], tip[:, 1], tip[:, 2], color="C1", lw=1, label="tip trace")
     if path is not None and path.shape[1] == 3:
@@ -222,8 +234,13 @@ def animate_motion(result: RunLike, path, fps: float = 20.0, speed: float = 1.0)
     (passive,) = ax.plot(*pts[0, P].T, "o", mfc="none", mec="C3", ms=9, label="passive joint")
     ax.set_title(f"{sc.name}: the motion at {speed:g}x real time")
     ax.legend(fontsize=8, loc="best")
-    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top") if planar else ax.text2D(  # type: ignore[attr-defined]
-        0.02, 0.97, "", transform=ax.transAxes)
+    label = (
+        ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top")
+        if planar
+        else ax.text2D(  # type: ignore[attr-defined]
+            0.02, 0.97, "", transform=ax.transAxes
+        )
+    )
 
     def draw(k: int):
         if planar:
@@ -244,8 +261,9 @@ def animate_motion(result: RunLike, path, fps: float = 20.0, speed: float = 1.0)
     return path
 
 
-def plot_timeline(tr: Trajectory, n_psc: int, schedule: dict | None = None,
-                  labels: Sequence[str] | None = None) -> Figure:
+def plot_timeline(
+    tr: Trajectory, n_psc: int, schedule: dict | None = None, labels: Sequence[str] | None = None
+) -> Figure:
     """The PSC in force over time, numbered from 0 as the genes, ``result.json`` and the viewer
     number them (``labels``: a tick label per PSC, e.g. the joints it regulates); with a
     searched ``schedule`` (``SearchSpace.describe``) also its switching instants (dotted) and
@@ -275,8 +293,9 @@ def plot_timeline(tr: Trajectory, n_psc: int, schedule: dict | None = None,
 def psc_labels(family) -> list[str]:
     """A label per PSC: its index and the joints it regulates, e.g. ``"1: joint1, joint3"``."""
     names = family.arm.joint_names
-    return [f"{c.index}: {', '.join(names[i] for i in c.regulated)}" + (" (coll.)" if c.collocated else "")
-            for c in family]
+    return [
+        f"{c.index}: {', '.join(names[i] for i in c.regulated)}" + (" (coll.)" if c.collocated else "") for c in family
+    ]
 
 
 #: Formats ``render_figures`` and ``save_figures`` write.
@@ -290,11 +309,17 @@ def render_figures(result: RunLike, fmt: str = "png") -> dict[str, bytes]:
     limit = sc.controllers.torque_limit
     makers = {
         "ga_history": (lambda: plot_history(result.history)) if result.history else None,
-        "joints": lambda: plot_joints(result.trajectory, np.asarray(sc.goal), sc.arm.passive, sc.arm.joint_names,
-                                      None if limit is None else np.asarray(limit)),
+        "joints": lambda: plot_joints(
+            result.trajectory,
+            np.asarray(sc.goal),
+            sc.arm.passive,
+            sc.arm.joint_names,
+            None if limit is None else np.asarray(limit),
+        ),
         "motion": lambda: plot_motion(sc.arm, result.trajectory, sc.obstacles, sc.path_points),
-        "psc_timeline": lambda: plot_timeline(result.trajectory, sc.n_psc, result.metrics.get("schedule"),
-                                              psc_labels(sc.controllers)),
+        "psc_timeline": lambda: plot_timeline(
+            result.trajectory, sc.n_psc, result.metrics.get("schedule"), psc_labels(sc.controllers)
+        ),
     }
     return _render({k: m for k, m in makers.items() if m is not None}, fmt)
 
@@ -334,8 +359,13 @@ def save_figures(result: RunLike, out, fmt: str = "png") -> list[str]:
     return written
 
 
-def plot_polish_joints(switching: Trajectory, polished: Trajectory, goal: np.ndarray | None = None,
-                       passive: Sequence[int] = (), names: Sequence[str] | None = None) -> Figure:
+def plot_polish_joints(
+    switching: Trajectory,
+    polished: Trajectory,
+    goal: np.ndarray | None = None,
+    passive: Sequence[int] = (),
+    names: Sequence[str] | None = None,
+) -> Figure:
     """Joint angles (rad), velocities (rad/s) and active torques (N m) of a switching motion
     (thin) and its optimal-control polish (thick) against time."""
     n = polished.q.shape[1]
@@ -375,7 +405,10 @@ def render_polish_figures(result: RunLike, polished: Trajectory, fmt: str = "png
             ax.set_title("polished motion (dashed: the switching motion's tip)", fontsize=9)
         return fig
 
-    makers = {"polish_joints": lambda: plot_polish_joints(sw, polished, np.asarray(sc.goal), sc.arm.passive,
-                                                          sc.arm.joint_names),
-              "polish_motion": motion}
+    makers = {
+        "polish_joints": lambda: plot_polish_joints(
+            sw, polished, np.asarray(sc.goal), sc.arm.passive, sc.arm.joint_names
+        ),
+        "polish_motion": motion,
+    }
     return _render(makers, fmt)

@@ -72,6 +72,7 @@ def _material(rgba: Sequence[float]):
 
 # ------------------------------------------------------------------------------ what is drawn
 
+
 def check_playback(motion: float, speed: float = 1.0, fps: float = 30.0) -> None:
     """Refuse a playback of ``motion`` seconds at ``speed`` and ``fps`` that is not a finite
     number of frames or more than ``MAX_FRAMES`` (``ViewerError`` naming the speed that works)."""
@@ -83,7 +84,9 @@ def check_playback(motion: float, speed: float = 1.0, fps: float = 30.0) -> None
         raise ViewerError(
             f"speed = {speed:g} at fps = {fps:g} plays {motion:g} s of motion in {motion / speed:g} s, "
             f"{motion / speed * fps:.3g} frames; at most {MAX_FRAMES} are made (viz.scene.MAX_FRAMES): use speed >= "
-            f"{motion * fps / (MAX_FRAMES - 1):.3g} or a lower fps")
+            f"{motion * fps / (MAX_FRAMES - 1):.3g} or a lower fps"
+        )
+
 
 @dataclass(frozen=True)
 class DrawingContent:
@@ -159,13 +162,18 @@ def _text_object(text: str, size: float, font_px: int = 40):
     # meshcat's viewer draws "_text" textures on a canvas
     class _TextTexture(mg.Texture):  # type: ignore[name-defined]
         def lower(self, object_data):
-            return {"uuid": self.uuid, "type": "_text", "text": text, "font_size": font_px,
-                    "font_face": "sans-serif"}
+            return {"uuid": self.uuid, "type": "_text", "text": text, "font_size": font_px, "font_face": "sans-serif"}
 
     class _Plane(mg.Geometry):  # type: ignore[name-defined]
         def lower(self, object_data):
-            return {"uuid": self.uuid, "type": "PlaneGeometry", "width": size, "height": size,
-                    "widthSegments": 1, "heightSegments": 1}
+            return {
+                "uuid": self.uuid,
+                "type": "PlaneGeometry",
+                "width": size,
+                "height": size,
+                "widthSegments": 1,
+                "heightSegments": 1,
+            }
 
     material = mg.MeshBasicMaterial(map=_TextTexture(), transparent=True, color=0xFFFFFF)
     return mg.Mesh(_Plane(), material)
@@ -260,8 +268,10 @@ class Drawing:
         if trajectory is not None:
             trace = self._tip_points(trajectory.q)
             vis[f"{ROOT}/trace"].set_object(
-                mg.Line(mg.PointsGeometry(trace.T.astype(np.float32)),
-                        mg.LineBasicMaterial(color=hex_color(TRACE_RGBA), linewidth=2))
+                mg.Line(
+                    mg.PointsGeometry(trace.T.astype(np.float32)),
+                    mg.LineBasicMaterial(color=hex_color(TRACE_RGBA), linewidth=2),
+                )
             )
 
         # framing: centre the motion at the origin, camera along the plane normal
@@ -481,8 +491,13 @@ class Drawing:
 
     def caption(self, tr: Trajectory | None, speed: float) -> dict[str, Any]:
         """The static page's overlay (see ``recording.page_html``): title, legend, PSC labels."""
-        labels = [] if tr is None else [[tp, f"active: {self.family[k]}" if k != NO_PSC else NO_PSC_LABEL]
-                                        for tp, k in self.switches(tr, speed)]
+        labels = (
+            []
+            if tr is None
+            else [
+                [tp, f"active: {self.family[k]}" if k != NO_PSC else NO_PSC_LABEL] for tp, k in self.switches(tr, speed)
+            ]
+        )
         legend = "red joint: passive, blue: active, green ring: regulated by the active PSC"
         head = "\n".join(x for x in (self.content.title, legend) if x)
         return {"title": head, "labels": labels, "speed": speed}
