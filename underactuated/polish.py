@@ -6,45 +6,7 @@ Importing this module does not import crocoddyl, like ``underactuated.oc``.
 
 from __future__ import annotations
 
-from .exceptions import PolishError, PolishUnavailable
-from .oc import (
-    INSTALL_HINT,
-    INTEGRATION_WARNING,
-    KNOWN_GOOD,
-    POLISH_FILES,
-    Polished,
-    PolishSettings,
-    StageInfo,
-    actuation_model,
-    as_trajectory,
-    both_motions,
-    build_problem,
-    load_both,
-    motion_metrics,
-    polish,
-    replay,
-    require_crocoddyl,
-    save_polished,
-)
+from . import oc
+from .oc import *  # noqa: F403 - the public names of oc, as this module had them
 
-__all__ = [
-    "INSTALL_HINT",
-    "INTEGRATION_WARNING",
-    "KNOWN_GOOD",
-    "POLISH_FILES",
-    "PolishError",
-    "PolishSettings",
-    "PolishUnavailable",
-    "Polished",
-    "StageInfo",
-    "actuation_model",
-    "as_trajectory",
-    "both_motions",
-    "build_problem",
-    "load_both",
-    "motion_metrics",
-    "polish",
-    "replay",
-    "require_crocoddyl",
-    "save_polished",
-]
+__all__ = list(oc.__all__)

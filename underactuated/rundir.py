@@ -89,13 +89,11 @@ def atomic_write(path: str | Path, data: bytes) -> Path:
 def _umask() -> int:
     """The process's umask, read without changing it where Linux says it (``/proc``), else by
     setting and restoring it."""
-    try:
+    with contextlib.suppress(OSError, ValueError):  # not Linux, or a kernel before 4.7: set and restore
         with open("/proc/self/status", encoding="ascii") as fh:
             for line in fh:
                 if line.startswith("Umask:"):
                     return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
