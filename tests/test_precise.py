@@ -1,5 +1,5 @@
 """The precise search: real genes (gains, switching instants) beside the PSC sequence, the at-rest
-end state, and the staged search GA → CMA-ES → polish → CMA-ES (issue 10)."""
+end state, and the staged search GA → CMA-ES → refine → CMA-ES (issue 10)."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ from underactuated.kernel import CompiledEngine
 from underactuated.results import load_result
 from underactuated.scenario import parse_overrides
 from underactuated.search import optimize
+from underactuated.search.algorithms import neighbours, refine
 from underactuated.sim.objectives import evaluate
-from underactuated.stages import neighbours, polish
 
 SMALL = dict(
     T=2.0, segments=8, population=12, generations=4, clearance_margin=0.01, final_tolerance=0.05, rest_tolerance=0.5
@@ -24,9 +24,9 @@ SMALL = dict(
 STAGED = {
     "search.gains": "global",
     "search.durations": "free",
-    "search.stages": ["ga", "cmaes", "polish", "cmaes"],
+    "search.stages": ["ga", "cmaes", "refine", "cmaes"],
     "search.cmaes_rollouts": [120, 60],
-    "search.polish_rounds": 3,
+    "search.refine_rounds": 3,
     "search.repeat_if_improved": False,
 }
 
@@ -49,7 +49,7 @@ def small(**extra):
         ("rest_tolerance", 0.0, r"rest_tolerance = 0.0: must be > 0"),
         ("final_tolerance", -1.0, r"final_tolerance = -1.0: must be > 0"),
         ("search.cmaes_rollouts", [0], r"cmaes_rollouts = 0: must be an integer >= 1"),
-        ("search.polish_rounds", 0, r"polish_rounds = 0: must be an integer >= 1"),
+        ("search.refine_rounds", 0, r"refine_rounds = 0: must be an integer >= 1"),
         ("search.stages", ["cmaes", "ga"], r"the first stage, and only it, must be 'ga'"),
         ("search.stages", ["ga", "anneal"], r"unknown stage 'anneal'"),
         ("search.gains", "local", r"search.gains = 'local'; allowed: fixed, global, per-psc"),
@@ -80,10 +80,10 @@ def test_search_settings_come_from_set_and_toml(tmp_path):
     toml = tmp_path / "s.toml"
     toml.write_text(
         'robot = "paper-3r"\nx0 = [0,0,0,0,0,0]\ngoal = [1,1,1,0,0,0]\nweights = [1,1,1,1,1,1]\n'
-        '[search]\ngains = "global"\nstages = ["ga", "polish"]\n'
+        '[search]\ngains = "global"\nstages = ["ga", "refine"]\n'
     )
     sc2 = load_scenario(toml)
-    assert sc2.search.gains == "global" and sc2.search.stages == ("ga", "polish") and sc2.space.n_real == 6
+    assert sc2.search.gains == "global" and sc2.search.stages == ("ga", "refine") and sc2.space.n_real == 6
     assert load_scenario("paper-4.1-obstacle").search.stages == ("ga",)  # the paper's search is the default
 
 
@@ -166,7 +166,7 @@ def test_polish_reaches_the_exhaustive_optimum_of_its_neighbourhood():
         table[tuple(g)] = f
     for start in ([2, 2, 2], [1, 0, 2], [0, 0, 0]):
         s = np.array(start)
-        res = polish(lambda G, R: sc.score(G), s, None, sc.score(s[None, :]), 3, rounds=20)
+        res = refine(lambda G, R: sc.score(G), s, None, sc.score(s[None, :]), 3, rounds=20)
         walk = tuple(start)
         while True:  # steepest descent through the table, first neighbour in order on a tie
             options = [tuple(n) for n in neighbours(np.array(walk), 3)]
@@ -183,8 +183,8 @@ def test_the_staged_search_is_deterministic_per_seed_and_records_every_stage():
     assert np.array_equal(a.genes, b.genes) and np.array_equal(a.reals, b.reals) and a.fitness == b.fitness
     assert [h.stage for h in a.history] == [h.stage for h in b.history]
     stages = a.metrics["stages"]
-    assert [s["stage"] for s in stages] == ["ga", "cmaes", "polish", "cmaes"]
-    assert {h.stage for h in a.history} == {"ga", "cmaes", "polish"}
+    assert [s["stage"] for s in stages] == ["ga", "cmaes", "refine", "cmaes"]
+    assert {h.stage for h in a.history} == {"ga", "cmaes", "refine"}
     cma = stages[1]
     assert cma["changed"] and cma["fitness"] < stages[0]["fitness"]  # CMA-ES improves the GA's answer here
     assert 0 < cma["rollouts"] <= 120 + 1  # its budget and the start row
@@ -194,7 +194,7 @@ def test_the_staged_search_is_deterministic_per_seed_and_records_every_stage():
     assert not np.array_equal(c.reals, a.reals)
 
 
-@pytest.mark.parametrize("stop_at", ["ga", "polish"])
+@pytest.mark.parametrize("stop_at", ["ga", "refine"])
 def test_the_staged_search_resumes_to_the_same_result(tmp_path, stop_at):
     sc = small(checkpoint_every=1)
     whole = optimize(sc, seed=5, progress=False)
@@ -206,19 +206,65 @@ def test_the_staged_search_resumes_to_the_same_result(tmp_path, stop_at):
 
     def callback(line):
         seen.append(line.stage)
-        if (stop_at == "ga" and line.generation == 2) or (stop_at == "polish" and line.stage == "polish"):
+        if (stop_at == "ga" and line.generation == 2) or (stop_at == "refine" and line.stage == "refine"):
             raise Stop
 
     with pytest.raises(Stop):
         optimize(sc, seed=5, progress=False, checkpoint_dir=tmp_path, callback=callback)
     saved = json.loads((tmp_path / "checkpoint.json").read_text())
-    assert ("stages" in saved) == (stop_at == "polish")
+    assert ("stages" in saved) == (stop_at == "refine")
     again = optimize(sc, seed=5, progress=False, checkpoint_dir=tmp_path, resume=True)
     assert np.array_equal(again.genes, whole.genes) and np.array_equal(again.reals, whole.reals)
     assert again.fitness == whole.fitness and again.metrics["stages"] == whole.metrics["stages"]
     assert again.history == whole.history  # every line, GA and stages, as uninterrupted
     for key in ("rollouts", "diverged_fraction", "E", "final_q", "final_velocity_max"):
         assert again.metrics[key] == whole.metrics[key], key
+
+
+def test_the_old_stage_name_polish_is_read_as_refine(tmp_path):
+    """Files of 0.1.0 named the refinement stage "polish" (key polish_rounds): a scenario, a
+    checkpoint and a result.json written with those names still load, as the new names."""
+    old = {**STAGED, "search.stages": ["ga", "cmaes", "polish", "cmaes"], "search.polish_rounds": 3}
+    del old["search.refine_rounds"]
+    sc = load_scenario("paper-4.1-obstacle", **{**SMALL, **old, "checkpoint_every": 1})
+    assert sc.search.stages == ("ga", "cmaes", "refine", "cmaes") and sc.search.refine_rounds == 3
+    assert sc.to_dict()["search"]["stages"] == ["ga", "cmaes", "refine", "cmaes"]
+    toml = tmp_path / "old.toml"
+    toml.write_text(
+        'robot = "paper-3r"\nx0 = [0,0,0,0,0,0]\ngoal = [1,1,1,0,0,0]\nweights = [1,1,1,1,1,1]\n'
+        '[search]\ngains = "global"\nstages = ["ga", "polish"]\npolish_rounds = 2\n'
+    )
+    assert load_scenario(toml).search.refine_rounds == 2
+    toml.write_text(toml.read_text() + "refine_rounds = 4\n")
+    with pytest.raises(ScenarioError, match=r"both 'refine_rounds' and 'polish_rounds' \(its old name\)"):
+        load_scenario(toml)
+    # a checkpoint stopped in the refinement, rewritten with the old name, resumes to the same run
+    whole = optimize(small(checkpoint_every=1), seed=5, progress=False)
+
+    class Stop(Exception):
+        pass
+
+    def callback(line):
+        if line.stage == "refine":
+            raise Stop
+
+    with pytest.raises(Stop):
+        optimize(sc, seed=5, progress=False, checkpoint_dir=tmp_path, callback=callback)
+    path = tmp_path / "checkpoint.json"
+    text = path.read_text()
+    assert '"refine"' in text and "refine_rounds" in text
+    path.write_text(text.replace('"refine"', '"polish"').replace("refine_rounds", "polish_rounds"))
+    again = optimize(sc, seed=5, progress=False, checkpoint_dir=tmp_path, resume=True)
+    assert np.array_equal(again.genes, whole.genes) and again.fitness == whole.fitness
+    assert again.history == whole.history and again.metrics["stages"] == whole.metrics["stages"]
+    # a result.json with the old names loads, its history under the new name
+    whole.save(tmp_path / "run")
+    doc = tmp_path / "run" / "result.json"
+    doc.write_text(doc.read_text().replace('"refine"', '"polish"').replace("refine_rounds", "polish_rounds"))
+    loaded = load_result(tmp_path / "run")
+    assert {h.stage for h in loaded.history} == {"ga", "cmaes", "refine"}
+    assert loaded.scenario.search.stages == sc.search.stages
+    assert [e["stage"] for e in loaded.metrics["stages"]] == ["ga", "cmaes", "refine", "cmaes"]
 
 
 def test_a_checkpoint_of_another_search_space_is_refused(tmp_path):
@@ -264,7 +310,7 @@ def test_a_second_cmaes_runs_only_if_a_polish_moved_the_sequence():
     first = optimize(
         small(
             **{
-                "search.stages": ["ga", "polish", "cmaes"],
+                "search.stages": ["ga", "refine", "cmaes"],
                 "search.cmaes_rollouts": [120],
                 "search.repeat_if_improved": True,
             }
@@ -276,7 +322,7 @@ def test_a_second_cmaes_runs_only_if_a_polish_moved_the_sequence():
     # a finer second round runs on the same sequence, a coarser one does not
     for sigmas, runs in (([0.2, 0.01], True), ([0.2, 0.3], False)):
         res = optimize(
-            small(**{"search.repeat_if_improved": True, "search.polish_rounds": 1, "search.cmaes_sigma": sigmas}),
+            small(**{"search.repeat_if_improved": True, "search.refine_rounds": 1, "search.cmaes_sigma": sigmas}),
             seed=0,
             progress=False,
         )
@@ -294,7 +340,7 @@ def staged_checkpoint(tmp_path_factory):
         pass
 
     def callback(line):
-        if line.stage == "polish":
+        if line.stage == "refine":
             raise Stop
 
     with pytest.raises(Stop):

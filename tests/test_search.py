@@ -299,7 +299,7 @@ def test_bad_termination_settings_are_refused(kwargs, match):
         optimize(load_scenario("paper-4.1-obstacle", **SMALL_RUN), **kwargs)
 
 
-@pytest.mark.parametrize("stages", [["ga"], ["ga", "polish"]])
+@pytest.mark.parametrize("stages", [["ga"], ["ga", "refine"]])
 def test_resume_with_more_generations_extends_a_finished_run(tmp_path, stages):
     """A finished run resumed with more generations equals a run made with that many from the
     start (and its later stages run again from the longer GA's answer)."""
@@ -322,17 +322,17 @@ def test_a_run_stopped_early_with_stages_resumes_and_a_stop_between_stages_works
     sc = load_scenario(
         "paper-4.1-obstacle",
         **(SMALL_RUN | {"generations": 30, "checkpoint_every": 100}),
-        **{"search.stages": ["ga", "polish", "polish"]},
+        **{"search.stages": ["ga", "refine", "refine"]},
     )
     done = optimize(sc, seed=2, stagnation=2, checkpoint_dir=tmp_path, progress=False)
     again = optimize(sc, seed=2, checkpoint_dir=tmp_path, resume=True, progress=False)  # not "corrupt"
     assert done.metrics["stopped"] == again.metrics["stopped"] == "stagnation"
     assert again.genes.tolist() == done.genes.tolist() and again.fitness == done.fitness
     # a callback that asks to stop on a stage's line: the stages after it are skipped
-    res = optimize(sc, seed=2, callback=lambda line: line.stage == "polish", progress=False)
+    res = optimize(sc, seed=2, callback=lambda line: line.stage == "refine", progress=False)
     assert res.metrics["stopped"] == "callback"
     assert [(s["stage"], s["skipped"]) for s in res.metrics["stages"]] == [
         ("ga", False),
-        ("polish", False),
-        ("polish", True),
+        ("refine", False),
+        ("refine", True),
     ]

@@ -23,9 +23,10 @@ from .robot.model import Arm
 from .robot.spec import ArmSpec
 from .robot.urdf import generate_urdf
 from .scenario import GASettings, Scenario, ScenarioConfig, load_scenario
+from .scenario.runtime import make_engine
 from .search import StopSearch, optimize
 from .sim.controllers import PSC, PSCFamily, partly_stable_controllers
-from .sim.engines import PinocchioEngine, make_engine
+from .sim.engines import PinocchioEngine
 from .sim.objectives import Evaluation, ObjectiveSettings, RawScores, evaluate
 from .sim.simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
 from .sim.task import Task

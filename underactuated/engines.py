@@ -1,9 +1,9 @@
-"""Alias kept for one release: this module moved to ``underactuated.sim.engines``; import that
-in new code."""
+"""Alias kept for one release: this module moved to ``underactuated.sim.engines``, and
+``make_engine`` to ``underactuated.scenario.runtime`` (``underactuated.make_engine``); import
+those in new code."""
 
-import importlib
-import sys
+from .scenario.runtime import make_engine
+from .sim.engines import *  # noqa: F403 - the names of the old module
+from .sim.engines import BACKENDS, Engine, PinocchioEngine
 
-from .sim.engines import *  # noqa: F403 - the names, for type checkers
-
-sys.modules[__name__] = importlib.import_module("underactuated.sim.engines")
+__all__ = ["BACKENDS", "Engine", "PinocchioEngine", "make_engine"]

@@ -56,7 +56,7 @@ from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directo
     os_reason,
     write_marked,
 )
-from .scenario import Scenario, ScenarioConfig
+from .scenario import STAGES, Scenario, ScenarioConfig, stage_name
 from .sim.simulate import Trajectory
 from .viz import static_html
 
@@ -64,7 +64,8 @@ from .viz import static_html
 @dataclass(frozen=True)
 class Generation:
     """One line of the search history: a GA generation, or a batch of a later stage (``stage``
-    ``"cmaes"`` or ``"polish"``; ``evaluations`` counts the run's rollouts so far)."""
+    ``"cmaes"`` or ``"refine"``, an old ``"polish"`` read as ``"refine"``; ``evaluations`` counts
+    the run's rollouts so far)."""
 
     generation: int
     evaluations: int
@@ -74,6 +75,9 @@ class Generation:
     feasible_fraction: float
     mean_objective_feasible: float | None
     stage: str = "ga"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stage", stage_name(self.stage))
 
 
 @dataclass(frozen=True, eq=False)
@@ -338,7 +342,7 @@ def _read_doc(path: Path) -> dict[str, Any]:
     required = [k for k in names if k != "stage"]  # runs written before the staged search have no stage
     for i, h in enumerate(history):
         ok = isinstance(h, dict) and set(required) <= set(h) <= set(names)
-        ok = ok and h.get("stage", "ga") in ("ga", "cmaes", "polish")
+        ok = ok and stage_name(h.get("stage", "ga")) in STAGES
         ok = ok and _is_int(h["generation"]) and _is_int(h["evaluations"])
         ok = ok and all(
             isinstance(h[k], (int, float)) and not isinstance(h[k], bool)
@@ -514,6 +518,11 @@ def load_result(out: str | Path) -> Result:
     npz = out / "trajectory.npz"
     tr = _trajectory_of(_read_arrays(npz), npz, scenario, genes)
     m = doc["metrics"]
+    if isinstance(m.get("stages"), list):  # a stage under its old name ("polish") is the same stage
+        m["stages"] = [
+            {**e, "stage": stage_name(e["stage"])} if isinstance(e, dict) and isinstance(e.get("stage"), str) else e
+            for e in m["stages"]
+        ]
     history = tuple(Generation(**h) for h in doc.get("history", []))
     return Result(
         scenario,

@@ -41,7 +41,7 @@ from .config import GA_KEYS, MAX_STEPS, SCENARIO_KEYS, GASettings, ScenarioConfi
 from .files import builtin_names, load_scenario, parse_overrides
 from .runtime import ARM_PREFIX, ERD_PREFIX, Runtime
 from .scenario import Scenario
-from .space import SEARCH_KEYS, SearchSettings, SearchSpace
+from .space import SEARCH_KEYS, STAGES, SearchSettings, SearchSpace, stage_name
 
 __all__ = [
     "ARM_PREFIX",
@@ -50,6 +50,7 @@ __all__ = [
     "MAX_STEPS",
     "SCENARIO_KEYS",
     "SEARCH_KEYS",
+    "STAGES",
     "GASettings",
     "Runtime",
     "Scenario",
@@ -59,4 +60,5 @@ __all__ = [
     "builtin_names",
     "load_scenario",
     "parse_overrides",
+    "stage_name",
 ]

@@ -22,7 +22,7 @@ from ..sim.controllers import SINGULAR_POLICIES
 from ..sim.engines import BACKENDS
 from ..sim.objectives import CONSTRAINTS, ObjectiveSettings
 from ..sim.simulate import time_grid
-from .space import SEARCH_KEYS, SearchSettings
+from .space import SEARCH_KEY_ALIASES, SEARCH_KEYS, SearchSettings, search_key
 
 #: Settings that must be finite numbers (TOML integers are taken as floats).
 _FLOAT_KEYS = (
@@ -342,8 +342,8 @@ class ScenarioConfig:
         )
         for key, value in overrides.items():
             k = key[3:] if key.startswith("ga.") else key
-            if key.startswith("search.") and key[7:] in SEARCH_KEYS:
-                search[key[7:]] = tuple(value) if isinstance(value, list) else value
+            if key.startswith("search.") and search_key(key[7:]) in SEARCH_KEYS:
+                search[search_key(key[7:])] = tuple(value) if isinstance(value, list) else value
             elif k in GA_KEYS:
                 ga[k] = value
             elif k in SCENARIO_KEYS and k != "name" and not key.startswith("ga."):
@@ -426,14 +426,18 @@ def _check_tables(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:
     elif not isinstance(c.ga, GASettings):
         raise ScenarioError(f"ga must be a [ga] table, got {c.ga!r}")
     if isinstance(c.search, Mapping):
-        unknown = sorted(set(c.search) - set(SEARCH_KEYS))
+        unknown = sorted(set(c.search) - set(SEARCH_KEYS) - set(SEARCH_KEY_ALIASES))
         if unknown:
             raise ScenarioError(f"unknown [search] keys {unknown}; allowed: {list(SEARCH_KEYS)}")
+        both = [(old, new) for old, new in SEARCH_KEY_ALIASES.items() if old in c.search and new in c.search]
+        if both:
+            old, new = both[0]
+            raise ScenarioError(f"[search] has both {new!r} and {old!r} (its old name): keep {new!r}")
         put(
             "search",
             SearchSettings(
                 **{
-                    k: tuple(v) if isinstance(v, list) else v  # type: ignore[arg-type]
+                    search_key(k): tuple(v) if isinstance(v, list) else v  # type: ignore[arg-type]
                     for k, v in c.search.items()
                 }
             ),

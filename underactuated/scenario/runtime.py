@@ -1,6 +1,7 @@
 """What a scenario's config builds once: ``Runtime`` (the arm, its PSCs, the obstacle scene, the
 tip path, the engines' ``Task`` and, lazily, the engine), with the loading of the arm a config
-names and its desired tip path.
+names and its desired tip path; ``make_engine``, the choice between the compiled kernel and the
+Pinocchio reference engine.
 """
 
 from __future__ import annotations
@@ -12,11 +13,11 @@ from typing import Protocol
 
 import numpy as np
 
-from ..exceptions import ScenarioError, UnderactuatedError
+from ..exceptions import FastPathUnavailable, ScenarioError, UnderactuatedError
 from ..robot.collision import Scene
 from ..robot.model import Arm, gravity_vector
 from ..sim.controllers import PSCFamily, partly_stable_controllers
-from ..sim.engines import Engine, PinocchioEngine, make_engine
+from ..sim.engines import BACKENDS, Engine, PinocchioEngine
 from ..sim.task import Task
 from .config import ScenarioConfig
 
@@ -29,6 +30,27 @@ ERD_PREFIX = "example-robot-data:"
 ARM_PREFIX = "arm:"
 _CONTROLLER_KEYS = ("kp", "kv", "singular_tol", "singular_policy", "torque_limit")
 _TASK_KEYS = ("x0", "goal", "weights", "T", "dt", "path", "obstacles")
+
+
+def make_engine(task: Task, backend: str = "auto") -> tuple[Engine, str]:
+    """The engine for ``backend`` and the reason the compiled kernel is not used ("" if it is).
+
+    Raises:
+        ScenarioError: ``backend`` is unknown, or ``"compiled"`` was asked for and the kernel
+            cannot model the task (the reason is in the message).
+    """
+    if backend not in BACKENDS:
+        raise ScenarioError(f"backend = {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if backend == "pinocchio":
+        return PinocchioEngine(task), "backend = 'pinocchio' was asked for"
+    from ..kernel import CompiledEngine  # lazily: numba loads only when a scenario scores
+
+    try:
+        return CompiledEngine(task), ""
+    except FastPathUnavailable as exc:
+        if backend == "compiled":
+            raise ScenarioError(f"backend = 'compiled' is not available: {exc.reason}") from exc
+        return PinocchioEngine(task), exc.reason
 
 
 def _same(a: ScenarioConfig | None, b: ScenarioConfig, keys: tuple[str, ...]) -> bool:

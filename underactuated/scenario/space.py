@@ -32,7 +32,11 @@ from ..sim.task import Schedule, Task
 
 GAIN_MODES = ("fixed", "global", "per-psc")
 DURATION_MODES = ("equal", "free")
-STAGES = ("ga", "cmaes", "polish")
+STAGES = ("ga", "cmaes", "refine")
+#: Stage names of earlier releases, still accepted in ``search.stages`` and read as the new name.
+STAGE_ALIASES = {"polish": "refine"}
+#: ``[search]`` keys of earlier releases, still accepted and read as the new key.
+SEARCH_KEY_ALIASES = {"polish_rounds": "refine_rounds"}
 
 
 def _number(key: str, value: Any) -> float:
@@ -81,23 +85,27 @@ class SearchSettings:
         duration_ratio: r > 1, the longest segment's share over the shortest's (before the
             floor and the rounding to whole steps): weights w = 1/(r − 1) + u (module doc).
         stages: the stages in order, from ``"ga"`` (first, once), ``"cmaes"`` (CMA-ES on the real
-            genes with the sequence fixed; needs real genes) and ``"polish"`` (best-improvement
+            genes with the sequence fixed; needs real genes) and ``"refine"`` (best-improvement
             single-gene flips of the sequence with the real genes fixed).
         cmaes_rollouts: rollout budget of each ``"cmaes"`` stage in order (one value: all).
         cmaes_sigma: CMA-ES initial step in the normalised coordinates (0, 1], of each
-            ``"cmaes"`` stage in order (one value: all); a later round that refines a polished
+            ``"cmaes"`` stage in order (one value: all); a later round that refines a refined
             row wants a smaller step than the first.
         cmaes_population: CMA-ES population (rows per generation, >= 4) of each ``"cmaes"``
             stage in order (one value: all); None: ``cma``'s default 4 + ⌊3 ln D⌋ for D real genes.
             Larger generations cost fewer of ``cma``'s updates per rollout and fill the kernel's
             threads better.
-        polish_rounds: most rounds of a ``"polish"`` stage (each scores all K·(C−1) flips).
-        repeat_if_improved: a ``"cmaes"`` stage after an earlier one runs only if a polish has
+        refine_rounds: most rounds of a ``"refine"`` stage (each scores all K·(C−1) flips).
+        repeat_if_improved: a ``"cmaes"`` stage after an earlier one runs only if a refinement has
             changed the sequence since that one ran, or if it starts with a smaller step
             (``cmaes_sigma``) than that one ("if it pays"); else it is recorded as skipped.
         ga_reals: the GA searches the real genes too (mixed-variable); False: the GA searches the
             sequence alone with the scenario's gains and equal segments (the paper's path, with
             the compiled kernel's prefix reuse), and the later stages start from the neutral reals.
+
+    The refinement stage was called ``"polish"``, and its key ``polish_rounds``, up to 0.1.0;
+    both are still read as the new names (``STAGE_ALIASES``, ``SEARCH_KEY_ALIASES``). The
+    optimal-control polish is ``underactuated.oc`` (``underactuated polish``).
     """
 
     gains: str = "fixed"
@@ -109,7 +117,7 @@ class SearchSettings:
     cmaes_rollouts: tuple[int, ...] = (20_000,)
     cmaes_sigma: tuple[float, ...] = (0.2,)
     cmaes_population: tuple[int, ...] | None = None
-    polish_rounds: int = 10
+    refine_rounds: int = 10
     repeat_if_improved: bool = True
     ga_reals: bool = True
 
@@ -137,7 +145,8 @@ class SearchSettings:
         put("duration_ratio", ratio)
         stages = self.stages
         if isinstance(stages, str) or not isinstance(stages, (list, tuple)) or not stages:
-            raise ScenarioError(f"search.stages = {stages!r}: a list such as ['ga', 'cmaes', 'polish']")
+            raise ScenarioError(f"search.stages = {stages!r}: a list such as ['ga', 'cmaes', 'refine']")
+        stages = [stage_name(s) if isinstance(s, str) else s for s in stages]
         bad = [s for s in stages if s not in STAGES]
         if bad:
             raise ScenarioError(f"search.stages: unknown stage {bad[0]!r}; allowed: {', '.join(STAGES)}")
@@ -152,7 +161,7 @@ class SearchSettings:
                 "cmaes_population",
                 _per_stage("cmaes_population", self.cmaes_population, n_cma, lambda key, x: _count(key, x, 4)),
             )
-        put("polish_rounds", _count("polish_rounds", self.polish_rounds))
+        put("refine_rounds", _count("refine_rounds", self.refine_rounds))
         for key in ("repeat_if_improved", "ga_reals"):
             if not isinstance(getattr(self, key), bool):
                 raise ScenarioError(f"search.{key} = {getattr(self, key)!r}: must be true or false")
@@ -185,13 +194,23 @@ class SearchSettings:
             "cmaes_rollouts": list(self.cmaes_rollouts),
             "cmaes_sigma": list(self.cmaes_sigma),
             "cmaes_population": None if self.cmaes_population is None else list(self.cmaes_population),
-            "polish_rounds": self.polish_rounds,
+            "refine_rounds": self.refine_rounds,
             "repeat_if_improved": self.repeat_if_improved,
             "ga_reals": self.ga_reals,
         }
 
 
 SEARCH_KEYS = tuple(SearchSettings.__dataclass_fields__)
+
+
+def search_key(key: str) -> str:
+    """A ``[search]`` key under its current name (``polish_rounds`` -> ``refine_rounds``)."""
+    return SEARCH_KEY_ALIASES.get(key, key)
+
+
+def stage_name(name: str) -> str:
+    """A stage name under its current name (``"polish"`` -> ``"refine"``)."""
+    return STAGE_ALIASES.get(name, name)
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,7 +3,7 @@
 One integer seed gives one result. Without real genes and with the GA alone (the default) this
 is the paper's search, bit for bit. With real genes beside the sequence (``space``: gains,
 switching instants) the GA is mixed-variable, and the stages after it (``search.stages``:
-``"cmaes"`` on the real genes, ``"polish"`` the single-gene refinement of the sequence) each start
+``"cmaes"`` on the real genes, ``"refine"`` the single-gene refinement of the sequence) each start
 from the best row so far.
 
 Checkpoints: every ``checkpoint_every`` generations the GA's state (population, random state,

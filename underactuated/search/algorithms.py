@@ -177,7 +177,7 @@ def neighbours(genes: np.ndarray, n_psc: int) -> np.ndarray:
     return out
 
 
-def polish(
+def refine(
     score: Scorer,
     genes: np.ndarray,
     reals: np.ndarray | None,
@@ -186,7 +186,7 @@ def polish(
     rounds: int,
     stop: StopAsked | None = None,
 ) -> StageResult:
-    """Best-improvement single-gene polish: each round scores all K·(C − 1) ``neighbours`` of the
+    """Best-improvement single-gene refinement: each round scores all K·(C − 1) ``neighbours`` of the
     best sequence as one batch (the real genes fixed) and moves to the best of them if it is
     better (the first in order on a tie); stops after ``rounds`` rounds or at a local optimum of
     that neighbourhood."""
@@ -201,3 +201,7 @@ def polish(
         if not best.fitness < before:
             break
     return _result(best, float(start.fitness[0]))
+
+
+#: The name ``refine`` had up to 0.1.0 (``underactuated.stages.polish``), kept for one release.
+polish = refine

@@ -33,7 +33,7 @@ from ..exceptions import UnderactuatedError
 from ..results import Generation
 from ..rundir import atomic_write
 from ..scenario import Scenario, ScenarioConfig
-from ..scenario.space import STAGES
+from ..scenario.space import STAGES, stage_name
 
 FILE = "checkpoint.json"
 #: The pickled checkpoint of versions before data-only checkpoints (never loaded).
@@ -290,6 +290,11 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
         if reals.shape != (D,) or not np.all((reals >= 0) & (reals <= 1)):
             raise ValueError(f"stages.reals must be {D} numbers in [0, 1]")
     log = raw.get("log")
+    if isinstance(log, list):  # a stage named by its old name ("polish") is the same stage
+        log = [
+            {**e, "stage": stage_name(e["stage"])} if isinstance(e, dict) and isinstance(e.get("stage"), str) else e
+            for e in log
+        ]
     if (
         not isinstance(log, list)
         or len(log) != nxt

@@ -24,8 +24,8 @@ def work_estimate(scenario: Scenario) -> dict[str, float]:
     rollouts = P * G
     for k in range(search.stages.count("cmaes")):
         rollouts += search.cmaes_budget(k)
-    rollouts += search.stages.count("polish") * search.polish_rounds * K * (scenario.n_psc - 1)
-    P = max(P, K * (scenario.n_psc - 1) if "polish" in search.stages else 0)  # the largest batch
+    rollouts += search.stages.count("refine") * search.refine_rounds * K * (scenario.n_psc - 1)
+    P = max(P, K * (scenario.n_psc - 1) if "refine" in search.stages else 0)  # the largest batch
     return {
         "rollouts": float(rollouts),
         "rk4_steps": float(rollouts * N),

@@ -4,9 +4,9 @@ A stage (``Stage``) takes a ``StageJob`` — the scorer, the best row so far and
 place in ``SearchSettings.stages``, its seed and the stop request — and returns a
 ``algorithms.StageResult``; ``skip`` may decline to run (with the reason). ``STAGES`` maps the
 names a scenario's ``search.stages`` uses to them: ``"cmaes"`` (CMA-ES on the real genes) and
-``"polish"`` (the single-gene refinement of the sequence; not the optimal-control polish of
-``underactuated.oc``). A new stage is a class with ``run`` added to ``STAGES`` (and its name to
-``space.STAGES``).
+``"refine"`` (the single-gene refinement of the sequence, named ``"polish"`` up to 0.1.0; not
+the optimal-control polish of ``underactuated.oc``). A new stage is a class with ``run`` added to
+``STAGES`` (and its name to ``space.STAGES``).
 
 ``run_stages`` runs them from ``state["next"]`` on, each from the best row so far, checkpointing
 after each; a signal stops the stage in progress, which reruns from its start on resume (each is
@@ -105,21 +105,21 @@ class CMAESStage:
 
 
 class RefineStage:
-    """Best-improvement single-gene refinement of the sequence (the stage named ``"polish"``)."""
+    """Best-improvement single-gene refinement of the sequence (the stage named ``"refine"``)."""
 
-    name = "polish"
+    name = "refine"
 
     def skip(self, search: SearchSettings, cma_index: int, log: tuple[dict[str, Any], ...]) -> str | None:
         return None
 
     def run(self, job: StageJob) -> algorithms.StageResult:
-        return algorithms.polish(
-            job.score, job.genes, job.reals, job.start, job.n_psc, job.search.polish_rounds, job.stop
+        return algorithms.refine(
+            job.score, job.genes, job.reals, job.start, job.n_psc, job.search.refine_rounds, job.stop
         )
 
 
 #: The stages a scenario's ``search.stages`` may name after ``"ga"``.
-STAGES: dict[str, Stage] = {"cmaes": CMAESStage(), "polish": RefineStage()}
+STAGES: dict[str, Stage] = {"cmaes": CMAESStage(), "refine": RefineStage()}
 
 
 def skip_rest(scenario: Scenario, state: dict[str, Any], why: str) -> None:
@@ -202,7 +202,7 @@ def run_stages(
                 ) from None
             state["genes"], state["reals"] = res.genes, res.reals
             # moved: the sequence changed since the last CMA-ES that ran (which clears it)
-            moved = name == "polish" and (res.changed or bool(state["log"][-1].get("moved", True)))
+            moved = name == "refine" and (res.changed or bool(state["log"][-1].get("moved", True)))
             entry.update(rollouts=problem.rollouts - done_before, fitness=res.fitness, changed=res.changed, moved=moved)
             base = history[-1].evaluations if history else 0
             for step in res.steps:

@@ -3,14 +3,14 @@
 ``controllers`` (``PSC``, ``PSCFamily``: the C(n, m) PSCs of an arm) -> ``simulate`` (switched RK4
 rollouts with serial or pooled Pinocchio dynamics) -> ``task`` (``Task``, ``Schedule``: what an
 engine simulates and measures) -> ``objectives`` (``RawScores``, ``evaluate``: the one scoring
-contract) and ``engines`` (the Pinocchio reference engines and ``make_engine``; the compiled one
-is ``underactuated.kernel``).
+contract) and ``engines`` (the Pinocchio reference engines; the compiled one is ``underactuated.kernel``,
+and ``scenario.make_engine`` chooses between them).
 """
 
 from __future__ import annotations
 
 from .controllers import PSC, PSCFamily, default_gains, partly_stable_controllers
-from .engines import Engine, PinocchioEngine, make_engine
+from .engines import Engine, PinocchioEngine
 from .objectives import Evaluation, ObjectiveSettings, RawScores, evaluate
 from .simulate import BatchTrajectory, Trajectory, simulate, simulate_batch
 from .task import Schedule, Task
@@ -29,7 +29,6 @@ __all__ = [
     "Trajectory",
     "default_gains",
     "evaluate",
-    "make_engine",
     "partly_stable_controllers",
     "simulate",
     "simulate_batch",

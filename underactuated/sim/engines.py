@@ -13,8 +13,9 @@ by the engine, with ``Task.check_genes``.
 - ``kernel.CompiledEngine(task)`` (``"compiled"``): the numba kernel for serial revolute chains
   (planar and spatial), a fast path that checks itself against Pinocchio and coal when it is built.
 
-``make_engine(task, backend)`` picks one: ``"pinocchio"``, ``"compiled"`` (or an error saying
-why not) or ``"auto"`` (the kernel where it models the task, else the reference, with the reason).
+``scenario.runtime.make_engine(task, backend)`` (a layer above the kernel, so this one never
+imports it) picks one: ``"pinocchio"``, ``"compiled"`` (or an error saying why not) or ``"auto"``
+(the kernel where it models the task, else the reference, with the reason).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..exceptions import FastPathUnavailable, ScenarioError, SimulationError
+from ..exceptions import SimulationError
 from .objectives import RawScores, state_cost
 from .simulate import BatchTrajectory, PooledDynamics, SerialDynamics, Trajectory, rollout
 from .task import Schedule, Task
@@ -188,24 +189,3 @@ class PinocchioEngine:
     def warmup(self) -> float:
         """Nothing to compile: 0 s."""
         return 0.0
-
-
-def make_engine(task: Task, backend: str = "auto") -> tuple[Engine, str]:
-    """The engine for ``backend`` and the reason the compiled kernel is not used ("" if it is).
-
-    Raises:
-        ScenarioError: ``backend`` is unknown, or ``"compiled"`` was asked for and the kernel
-            cannot model the task (the reason is in the message).
-    """
-    if backend not in BACKENDS:
-        raise ScenarioError(f"backend = {backend!r}; allowed: {', '.join(BACKENDS)}")
-    if backend == "pinocchio":
-        return PinocchioEngine(task), "backend = 'pinocchio' was asked for"
-    from ..kernel import CompiledEngine
-
-    try:
-        return CompiledEngine(task), ""
-    except FastPathUnavailable as exc:
-        if backend == "compiled":
-            raise ScenarioError(f"backend = 'compiled' is not available: {exc.reason}") from exc
-        return PinocchioEngine(task), exc.reason
