@@ -9,6 +9,8 @@
 - No private name crosses modules: ``from .x import _name`` and ``x._name`` on an imported
   module are refused (package-internal modules such as ``_resources`` may be imported; their
   names are public to the package).
+- The lower half is layered: robot < sim < kernel < scenario < search. A module of one of these
+  folders imports nothing of a folder above it (nor of the run level: oc, sweep, cli, bench, runner).
 - Frozen objects are not patched: ``object.__setattr__`` only inside ``__post_init__``.
 """
 
@@ -140,6 +142,37 @@ def test_the_views_never_import_the_run_record():
     views = [m for m in MODULES if m == "underactuated.viz" or m.startswith("underactuated.viz.")]
     assert "underactuated.viz.plots" in views
     assert [m for m in views if "underactuated.results" in graph[m]] == []
+
+
+#: The lower folders in the order of the data flow; a folder may import only those before it.
+LAYERS = ("robot", "sim", "kernel", "scenario", "search")
+#: The run level, above every layer (the run record ``results`` is the search's output, so
+#: ``search`` may import it).
+RUN_LEVEL = ("oc", "sweep", "cli", "bench", "runner")
+
+
+def _layer_violations(graph: dict[str, set[str]]) -> list[str]:
+    def folder(module: str) -> str | None:
+        parts = module.split(".")
+        return parts[1] if len(parts) > 1 else None
+
+    out = []
+    for module, targets in graph.items():
+        here = folder(module)
+        if here not in LAYERS:
+            continue
+        above = set(LAYERS[LAYERS.index(here) + 1 :]) | set(RUN_LEVEL)
+        out += [f"{module} -> {t}" for t in sorted(targets) if folder(t) in above]
+    return out
+
+
+def test_the_lower_half_never_imports_upward():
+    assert _layer_violations(_graph()) == []
+
+
+def test_the_layer_check_can_fail():
+    graph = {"underactuated.sim.engines": {"underactuated.kernel", "underactuated.robot.model"}}
+    assert _layer_violations(graph) == ["underactuated.sim.engines -> underactuated.kernel"]
 
 
 def test_the_cycle_check_can_fail():
