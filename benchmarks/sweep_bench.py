@@ -28,7 +28,7 @@ from pathlib import Path
 import numba
 
 from underactuated.scenario import parse_overrides
-from underactuated.sweep import _local_client, cells, claim, load_sweep, run_cell, sweep
+from underactuated.sweep import _local_client, cells, claim, close_local, load_sweep, run_cell, sweep
 
 
 def serial(spec, out: Path, threads: int | None) -> tuple[float, list[dict]]:
@@ -75,8 +75,7 @@ def main(argv=None) -> int:
             )
             t_cells = time.perf_counter() - t
         finally:
-            client.close()
-            cluster.close()
+            close_local(cluster, client)  # as sweep() tears its own down
         t_sweep = t_start + t_cells
     for rows in (rows_serial, rows_one, table.rows):
         bad = [r for r in rows if r["status"] != "ok"]

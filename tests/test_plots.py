@@ -84,11 +84,6 @@ def test_a_gif_of_the_motion_without_a_browser(result, tmp_path):
 
     with pytest.raises(UnderactuatedError, match="must end in .gif or .mp4"):
         animate_motion(result, tmp_path / "m.avi")
-    import shutil
-
-    if shutil.which("ffmpeg") is None:
-        with pytest.raises(UnderactuatedError, match="needs ffmpeg"):
-            animate_motion(result, tmp_path / "m.mp4")
 
 
 def test_show_movie_writes_a_gif_beside_the_run_but_never_over_its_files(result, tmp_path, capsys):
@@ -125,3 +120,55 @@ def test_the_old_import_path_is_the_same_module():
     from underactuated.plots import render_figures as old
 
     assert underactuated.plots is underactuated.viz.plots and old is render_figures
+
+
+def test_save_figures_makes_the_folder_it_is_given(result, tmp_path):
+    from underactuated import UnderactuatedError
+    from underactuated.viz.plots import save_figures
+
+    out = tmp_path / "missing" / "dir"  # issue 30: a FileNotFoundError on a temporary name
+    names = save_figures(result, out, fmt="pdf")
+    assert sorted(names) == ["ga_history.pdf", "joints.pdf", "motion.pdf", "psc_timeline.pdf"]
+    assert all((out / n).read_bytes().startswith(b"%PDF") for n in names)
+    (tmp_path / "a-file").write_text("x")
+    with pytest.raises(UnderactuatedError, match="a-file' exists and is not a directory"):
+        save_figures(result, tmp_path / "a-file")
+    with pytest.raises(UnderactuatedError, match="figure format 'jpg'; allowed: png, pdf, svg"):
+        save_figures(result, tmp_path / "never", fmt="jpg")
+    assert not (tmp_path / "never").exists()
+
+
+def test_an_mp4_of_the_motion_with_the_ffmpeg_of_a_wheel(result, tmp_path, capsys):
+    """issue 30: ``show --movie x.mp4`` needed a system ffmpeg where the imageio-ffmpeg wheel does."""
+    import os
+    import subprocess
+    import sys
+
+    from underactuated.cli import main
+    from underactuated.viz.plots import animate_motion, ffmpeg_path
+
+    if os.environ.get("CI"):  # the test extra installs it: a missing one fails there instead of skipping
+        import imageio_ffmpeg
+    else:
+        imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason='pip install ".[movie]" (imageio-ffmpeg)')
+    assert ffmpeg_path() == imageio_ffmpeg.get_ffmpeg_exe()
+    out = animate_motion(result, tmp_path / "m.mp4", fps=10, speed=1.0)
+    head = out.read_bytes()[:12]
+    assert head[4:8] == b"ftyp"  # an ISO media file (MP4)
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(out))  # decoded back by ffmpeg
+    assert frames == len(np.arange(0.0, 1.0 + 1e-12, 0.1)) and seconds == pytest.approx(1.1, abs=0.05)
+    result.save(tmp_path / "run", figures=False)
+    assert main(["show", str(tmp_path / "run"), "--movie", str(tmp_path / "c.mp4"), "--fps", "5"]) == 0
+    assert (tmp_path / "c.mp4").read_bytes()[4:8] == b"ftyp" and "wrote" in capsys.readouterr().out
+    # without the wheel and without ffmpeg on the PATH: what to install, before any frame is drawn
+    code = (
+        "import sys; sys.modules['imageio_ffmpeg'] = None\n"
+        "from underactuated.cli import main\n"
+        f"sys.exit(main(['show', {str(tmp_path / 'run')!r}, '--movie', {str(tmp_path / 'n.mp4')!r}]))\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=os.environ | {"PATH": ""}
+    )
+    assert p.returncode == 2, p.stderr
+    assert "an MP4 needs ffmpeg: pip install imageio-ffmpeg" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "n.mp4").exists()

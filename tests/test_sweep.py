@@ -147,6 +147,49 @@ def test_generated_arms_and_a_scenario_axis(tmp_path):
         assert (Path(row["run_dir"]) / "arm.urdf").is_file()  # the run directory holds its arm
 
 
+#: A worker preload (a real Dask hook) that logs, as the worker closes, the error a heartbeat cut
+#: short by the teardown logs: the noise a sweep that went well must not print (issue 30).
+CUT_HEARTBEAT = """
+import logging
+from pathlib import Path
+
+from distributed.comm.core import CommClosedError
+
+def dask_teardown(worker):
+    try:
+        raise CommClosedError("in <TCP (closed) ConnectionPool.heartbeat_worker>: Stream is closed")
+    except OSError:
+        logging.getLogger("distributed.worker").exception("Failed to communicate with scheduler during heartbeat.")
+    Path(MARK).write_text("yes")
+"""
+
+
+def test_a_sweep_that_went_well_ends_without_a_dask_traceback(tmp_path):
+    preload = tmp_path / "cut_heartbeat.py"
+    preload.write_text(f"MARK = {str(tmp_path / 'torn-down')!r}\n{CUT_HEARTBEAT}")  # Dask copies the file
+    f = _write_spec(tmp_path / "s.toml", {"generations": 1, "population": 6}, [0])
+    env = os.environ | {"DASK_DISTRIBUTED__WORKER__PRELOAD": json.dumps([str(preload)])}
+    for i in range(3):  # the real race struck 1 sweep in 3 where it was seen
+        (tmp_path / "torn-down").unlink(missing_ok=True)
+        cmd = [
+            sys.executable,
+            "-m",
+            "underactuated",
+            "sweep",
+            str(f),
+            "--out",
+            str(tmp_path / f"o{i}"),
+            "--workers",
+            "2",
+        ]
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=180, env=env)
+        assert p.returncode == 0, p.stderr
+        assert "1 ok, 0 failed" in p.stderr
+        assert "Traceback" not in p.stderr and "CommClosedError" not in p.stderr, p.stderr
+        assert "Failed to communicate" not in p.stderr, p.stderr
+        assert (tmp_path / "torn-down").read_text() == "yes"  # the workers' teardown did run (and log)
+
+
 # ------------------------------------------------------------------------------ bad input
 @pytest.mark.parametrize(
     ("axes", "match"),
@@ -159,7 +202,7 @@ def test_generated_arms_and_a_scenario_axis(tmp_path):
         ({"scenario": ["paper-4.1-free", "no-such-scenario"]}, "axis 'scenario', value 'no-such-scenario'"),
         ({"arm": [{"links": [], "passive": [-1]}]}, r"links = \[\]"),
         ({"arm": [{"links": 3, "passive": [-4]}]}, "passive index -4 is out of range for 3 joints"),
-        ({"arm": [{"links": 3, "passive": [0], "lengths": [1, 1, 1]}]}, r"unknown arm keys \['lengths'\]"),
+        ({"arm": [{"links": 3, "passive": [0], "lengths": [1, 1, 1]}]}, r"unknown arm keys \['lengths'\].*'length'"),
         ({"arm": [{"robot": "paper-3r", "passive": 7}]}, "passive index 7 is out of range"),
         ({"weights": [[1.0, 2.0]]}, "axis 'weights', value"),
     ],
@@ -171,7 +214,7 @@ def test_bad_axes_are_refused_naming_the_axis_before_any_cell(axes, match, tmp_p
 
 
 def test_bad_sweep_files_are_refused(tmp_path):
-    with pytest.raises(ScenarioError, match="unknown sweep keys"):
+    with pytest.raises(ScenarioError, match=r"unknown sweep keys \['axis'\].*; did you mean 'axes'\?"):
         load_sweep({"scenario": "paper-4.1-obstacle", "axis": {"seed": [0]}})
     with pytest.raises(ScenarioError, match="equal length"):
         cells(load_sweep({"scenario": "paper-4.1-obstacle", "mode": "zip", "axes": {"seed": [0, 1], "segments": [5]}}))

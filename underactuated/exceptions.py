@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -32,12 +33,30 @@ class ResourceNotFound(UnderactuatedError, FileNotFoundError):
         super().__init__(f"{what} not found. Looked in:\n  {lines}")
 
 
+def close_matches(name: str, valid: Iterable[str]) -> list[str]:
+    """The names of ``valid`` close to a mistyped ``name`` (``difflib``; at most 3, closest first)."""
+    return difflib.get_close_matches(str(name), [str(v) for v in valid], n=3, cutoff=0.6)
+
+
+def did_you_mean(names: str | Iterable[str], valid: Iterable[str]) -> str:
+    """``"; did you mean 'generations'?"`` for a mistyped name (or a list of one), ``"; did you mean
+    'generations' for 'generation', 'segments' for 'segment'?"`` for several, ``""`` when nothing is close."""
+    pool, wanted = list(valid), [names] if isinstance(names, str) else list(names)
+    found = [(n, close_matches(n, pool)) for n in wanted]
+    parts = [
+        " or ".join(repr(m) for m in near) + ("" if len(wanted) == 1 else f" for {n!r}") for n, near in found if near
+    ]
+    return f"; did you mean {', '.join(parts)}?" if parts else ""
+
+
 class UnknownName(UnderactuatedError, KeyError):
-    """A name (robot, scenario, setting) is not one of the valid names."""
+    """A name (robot, scenario, setting) is not one of the valid names; the message ends with the
+    close ones (``suggestions``), if any."""
 
     def __init__(self, kind: str, name: str, valid: Iterable[str]):
         self.kind, self.name, self.valid = kind, name, sorted(valid)
-        super().__init__(f"unknown {kind} {name!r}; valid: {', '.join(self.valid)}")
+        self.suggestions = close_matches(name, self.valid)
+        super().__init__(f"unknown {kind} {name!r}; valid: {', '.join(self.valid)}{did_you_mean(name, self.valid)}")
 
     def __str__(self) -> str:  # KeyError would quote the message
         return self.args[0]
@@ -61,6 +80,11 @@ class EngineMismatch(UnderactuatedError):
     def __init__(self, message: str, result: Any = None):
         self.result = result
         super().__init__(message)
+
+
+class MissingDependency(UnderactuatedError, ImportError):
+    """An optional dependency a call needs is not installed (an ``ImportError`` too, as the
+    import's own error was); the message names the extra that installs it."""
 
 
 class PolishUnavailable(UnderactuatedError, ImportError):

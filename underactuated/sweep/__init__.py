@@ -50,7 +50,7 @@ client, the submissions and retries, the progress and the outputs).
 """
 
 from .cells import Cell, axis_sizes, cells
-from .driver import claim, connect, default_out, local_client, sweep
+from .driver import CLOSE_TIMEOUT, claim, close_local, connect, default_out, local_client, sweep
 from .spec import (
     ARM_TABLE_KEYS,
     CONNECT_TIMEOUT,
@@ -75,6 +75,7 @@ _local_client = local_client
 __all__ = [
     "ARM_TABLE_KEYS",
     "BUSY_WAIT",
+    "CLOSE_TIMEOUT",
     "CONNECT_TIMEOUT",
     "LOG_FILE",
     "MAX_CELLS",
@@ -94,6 +95,7 @@ __all__ = [
     "axis_sizes",
     "cells",
     "claim",
+    "close_local",
     "connect",
     "default_out",
     "load_sweep",

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..exceptions import ScenarioError, UnderactuatedError, UnknownName
+from ..exceptions import ScenarioError, UnderactuatedError, UnknownName, did_you_mean
 from ..robot.model import Arm
 from ..robot.spec import DEFAULT_GRAVITY, ArmSpec
 from ..robot.urdf import generate_urdf
@@ -102,7 +102,10 @@ def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
         name = table.pop("robot")
         passive = table.pop("passive", None)
         if table:
-            raise ScenarioError(f"unknown keys {sorted(table)} beside robot; allowed: robot, passive, set")
+            raise ScenarioError(
+                f"unknown keys {sorted(table)} beside robot; allowed: robot, passive, set"
+                + did_you_mean(sorted(table), ("robot", "passive", "set"))
+            )
         if not isinstance(name, str):
             raise ScenarioError(f"robot = {name!r}: a shipped robot name or a URDF file")
         source = spec.resolve(name)
@@ -115,7 +118,10 @@ def _arms(spec: SweepSpec, value: Any) -> list[_Arm]:
     fields = ({f.name for f in dataclasses.fields(ArmSpec)} - set(_SPEC_TAKEN)) | set(ARM_TABLE_KEYS)
     unknown = sorted(set(table) - fields)
     if unknown:
-        raise ScenarioError(f"unknown arm keys {unknown}; allowed: robot, {', '.join(sorted(fields))}")
+        raise ScenarioError(
+            f"unknown arm keys {unknown}; allowed: robot, {', '.join(sorted(fields))}"
+            + did_you_mean(unknown, {"robot", *fields})
+        )
     if "links" not in table or "passive" not in table:
         raise ScenarioError(
             "an arm table needs links (an integer or a list) and passive (0-based indices, negative from the tip)"

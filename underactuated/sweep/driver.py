@@ -1,7 +1,7 @@
 """Running a sweep: ``sweep`` claims its folder (``claim``), keeps the cells complete there,
 submits the others as ``run_cell`` tasks to a Dask client (``connect``, or an embedded
-``LocalCluster``), resubmits a task that died with its worker, reports progress and writes the
-table."""
+``LocalCluster``: ``local_client``, torn down by ``close_local``), resubmits a task that died with
+its worker, reports progress and writes the table."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import logging
 import math
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -32,7 +33,7 @@ from .spec import (
     load_sweep,
 )
 from .table import SweepTable, summary_figure
-from .worker import CellBusy, cell_row, complete, prepare_worker, run_cell
+from .worker import CellBusy, cell_row, complete, prepare_worker, quiet_logs, quiet_worker, restore_logs, run_cell
 
 log = logging.getLogger("underactuated.sweep")
 
@@ -106,9 +107,51 @@ def local_client(workers: int | None) -> tuple[Any, Any]:
         cluster = distributed.LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
         )
-    client = distributed.Client(cluster)
-    client.run(prepare_worker)  # the imports, on every worker at once, before the first cell
+    try:
+        client = distributed.Client(cluster)
+    except BaseException:
+        cluster.close()
+        raise
+    try:
+        client.run(prepare_worker)  # the imports, on every worker at once, before the first cell
+    except BaseException:
+        close_local(cluster, client)
+        raise
     return cluster, client
+
+
+#: Seconds the teardown of an embedded LocalCluster waits for each step (``close_local``).
+CLOSE_TIMEOUT = 20.0
+
+
+def close_local(
+    cluster: Any, client: Any, timeout: float = CLOSE_TIMEOUT, say: Callable[[str], Any] = log.warning
+) -> None:
+    """Tear an embedded LocalCluster and its client down, quietly and in order: every worker
+    silences its Dask loggers first (``quiet_worker``), then the client closes, then the cluster
+    (its workers retire, then its scheduler), the Dask loggers of this process silenced meanwhile
+    (``quiet_logs``). A teardown cuts heartbeats and comms short, which Dask would log as errors
+    with tracebacks after a sweep that went well. A step that fails or outlasts ``timeout``
+    seconds is told to ``say`` in one line, not raised: the results are in by then."""
+    former = quiet_logs()
+    try:
+        done = threading.Event()
+
+        def quiet() -> None:
+            with contextlib.suppress(Exception):  # a worker gone, or the client closed meanwhile
+                client.run(quiet_worker, on_error="ignore")
+            done.set()
+
+        # a daemon thread: a worker whose event loop is held (a cell interrupted) delays nothing
+        threading.Thread(target=quiet, name="underactuated-quiet-workers", daemon=True).start()
+        done.wait(min(timeout, 5.0))
+        for what, close in (("client", client.close), ("local cluster", cluster.close)):
+            try:
+                close(timeout=timeout)
+            except Exception as exc:  # noqa: BLE001 - the cluster's processes end with this one anyway
+                say(f"dask: the {what} did not close cleanly within {timeout:g} s ({type(exc).__name__}: {exc})")
+    finally:
+        restore_logs(former)
 
 
 def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
@@ -330,10 +373,10 @@ def sweep(
         )
         raise
     finally:
-        if own is not None:
-            own.close()
         if cluster is not None:
-            cluster.close()
+            close_local(cluster, own, say=reporter.say)
+        elif own is not None:
+            own.close()
         reporter.close()
 
 

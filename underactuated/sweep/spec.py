@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from .._toml import tomllib
-from ..exceptions import ScenarioError
+from ..exceptions import ScenarioError, did_you_mean
 
 #: Keys of a sweep file.
 SWEEP_KEYS = ("scenario", "mode", "set", "axes", "figures", "retries", "description")
@@ -75,7 +75,9 @@ class SweepSpec:
         """A spec from a parsed sweep file."""
         unknown = sorted(set(data) - set(SWEEP_KEYS))
         if unknown:
-            raise ScenarioError(f"unknown sweep keys {unknown}; allowed: {', '.join(SWEEP_KEYS)}")
+            raise ScenarioError(
+                f"unknown sweep keys {unknown}; allowed: {', '.join(SWEEP_KEYS)}{did_you_mean(unknown, SWEEP_KEYS)}"
+            )
         axes = data.get("axes", {})
         if not isinstance(axes, Mapping):
             raise ScenarioError(f"axes must be a table of lists ([axes] seed = [0, 1]), got {axes!r}")

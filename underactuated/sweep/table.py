@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import UnderactuatedError
+from ..exceptions import MissingDependency, UnderactuatedError
 from .spec import SWEEP_FILE, TABLE_JSONL
 
 #: Columns of every row before the axes and the metrics.
@@ -106,9 +106,16 @@ class SweepTable:
         return "\n".join(lines) + "\n"
 
     def to_pandas(self) -> Any:
-        """A pandas DataFrame (pandas must be installed)."""
-        import pandas as pd  # not a dependency of underactuated: only this method needs it
-
+        """A pandas DataFrame: one row per cell, the ``columns`` in order (pandas comes with the
+        ``[sweep]`` extra; ``MissingDependency`` says so without it)."""
+        try:
+            import pandas as pd  # the optional [sweep] extra: only this method needs it
+        except ImportError as exc:
+            raise MissingDependency(
+                f"SweepTable.to_pandas needs pandas ({exc}): install the sweep extra "
+                '(python3 -m pip install ".[sweep]" in a source checkout) or pip install pandas; '
+                "to_csv, to_jsonl and to_markdown need nothing"
+            ) from None
         return pd.DataFrame(list(self.rows), columns=self.columns)
 
 

@@ -1,10 +1,12 @@
 """The Dask task: ``run_cell`` runs one cell into its run directory (under the cell's lock, one
-cell at a time per process) and returns its row; ``prepare_worker`` warms a worker up."""
+cell at a time per process) and returns its row; ``prepare_worker`` warms a worker up, and
+``quiet_worker`` silences it before its cluster is torn down (``quiet_logs``)."""
 
 from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import os
 import socket
 import threading
@@ -222,3 +224,36 @@ def _live_workers() -> set[str] | None:
 def prepare_worker() -> None:
     """Import what a cell needs (Pinocchio, pymoo, the kernel) on a worker ahead of its first cell."""
     from .. import kernel, search  # noqa: F401 - deferred: these imports are the call's job
+
+
+#: The loggers a cluster's teardown silences: Dask's, and tornado's (its event loop's callbacks).
+TEARDOWN_LOGGERS = ("distributed", "tornado")
+
+
+def quiet_logs(level: int = logging.CRITICAL) -> dict[str, int]:
+    """Raise the ``TEARDOWN_LOGGERS`` and every logger under them that has a level of its own to
+    ``level`` at least, in this process; return their former levels (for ``restore_logs``).
+
+    A teardown cuts heartbeats and comms short, and Dask logs each as an error with its traceback
+    ("Failed to communicate with scheduler during heartbeat", ``CommClosedError``): noise once
+    every result is in."""
+    names = set(TEARDOWN_LOGGERS)
+    for name, logger in list(logging.Logger.manager.loggerDict.items()):
+        if isinstance(logger, logging.Logger) and logger.level and name.startswith(tuple(f"{n}." for n in names)):
+            names.add(name)
+    former = {name: logging.getLogger(name).level for name in sorted(names)}
+    for name, old in former.items():
+        logging.getLogger(name).setLevel(max(old, level))
+    return former
+
+
+def restore_logs(former: Mapping[str, int]) -> None:
+    """Put back the levels ``quiet_logs`` returned."""
+    for name, old in former.items():
+        logging.getLogger(name).setLevel(old)
+
+
+def quiet_worker() -> None:
+    """Run on every worker (``Client.run``) before its cluster closes: ``quiet_logs`` there, for
+    good (the worker process ends with the cluster)."""
+    quiet_logs()

@@ -14,7 +14,7 @@ from matplotlib.patches import Circle, Polygon
 from matplotlib.ticker import MaxNLocator
 
 from ..exceptions import UnderactuatedError
-from ..rundir import atomic_write
+from ..rundir import atomic_write, os_reason
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -198,13 +198,33 @@ def _plot_motion_3d(
     return fig
 
 
-#: Movie formats ``animate_motion`` writes (MP4 needs ffmpeg on the PATH).
+#: Movie formats ``animate_motion`` writes (MP4 needs an ffmpeg: ``ffmpeg_path``).
 MOVIE_FORMATS = (".gif", ".mp4")
+#: What to install for MP4s when no ffmpeg is found.
+FFMPEG_HINT = (
+    "an MP4 needs ffmpeg: pip install imageio-ffmpeg (its wheel bundles one; the [movie] extra, "
+    'python3 -m pip install ".[movie]" in a source checkout), or put ffmpeg on the PATH (apt install ffmpeg); '
+    "a .gif needs nothing"
+)
+
+
+def ffmpeg_path() -> str | None:
+    """The ffmpeg that writes MP4s: the one the ``imageio-ffmpeg`` wheel bundles when that is
+    installed, else matplotlib's ``animation.ffmpeg_path`` (default ``ffmpeg``) if it is on the
+    PATH; None when there is neither."""
+    import shutil
+
+    try:
+        import imageio_ffmpeg  # the optional [movie] extra: an ffmpeg binary inside a wheel
+
+        return str(imageio_ffmpeg.get_ffmpeg_exe())
+    except (ImportError, RuntimeError):  # not installed, or its binary is missing on this platform
+        return shutil.which(str(plt.rcParams["animation.ffmpeg_path"]))
 
 
 def animate_motion(result: RunLike, path, fps: float = 20.0, speed: float = 1.0) -> Path:
-    """A movie of the motion without a browser: GIF (Pillow) or MP4 (ffmpeg), by ``path``'s
-    suffix, at ``fps`` frames per second and ``speed`` times real time; planar arms in their
+    """A movie of the motion without a browser: GIF (Pillow) or MP4 (ffmpeg: ``ffmpeg_path``), by
+    ``path``'s suffix, at ``fps`` frames per second and ``speed`` times real time; planar arms in their
     plane with obstacles, desired path and tip trace. Returns the path written."""
     from pathlib import Path
 
@@ -217,8 +237,10 @@ def animate_motion(result: RunLike, path, fps: float = 20.0, speed: float = 1.0)
         raise UnderactuatedError(f"movie file {str(path)!r}: the name must end in {' or '.join(MOVIE_FORMATS)}")
     tr, sc = result.trajectory, result.scenario
     check_playback(float(tr.t[-1] - tr.t[0]), speed, fps)
-    if path.suffix.lower() == ".mp4" and not animation.writers.is_available("ffmpeg"):
-        raise UnderactuatedError("an MP4 needs ffmpeg on the PATH (e.g. apt install ffmpeg); a .gif needs nothing")
+    gif = path.suffix.lower() == ".gif"
+    ffmpeg = None if gif else ffmpeg_path()
+    if not gif and ffmpeg is None:
+        raise UnderactuatedError(FFMPEG_HINT)
     times = np.arange(tr.t[0], tr.t[-1] + 1e-12, speed / fps)
     idx = np.searchsorted(tr.t, times).clip(0, len(tr.t) - 1)
     arm = sc.arm
@@ -253,9 +275,10 @@ def animate_motion(result: RunLike, path, fps: float = 20.0, speed: float = 1.0)
         return links, passive, label
 
     movie = animation.FuncAnimation(fig, draw, frames=len(idx), blit=False)
-    writer = animation.PillowWriter(fps=fps) if path.suffix.lower() == ".gif" else animation.FFMpegWriter(fps=fps)  # type: ignore[arg-type]
     try:
-        movie.save(str(path), writer=writer)
+        with plt.rc_context({} if ffmpeg is None else {"animation.ffmpeg_path": ffmpeg}):  # read as it starts
+            writer = animation.PillowWriter(fps=fps) if gif else animation.FFMpegWriter(fps=fps)  # type: ignore[arg-type]
+            movie.save(str(path), writer=writer)
     finally:
         plt.close(fig)
     return path
@@ -324,13 +347,17 @@ def render_figures(result: RunLike, fmt: str = "png") -> dict[str, bytes]:
     return _render({k: m for k, m in makers.items() if m is not None}, fmt)
 
 
+def _check_format(fmt: str) -> None:
+    if fmt not in FIGURE_FORMATS:  # an UnderactuatedError is a ValueError, as this error was
+        raise UnderactuatedError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
+
+
 def _render(makers: dict, fmt: str) -> dict[str, bytes]:
     """Each ``makers`` figure as bytes in ``fmt`` (``FIGURE_FORMATS``) by file name
     (``name.fmt``); figures are closed."""
     import io
 
-    if fmt not in FIGURE_FORMATS:
-        raise ValueError(f"figure format {fmt!r}; allowed: {', '.join(FIGURE_FORMATS)}")
+    _check_format(fmt)
 
     rendered = {}
     for name, make in makers.items():
@@ -344,14 +371,21 @@ def _render(makers: dict, fmt: str) -> dict[str, bytes]:
     return rendered
 
 
-def save_figures(result: RunLike, out, fmt: str = "png") -> list[str]:
-    """Write the four figures of a result in ``fmt`` (png, pdf, svg) into ``out``, each through a temporary file
-    moved into place (a symlink at a figure's name is replaced, not followed); return their file
-    names. ``results.save_result`` uses ``render_figures`` and writes them itself, before
-    ``result.json``."""
+def save_figures(result: RunLike, out: str | Path, fmt: str = "png") -> list[str]:
+    """Write the four figures of a result in ``fmt`` (png, pdf, svg) into the folder ``out`` (made,
+    with its parents, if missing), each through a temporary file moved into place (a symlink at a
+    figure's name is replaced, not followed); return their file names. ``results.save_result``
+    uses ``render_figures`` and writes them itself, before ``result.json``."""
     from pathlib import Path
 
+    _check_format(fmt)
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UnderactuatedError(f"save_figures: {str(out)!r} exists and is not a directory (the figures' folder)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UnderactuatedError(f"save_figures: cannot create the folder {str(out)!r}: {os_reason(exc)}") from exc
     written = []
     for name, data in render_figures(result, fmt).items():
         atomic_write(out / name, data)
