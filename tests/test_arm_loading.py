@@ -233,3 +233,46 @@ def test_ur5_with_one_passive_joint():
 def test_unknown_example_robot():
     with pytest.raises(UnknownName, match="unknown example-robot-data robot 'ur55'; valid: .*ur5"):
         Arm.from_example_robot_data("ur55")
+
+
+def test_an_unfound_package_mesh_says_how_to_find_it(tmp_path):
+    urdf = tmp_path / "meshed.urdf"
+    text = generate_urdf(ArmSpec.uniform(2, passive=[1]))
+    urdf.write_text(text.replace('<sphere radius="0.01"/>', '<mesh filename="package://nowhere/mesh.stl"/>', 1))
+    with pytest.raises(URDFError, match="package://nowhere/mesh.stl") as info:
+        Arm.from_urdf(urdf)
+    message = str(info.value)
+    assert "package_dirs=[...]" in message and "Arm.from_example_robot_data" in message
+    assert '"example-robot-data:NAME"' in message
+    with pytest.raises(URDFError, match="looked in package_dirs"):  # given folders: it says where it looked
+        Arm.from_urdf(urdf, package_dirs=[tmp_path])
+
+
+def test_robot_objects_have_a_one_line_repr():
+    from underactuated import Obstacle, robots
+
+    arms = [robots.load(name) for name in robots.names()]
+    try:
+        arms.append(Arm.from_example_robot_data("ur5", passive=["elbow_joint"]))
+    except ImportError:  # example-robot-data is optional
+        pass
+    many = ArmSpec.uniform(40, passive=list(range(1, 40, 2)), length=0.1, name="a_long_arm_" + "x" * 60)
+    arms.append(Arm.from_spec(many))
+    objects = [
+        *arms,
+        *(robots.spec(name) for name in robots.names()),
+        many,
+        Obstacle("circle", (0.5, 0.5), radius=0.06),
+        Obstacle("box", (0.1, 0.2, 0.3), size=(0.1, 0.2, 0.3), angle=0.5),
+        Obstacle("capsule", (0.1, 0.2), radius=0.05, length=0.2, angle=1.0),
+    ]
+    for obj in objects:
+        text = repr(obj)
+        assert "\n" not in text and len(text) < 200, text
+    assert (
+        repr(robots.load("paper-3r")) == "Arm('paper_3r', n=3, passive=('joint3',), planar, gravity=9.81 m/s² along -z)"
+    )
+    assert repr(Obstacle("circle", (0.5, 0.5), radius=0.06)) == "Obstacle('circle', center=(0.5, 0.5), radius=0.06)"
+    assert robots.spec("acrobot") == robots.spec("acrobot") and robots.spec("acrobot") != robots.spec("pendubot")
+    page = robots.load("acrobot")._repr_html_()
+    assert page.count("<tr>") == 3 and "passive" in page and "joint1" in page

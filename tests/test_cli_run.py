@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from underactuated import ScenarioError, load_scenario
 from underactuated.cli import main
 
 SMALL = ["--set", "T=2.0", "--set", "segments=4", "--set", "population=6", "--set", "generations=2", "--quiet"]
@@ -193,3 +194,74 @@ def test_the_kernel_cache_is_known_present_or_absent(tmp_path):
     from underactuated.kernel.engine import compiled_cache_present
 
     assert compiled_cache_present() is True
+
+
+# ------------------------------------------------------------------------------ issue 30
+TINY = ["--set", "population=6", "--quiet", "--no-figures"]
+
+
+def test_a_run_directory_resumes_from_its_own_config(tmp_path, capsys):
+    one, two, fresh = tmp_path / "one", tmp_path / "two", tmp_path / "fresh"
+    for d in (one, two):
+        assert main(["run", "paper-4.1-free", "--seed", "3", "--set", "generations=2", "--out", str(d), *TINY]) == 0
+    (two / "result.json").unlink()  # as a run stopped after its last checkpoint: checkpoint.json only
+    assert main(["run", "paper-4.1-free", "--seed", "3", "--set", "generations=4", "--out", str(fresh), *TINY]) == 0
+    capsys.readouterr()
+    # extended from the run's own config and seed (3, not the scenario's 0), into the run directory
+    for d in (one, two):
+        assert main(["run", str(d), "--resume", "--set", "generations=4", *TINY]) == 0
+        assert f"seed 3 -> {d}" in capsys.readouterr().out
+        got, ref = (json.loads((p / "result.json").read_text()) for p in (d, fresh))
+        assert got["genes"] == ref["genes"] and got["history"] == ref["history"] and got["seed"] == 3
+        assert got["config"]["ga"]["generations"] == 4
+    assert main(["run", str(one), "--set", "generations=6", *TINY]) == 2
+    assert "is a directory, not a scenario: pass --resume" in capsys.readouterr().err
+    assert main(["run", str(one), "--resume", "--out", str(tmp_path / "other"), *TINY]) == 2
+    assert "resumes into itself" in capsys.readouterr().err
+    with pytest.raises(ScenarioError, match="is a directory, not a scenario file"):
+        load_scenario(str(one))  # the API says what it is too
+    (tmp_path / "empty").mkdir()
+    assert main(["run", str(tmp_path / "empty"), "--resume", *TINY]) == 2
+    assert "holds neither checkpoint.json nor result.json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("scenario", "shown", "absent"),
+    [
+        ("paper-4.1-free", [], ["clearance", "path deviation", "null"]),
+        ("paper-4.1-obstacle", ["min clearance"], ["path deviation", "null"]),
+        ("paper-4.2-tracking", ["max path deviation"], ["clearance", "null"]),
+    ],
+)
+def test_the_result_line_names_only_the_measures_the_run_has(scenario, shown, absent, tmp_path, capsys):
+    main(["run", scenario, "--out", str(tmp_path / "run"), *SMALL, "--no-figures"])
+    captured = capsys.readouterr()
+    line = next(x for x in captured.out.splitlines() if x.startswith("final q"))
+    for text in shown:
+        assert f"{text} " in line and " m  feasible" in line, line
+    for text in absent:
+        assert text not in line and text not in captured.err, line
+
+
+def test_a_mistyped_setting_gets_a_suggestion(tmp_path, capsys):
+    assert main(["run", "paper-4.1-free", "--out", str(tmp_path / "a"), "--set", "generation=5"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown scenario setting 'generation'" in err and err.rstrip().endswith(
+        "did you mean 'generations' or 'ga.generations'?"
+    )
+    assert main(["run", "paper-4.1-free", "--out", str(tmp_path / "a"), "--set", "zzzz=5"]) == 2
+    assert "did you mean" not in capsys.readouterr().err  # nothing close: no guess
+    assert not (tmp_path / "a").exists()
+
+
+def test_a_mistyped_key_of_a_scenario_file_gets_a_suggestion(tmp_path, capsys):
+    toml = tmp_path / "mine.toml"
+    base = 'robot = "paper-3r"\nx0 = [0,0,0,0,0,0]\ngoal = [1,1,1,0,0,0]\nweights = [1,1,1,1,1,1]\n'
+    for text, guess in (
+        (base + "segmnts = 4\n", "did you mean 'segments'?"),
+        (base + "[ga]\npopulaton = 4\n", "did you mean 'population'?"),
+        (base + "[search]\ngain = 'global'\n", "did you mean 'gains'"),
+    ):
+        toml.write_text(text)
+        assert main(["run", str(toml), "--out", str(tmp_path / "out")]) == 2
+        assert guess in capsys.readouterr().err

@@ -262,3 +262,21 @@ def test_the_module_map_names_every_module():
         if name not in named and rel not in named:
             missing.append(name)
     assert not missing, f"docs/architecture.md's module map lacks {missing}"
+
+
+def test_install_hints_name_what_installs_here():
+    """The distribution is not on the package index (issue 30): every hint gives the source-tree
+    form of an extra that pyproject.toml has, and the [oc] hint's pins are that extra's."""
+    from underactuated._toml import tomllib
+    from underactuated.oc import INSTALL_HINT
+    from underactuated.viz.plots import FFMPEG_HINT
+
+    extras = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]["optional-dependencies"]
+    assert 'python3 -m pip install ".[oc]" in a source checkout' in INSTALL_HINT
+    assert "python3 -m pip install " + " ".join(extras["oc"]) in INSTALL_HINT  # or the pins themselves
+    assert 'python3 -m pip install ".[movie]" in a source checkout' in FFMPEG_HINT
+    assert any(dep.startswith("imageio-ffmpeg") for dep in extras["movie"])
+    assert any(dep.startswith("pandas") for dep in extras["sweep"])
+    assert extras["movie"][0] in extras["test"]  # the MP4 test runs wherever the tests do
+    sources = [p.read_text(encoding="utf-8") for p in (REPO / "underactuated").rglob("*.py")]
+    assert not [s for s in sources if re.search(r"pip install \S*underactuated-psc", s)]

@@ -95,9 +95,8 @@ def test_an_arm_from_a_pinocchio_model_has_the_same_dynamics(tmp_path):
         robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4, population=4, generations=1
     )
     res = optimize(sc, seed=0, progress=False)
-    with pytest.raises(UnderactuatedError, match="built from a Pinocchio model"):
-        res.save(tmp_path / "run", figures=False)
-    assert not (tmp_path / "run").exists()
+    res.save(tmp_path / "run", figures=False)  # its URDF is written from the model (tests/test_from_pinocchio.py)
+    assert Result.load(tmp_path / "run").genes.tolist() == res.genes.tolist()
     with pytest.raises(UnderactuatedError, match="all joints"):
         Arm.from_pinocchio(urdf_arm.model, passive=[0, 1, 2])
 
@@ -157,16 +156,16 @@ def test_scenarios_of_arm_objects_rebuild_from_the_arms_urdf(tmp_path):
     assert moved.config.robot == "paper-3r" and moved.arm.urdf == robots.load("paper-3r").urdf
 
 
-def test_arms_without_a_urdf_refuse_checkpoints_and_branched_models_are_refused(tmp_path):
+def test_arms_from_pinocchio_models_resume_and_branched_models_are_refused(tmp_path):
     import pinocchio as pin
 
     base = robots.load("paper-3r")
-    arm = Arm.from_pinocchio(base.model, passive=["joint3"])
-    sc = Scenario(
-        robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4, population=4, generations=1
-    )
-    with pytest.raises(UnderactuatedError, match="checkpoint could not tell it"):
-        optimize(sc, seed=0, checkpoint_dir=tmp_path, progress=False)
+    settings = dict(x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0, segments=4, population=4)
+    sc = Scenario(robot=Arm.from_pinocchio(base.model, passive=["joint3"]), generations=1, **settings)
+    first = optimize(sc, seed=0, checkpoint_dir=tmp_path, progress=False)
+    again = Scenario(robot=Arm.from_pinocchio(base.model, passive=["joint3"]), generations=2, **settings)
+    more = optimize(again, seed=0, checkpoint_dir=tmp_path, resume=True, progress=False)  # the same URDF written
+    assert more.history[0] == first.history[0] and len(more.history) == 2
     tree = pin.Model()
     for k in range(2):  # two joints on the base: a tree, not a chain
         j = tree.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), f"j{k}")

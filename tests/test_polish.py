@@ -271,6 +271,28 @@ def test_unconverged_is_flagged(result):
     assert p.metrics["converged"] is False
 
 
+def test_crocoddyl_callbacks_see_every_iteration(result):
+    """``polish(..., callbacks=[...])`` hands crocoddyl callbacks to FDDP: a callback of the
+    user's counts the same iterations as the stages record, and one that is not a callback is
+    refused before the solver starts."""
+
+    class Seen(crocoddyl.CallbackAbstract):
+        def __init__(self):
+            crocoddyl.CallbackAbstract.__init__(self)
+            self.costs = []
+
+        def __call__(self, solver):
+            self.costs.append(float(solver.cost))
+
+    seen = Seen()
+    settings = P.PolishSettings(terminal_weights=(1e2, 1e4), max_iterations=4, cost_tolerance=0.0)
+    p = P.polish(result, settings, callbacks=[seen])
+    assert len(seen.costs) == sum(s.iterations for s in p.stages) > 0
+    assert seen.costs[-1] == pytest.approx(p.stages[-1].cost)
+    with pytest.raises(P.PolishError, match=r"callbacks: .* is not a crocoddyl.CallbackAbstract"):
+        P.polish(result, settings, callbacks=[print])
+
+
 # ------------------------------------------------------------------------------ bad input
 @pytest.mark.parametrize(
     "key, value",
@@ -349,7 +371,7 @@ def test_mismatched_pinocchio_is_refused(monkeypatch):
     monkeypatch.setattr(oc_settings, "_checked", None)
     monkeypatch.setattr(oc_settings, "dist_version", lambda dist: "3.2.1")
     monkeypatch.setattr(oc_settings.pin, "__version__", "4.1.0")
-    with pytest.raises(P.PolishUnavailable, match=r"Pinocchio 4\.1\.0.*underactuated-psc\[oc\]"):
+    with pytest.raises(P.PolishUnavailable, match=r'Pinocchio 4\.1\.0.*pip install "\.\[oc\]" in a source checkout'):
         P.require_crocoddyl()
     with pytest.raises(P.PolishUnavailable):  # cached: no second import attempt
         P.polish(None)
@@ -358,7 +380,7 @@ def test_mismatched_pinocchio_is_refused(monkeypatch):
 def test_missing_crocoddyl_is_refused(monkeypatch):
     monkeypatch.setattr(oc_settings, "_checked", None)
     monkeypatch.setattr(oc_settings.util, "find_spec", lambda name: None)
-    with pytest.raises(P.PolishUnavailable, match=r"not installed.*underactuated-psc\[oc\]"):
+    with pytest.raises(P.PolishUnavailable, match=r'not installed.*pip install "\.\[oc\]" in a source checkout'):
         P.require_crocoddyl()
     assert isinstance(P.PolishUnavailable("x"), underactuated.UnderactuatedError)
 
@@ -369,7 +391,7 @@ def test_unknown_versions_are_probed_in_a_child_process(monkeypatch):
     assert P.require_crocoddyl() is crocoddyl  # this environment's pair passes the probe
     monkeypatch.setattr(oc_settings, "_checked", None)
     monkeypatch.setattr(oc_settings, "_PROBE", "import os; os.abort()")  # what a segfault looks like from outside
-    with pytest.raises(P.PolishUnavailable, match=r"killed by signal 6.*underactuated-psc\[oc\]"):
+    with pytest.raises(P.PolishUnavailable, match=r'killed by signal 6.*pip install "\.\[oc\]" in a source checkout'):
         P.require_crocoddyl()
 
 
@@ -430,3 +452,41 @@ def test_cli_polish_writes_beside_the_run_and_refuses_bad_settings(result, tmp_p
     page = tmp_path / "both.html"
     assert main(["show", str(run / "polished"), "--html", str(page)]) == 0
     assert "no PSC: optimal-control feedback" in page.read_text()
+
+
+def test_a_colliding_controller_is_named_with_its_link_obstacle_and_clearance(polished, tmp_path, capsys):
+    """issue 30: the CLI said only "did not converge" of a polish whose controller goes into an
+    obstacle. A circle where the goal pose puts the tip: any controller reaching the goal is inside."""
+    import json
+
+    from underactuated.cli import main
+
+    arm = load_scenario("paper-4.1-free").arm
+    tip = arm.tip_position(np.array([[1.0, 1.0, 1.0]]))[0]  # the goal q = (1, 1, 1)
+    circle = {"shape": "circle", "center": [float(tip[0]), float(tip[1])], "radius": 0.05}
+    sc = load_scenario(
+        "paper-4.1-free",
+        T=1.0,
+        segments=5,
+        population=8,
+        generations=2,
+        backend="pinocchio",
+        obstacles=[circle],
+        constraint="penalty",
+        penalty=0.0,
+    )
+    res = optimize(sc, seed=0, progress=False)
+    run = tmp_path / "run"
+    res.save(run, figures=False)
+    code = main(["polish", str(run), "--set", "max_iterations=20", "--no-figures", "--quiet"])
+    err = capsys.readouterr().err
+    doc = json.loads((run / "polished" / "polish.json").read_text())
+    contact = doc["metrics"]["contact"]
+    assert doc["metrics"]["min_clearance"] < 0 and contact["clearance"] == doc["metrics"]["min_clearance"]
+    assert contact["link"] in arm.joint_names and contact["obstacle"] == 0 and 0 <= contact["t"] <= 1.0
+    assert code == 1
+    assert (
+        f"the polished controller collides: the link of joint {contact['link']!r} is "
+        f"{-contact['clearance']:.3g} m inside obstacle 0 (circle at (" in err
+    )
+    assert polished.metrics["contact"] is None  # no obstacle: nothing to name

@@ -19,7 +19,7 @@ except PolishUnavailable:
 def test_polish_without_crocoddyl_names_the_extra(tmp_path, capsys):
     sc = load_scenario("paper-4.1-free", T=0.5, segments=5, population=6, generations=1, backend="pinocchio")
     result = optimize(sc, seed=0, progress=False)
-    with pytest.raises(PolishUnavailable, match=r'pip install "underactuated-psc\[oc\]"'):
+    with pytest.raises(PolishUnavailable, match=r'pip install "\.\[oc\]" in a source checkout'):
         P.polish(result)
     P.PolishSettings(max_iterations=5)  # the settings need no crocoddyl
     run = tmp_path / "run"

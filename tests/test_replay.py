@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from underactuated import load_scenario, optimize, simulate
+from underactuated.measure.replay import fine_engine, fine_task, replay_check
 from underactuated.search import result_metrics
-from underactuated.search.replay import fine_engine, fine_task, replay_check
 from underactuated.sim.task import Schedule
 
 #: A sequence that near-singular steps of PSCs 1 and 2 make a time-step artefact (found by a

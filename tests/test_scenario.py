@@ -475,14 +475,64 @@ def test_cost_terms_add_to_the_objective_and_are_kept_by_reference(tmp_path):
     from underactuated import ScenarioConfig
 
     assert ScenarioConfig.from_dict(with_term.to_dict()).cost_terms == ("cost_terms:final_speed",)
-    with pytest.raises(ScenarioError, match="cannot be kept with the scenario"):
-        base.replace(cost_terms=[lambda raw: raw.E])
     with pytest.raises(ScenarioError, match="cannot be imported"):  # imported when it scores, not before
         base.replace(cost_terms=["no_such_module:f"]).score(genes)
     with pytest.raises(ScenarioError, match="a reference"):
         base.replace(cost_terms=["not a reference"])
     with pytest.raises(ScenarioError, match="must return one number per row"):
         base.replace(cost_terms=["cost_terms:wrong_shape"]).score(genes)
+
+
+def test_an_in_process_cost_term_scores_and_saving_it_says_why_not(tmp_path):
+    """A lambda (or a notebook's function) is a cost term for exploring: it scores and the search
+    runs in this process; a save, a checkpoint or a polish's files refuse, naming the term and
+    what to do, and a checkpoint refuses before the search starts."""
+    from underactuated import Result, optimize
+    from underactuated.oc.files import save_polished
+
+    base = load_scenario("paper-4.1-obstacle", T=1.0, segments=4, population=4, generations=2)
+    term = lambda raw: 1e3 * raw.E  # noqa: E731
+    sc = base.replace(cost_terms=[term])
+    assert sc.config.cost_terms == (term,) and sc.config.in_process_terms == (term,)
+    genes = np.random.default_rng(0).integers(0, 3, (5, 4))
+    ev0, ev1 = base.score(genes), sc.score(genes)
+    np.testing.assert_array_equal(ev1.objective, ev0.objective + 1e3 * ev0.raw.E)
+    assert sc.to_dict()["cost_terms"] == [f"<in-process {term.__qualname__}>"]
+    res = optimize(sc, seed=0, progress=False)
+    assert isinstance(res, Result) and np.isfinite(res.fitness)
+    with pytest.raises(
+        ScenarioError, match=r"saving the run \(Result.save\) needs every cost term by reference.*lambda"
+    ):
+        res.save(tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+    with pytest.raises(ScenarioError, match=r"a checkpoint \(checkpoint_dir, resume\) needs every cost term"):
+        optimize(sc, seed=0, checkpoint_dir=tmp_path / "ck", progress=False, callback=pytest.fail)
+    with pytest.raises(ScenarioError, match=r"saving the polish"):
+        save_polished(None, res, tmp_path / "polished")  # type: ignore[arg-type]
+
+
+def test_a_cost_term_of_the_script_being_run_runs_and_its_save_refuses(tmp_path):
+    """A function defined in ``__main__`` (a script, a notebook) is kept in-process too."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "explore.py"
+    script.write_text(
+        "import sys\n"
+        "from underactuated import load_scenario, optimize, ScenarioError\n"
+        "def slow(raw):\n    return 1e3 * raw.E\n"
+        "sc = load_scenario('paper-4.1-obstacle', T=1.0, segments=4, population=4, generations=2, cost_terms=[slow])\n"
+        "res = optimize(sc, seed=0, progress=False)\n"
+        "print('fitness', res.fitness)\n"
+        "try:\n    res.save(sys.argv[1])\nexcept ScenarioError as exc:\n    print('refused:', exc)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, str(script), str(tmp_path / "run")], capture_output=True, text=True, timeout=300, check=True
+    ).stdout
+    assert "fitness" in out
+    assert "refused: saving the run (Result.save) needs every cost term by reference" in out
+    assert "'slow' is defined in the notebook or script being run (__main__)" in out
+    assert not (tmp_path / "run").exists()
 
 
 def test_loading_a_run_never_imports_the_cost_terms_it_names(tmp_path, monkeypatch):

@@ -10,7 +10,8 @@ differences under ``cross_check``) and ``history`` (one object per generation). 
 the scenario TOML's nesting (``ga`` a table); the flat ``config`` of older files still loads.
 ``DIR/trajectory.npz``: ``t, q, v, tau, genes, active, tip`` and the rollout's flags ``stop,
 diverged, singular, singular_events, saturated_events``; ``DIR/trajectory.csv`` the same samples
-by joint name with units, for tools that do not read npz. Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
+by joint name with units, for tools that do not read npz (or, with ``csv_layout="double_pendulum"``,
+in double_pendulum's ``time, pos1.., vel1.., tau1..``). Figures: ``ga_history.png``, ``joints.png``, ``motion.png``,
 ``psc_timeline.png``. ``DIR/checkpoint.json`` (``checkpoint.pkl`` in older runs) is the GA
 checkpoint of a run in progress; ``DIR/.lock`` (``RunLock``) marks a run in progress.
 
@@ -43,7 +44,9 @@ from typing import Any
 
 import numpy as np
 
+from ._repr import html_table, record_repr
 from .exceptions import UnderactuatedError
+from .measure import check_answer, measure
 from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directory's API, as before)
     CHECKPOINT_FILES,
     FORCE_REPLACES,
@@ -58,6 +61,7 @@ from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directo
 )
 from .scenario import STAGES, Scenario, ScenarioConfig, stage_name
 from .sim.simulate import Trajectory
+from .trajectory_csv import check_csv_layout, trajectory_csv
 from .viz import static_html
 
 
@@ -105,15 +109,69 @@ class Result:
     history: tuple[Generation, ...]
     reals: np.ndarray | None = None
 
-    def save(self, out: str | Path, force: bool = False, figures: bool = True, html: bool = False) -> Path:
-        """Write the run directory ``out`` (``save_result``; module doc); return its path. Does
-        not take ``RunLock``: the caller holds it for the whole run."""
-        return save_result(self, out, force=force, figures=figures, html=html)
+    def __repr__(self) -> str:
+        m = self.metrics
+        return record_repr(
+            "Result",
+            self.scenario.name,
+            seed=self.seed,
+            fitness=self.fitness,
+            feasible=m.get("feasible"),
+            final_error=m.get("final_error"),
+            K=len(self.genes),
+            generations=sum(1 for h in self.history if h.stage == "ga"),
+        )
+
+    def _repr_html_(self) -> str:
+        m = self.metrics
+        rows = {
+            "genes": " ".join(str(int(g)) for g in self.genes),
+            "fitness": self.fitness,
+            "feasible": m.get("feasible"),
+            "why not": "; ".join(m.get("infeasible_reasons") or []) or "-",
+            "final error (rad)": m.get("final_error"),
+            "final velocity max (rad/s)": m.get("final_velocity_max"),
+            "min clearance (m)": m.get("min_clearance"),
+            "max path deviation (m)": m.get("max_path_deviation"),
+            "peak torque (N m)": m.get("peak_torque"),
+            "rollouts": m.get("rollouts"),
+        }
+        return html_table(repr(self), {k: v for k, v in rows.items() if v is not None})
+
+    def save(
+        self,
+        out: str | Path,
+        force: bool = False,
+        figures: bool = True,
+        html: bool = False,
+        csv_layout: str = "toolkit",
+    ) -> Path:
+        """Write the run directory ``out`` (``save_result``; module doc); return its path.
+        ``csv_layout``: ``trajectory.csv``'s columns (``trajectory_csv.CSV_LAYOUTS``: ``"toolkit"``, or
+        ``"double_pendulum"`` for that benchmark's loaders). Does not take ``RunLock``: the
+        caller holds it for the whole run."""
+        return save_result(self, out, force=force, figures=figures, html=html, csv_layout=csv_layout)
 
     @staticmethod
     def load(out: str | Path) -> Result:
         """Read a run directory written by ``save``."""
         return load_result(out)
+
+    @classmethod
+    def from_genes(cls, scenario: Scenario, genes: Any, real_genes: Any = None, *, seed: int = 0) -> Result:
+        """The result of an answer found elsewhere (pymoo's own ``minimize`` on
+        ``search.SwitchingProblem``, another optimiser, a hand-made sequence): ``genes (K,)`` PSC
+        indices and ``real_genes (D,)`` in [0, 1] (None when the scenario has none), scored by
+        the reference engine with the same metrics, dt/10 replay and trajectory as
+        ``optimize``'s result for those genes. It saves, loads, shows and polishes like any run.
+
+        ``history`` is empty; ``metrics["rollouts"]`` is 0 and ``metrics["origin"]`` is
+        ``"from_genes"`` (no search ran here, so there is no ``cross_check`` or ``stages``).
+        Bad genes raise a SimulationError naming the shape or values the scenario allows."""
+        g, r = check_answer(scenario, genes, real_genes)
+        answer = measure(scenario, g, r)
+        metrics = {**answer.metrics, "origin": "from_genes"}
+        return cls(scenario, int(seed), g, float(answer.evaluation.fitness[0]), metrics, answer.trajectory, (), r)
 
 
 def dist_version(dist: str) -> str | None:
@@ -179,30 +237,6 @@ UNITS = {
 }
 
 
-def _trajectory_csv(result: Result) -> bytes:
-    """The trajectory as CSV for tools that do not read npz: one row per sample; time, joint
-    positions, velocities and torques by joint name, the active PSC, the tip position."""
-    import csv
-
-    tr, arm = result.trajectory, result.scenario.arm
-    names = arm.joint_names
-    cols = ["t [s]"] + [f"q {j} [rad]" for j in names] + [f"v {j} [rad/s]" for j in names]
-    cols += [f"tau {j} [N m]" for j in names] + ["psc"]
-    if tr.tip is not None:  # plane coordinates for a planar arm, world ones for a spatial one
-        frame = "plane" if arm.planar else "world"
-        cols += [f"tip {a} ({frame}) [m]" for a in "xyz"[: tr.tip.shape[1]]]
-    buf = io.StringIO()
-    out = csv.writer(buf, lineterminator="\n")
-    out.writerow(cols)
-    values = np.hstack([tr.t[:, None], tr.q, tr.v, tr.tau])
-    for i in range(len(tr.t)):
-        row = [repr(float(x)) for x in values[i]] + [str(int(tr.active[i]))]
-        if tr.tip is not None:
-            row += [repr(float(x)) for x in tr.tip[i]]
-        out.writerow(row)
-    return buf.getvalue().encode()
-
-
 def _erd_version() -> str:
     return dist_version("example-robot-data") or "none"
 
@@ -248,7 +282,14 @@ def _result_json(result: Result) -> bytes:
         raise UnderactuatedError(f"result.json cannot hold this result ({exc}); nothing was written") from exc
 
 
-def save_result(result: Result, out: str | Path, force: bool = False, figures: bool = True, html: bool = False) -> Path:
+def save_result(
+    result: Result,
+    out: str | Path,
+    force: bool = False,
+    figures: bool = True,
+    html: bool = False,
+    csv_layout: str = "toolkit",
+) -> Path:
     """Write ``result`` into the run directory ``out`` (module doc); return the path.
 
     Everything is rendered in memory first (a failure leaves the directory as it was); then an
@@ -263,17 +304,13 @@ def save_result(result: Result, out: str | Path, force: bool = False, figures: b
     does), so that a second run cannot interleave its checkpoints and results with this one.
     """
     out = Path(out)
-    if not result.scenario.arm.urdf:
-        raise UnderactuatedError(
-            "this run's arm was built from a Pinocchio model (Arm.from_pinocchio) and has no "
-            "URDF, so its run directory could not be loaded again; build the arm from its URDF "
-            "(Arm.from_urdf) to save runs"
-        )
+    result.scenario.config.require_portable("saving the run (Result.save)")
+    check_csv_layout(csv_layout)
     check_marker(out, "result.json", force)
     doc = _result_json(result)
     files = {
         "trajectory.npz": _trajectory_npz(result),
-        "trajectory.csv": _trajectory_csv(result),
+        "trajectory.csv": trajectory_csv(result.trajectory, result.scenario.arm, csv_layout),
         "robot.urdf": result.scenario.arm.urdf.encode(),
     }
     if figures:

@@ -127,15 +127,19 @@ def _run(args: argparse.Namespace) -> int:
     from ..scenario import load_scenario, parse_overrides
     from ..search import MAX_MEMORY, MAX_RK4_STEPS, check_work
 
-    scenario = load_scenario(args.scenario, **parse_overrides(args.set))
+    run_dir = Path(args.scenario) if Path(args.scenario).is_dir() else None
+    if run_dir is not None:  # a run directory: its own config and seed, resumed into itself
+        scenario, run_seed = _run_dir_scenario(args, run_dir)
+    else:
+        scenario, run_seed = load_scenario(args.scenario, **parse_overrides(args.set)), None
     if not args.no_limits:
         check_work(scenario)  # before the output directory is touched
     if args.html:  # the page is made with the result: refuse now one that cannot be made
         from ..viz import check_playback
 
         check_playback(scenario.T)
-    seed = scenario.seed if args.seed is None else args.seed  # checked by optimize, before any work
-    out = Path(args.out) if args.out else Path("runs") / f"{safe_run_name(scenario.name)}-seed{seed}"
+    seed = (scenario.seed if run_seed is None else run_seed) if args.seed is None else args.seed  # checked by optimize
+    out = Path(args.out) if args.out else run_dir or Path("runs") / f"{safe_run_name(scenario.name)}-seed{seed}"
     check_output_dir(out, force=args.force, resume=args.resume)
     show = None if not args.quiet else False
     print(
@@ -154,6 +158,7 @@ def _run(args: argparse.Namespace) -> int:
             stagnation=args.stagnation,
             figures=not args.no_figures,
             html=args.html,
+            csv_layout=args.csv_layout,
         )
     except RunInterrupted as exc:  # one line: where the checkpoint is and how to go on
         again = ["underactuated", "run", args.scenario, "--out", str(out), "--resume"]
@@ -168,11 +173,12 @@ def _run(args: argparse.Namespace) -> int:
             print(f"wrote {out / 'result.json'} (its cross_check failed)", file=sys.stderr)
         raise
     m, arm = result.metrics, result.scenario.arm
-    fmt = lambda x: "null" if x is None else f"{x:.4g}"  # noqa: E731
+    metres = _measures(m, ("min clearance", "min_clearance"), ("max path deviation", "max_path_deviation"))
     print(
-        f"final q {[round(x, 4) for x in m['final_q']]}  final error {m['final_error']:.4g} rad  "
-        f"min clearance {fmt(m['min_clearance'])} m  max path deviation {fmt(m['max_path_deviation'])} m  "
-        f"feasible {m['feasible']}  {m['rollouts']} rollouts in {m['wall_time_s']:.1f} s"
+        "  ".join(
+            [f"final q {[round(x, 4) for x in m['final_q']]}", f"final error {m['final_error']:.4g} rad", *metres]
+            + [f"feasible {m['feasible']}", f"{m['rollouts']} rollouts in {m['wall_time_s']:.1f} s"]
+        )
     )
     print(f"wrote {out / 'result.json'}")
     if m["effort_exceeded"]:
@@ -189,13 +195,38 @@ def _run(args: argparse.Namespace) -> int:
     if not m["feasible"]:  # exit code 1: the run finished but found nothing that meets the task
         why = "; ".join(m["infeasible_reasons"]) or "it violates a constraint of the task"
         print(
-            f"underactuated run: no feasible sequence found: the best one is infeasible ({why}; min clearance "
-            f"{fmt(m['min_clearance'])} m, max path deviation {fmt(m['max_path_deviation'])} m, final error "
-            f"{m['final_error']:.4g} rad)",
+            f"underactuated run: no feasible sequence found: the best one is infeasible ({why}; "
+            + ", ".join([*metres, f"final error {m['final_error']:.4g} rad"])
+            + ")",
             file=sys.stderr,
         )
         return 1
     return 0
+
+
+def _run_dir_scenario(args: argparse.Namespace, run_dir: Path) -> tuple[Any, int]:
+    """``run RUN_DIR --resume``: the scenario (``--set`` applied) and seed of the run in ``RUN_DIR``."""
+    from ..runner import run_dir_config
+    from ..scenario import Scenario, parse_overrides
+
+    if not args.resume:
+        raise UnderactuatedError(
+            f"{args.scenario!r} is a directory, not a scenario: pass --resume to continue the run it holds "
+            "(with --set generations=N to extend a finished one), or give a built-in name or a TOML file"
+        )
+    if args.out is not None and Path(args.out).resolve() != run_dir.resolve():
+        raise UnderactuatedError(
+            f"--out {args.out!r}: a run directory resumes into itself ({args.scenario!r}); leave --out out"
+        )
+    config, seed = run_dir_config(run_dir)
+    overrides = parse_overrides(args.set)
+    return Scenario.from_config(config.replace(**overrides) if overrides else config), seed
+
+
+def _measures(m: dict[str, Any], *named: tuple[str, str], spec: str = ".4g") -> list[str]:
+    """``["min clearance 0.012 m", ...]``: those of the ``(label, metric)`` in metres the run has
+    (no obstacle: no clearance; no path: no path deviation; such metrics are null)."""
+    return [f"{label} {m[key]:{spec}} m" for label, key in named if m.get(key) is not None]
 
 
 def cmd_polish(args: argparse.Namespace) -> int:
@@ -207,7 +238,7 @@ def _polish_settings(items: list[str]) -> Any:
     """``--set key=value`` items as ``PolishSettings`` (values read as TOML; unknown keys named)."""
     import dataclasses
 
-    from ..exceptions import PolishError
+    from ..exceptions import PolishError, did_you_mean
     from ..oc import PolishSettings
     from ..scenario import parse_overrides
 
@@ -215,13 +246,16 @@ def _polish_settings(items: list[str]) -> Any:
     known = {f.name for f in dataclasses.fields(PolishSettings)}
     unknown = sorted(set(values) - known)
     if unknown:
-        raise PolishError(f"unknown polish setting(s) {', '.join(unknown)}; allowed: {', '.join(sorted(known))}")
+        raise PolishError(
+            f"unknown polish setting(s) {', '.join(unknown)}; allowed: {', '.join(sorted(known))}"
+            + did_you_mean(unknown, known)
+        )
     return PolishSettings(**values)
 
 
 def _polish(args: argparse.Namespace) -> int:
+    from ..oc import describe_contact, require_crocoddyl, save_polished
     from ..oc import polish as run_polish
-    from ..oc import require_crocoddyl, save_polished
     from ..results import Result
 
     settings = _polish_settings(args.set)  # bad settings before anything is loaded
@@ -236,17 +270,24 @@ def _polish(args: argparse.Namespace) -> int:
     save_polished(polished, result, out, force=True, figures=not args.no_figures, html=args.html, source=str(run_dir))
     m, sw = polished.metrics, result.metrics
     fmt = lambda x: "null" if x is None else f"{x:.3g}"  # noqa: E731
+    metres = (("clearance", "min_clearance"), ("path deviation", "max_path_deviation"))
     print(
-        f"switching: final error {fmt(sw.get('final_error'))} rad, |qd(T)| {fmt(sw.get('final_velocity_max'))} "
-        f"rad/s, clearance {fmt(sw.get('min_clearance'))} m, path deviation {fmt(sw.get('max_path_deviation'))} m"
+        ", ".join(
+            [f"switching: final error {fmt(sw.get('final_error'))} rad"]
+            + [f"|qd(T)| {fmt(sw.get('final_velocity_max'))} rad/s", *_measures(sw, *metres, spec=".3g")]
+        )
     )
     print(
         f"polished:  final error {fmt(m['final_error'])} rad, |qd(T)| {fmt(m['final_velocity_max'])} rad/s, "
-        f"clearance {fmt(m['min_clearance'])} m, path deviation {fmt(m['max_path_deviation'])} m, "
-        f"{polished.iterations} FDDP iterations in {polished.wall_time_s:.1f} s; replayed at dt/"
+        + "".join(f"{part}, " for part in _measures(m, *metres, spec=".3g"))
+        + f"{polished.iterations} FDDP iterations in {polished.wall_time_s:.1f} s; replayed at dt/"
         f"{m['substeps']}: final error {fmt(m['fine']['final_error'])} rad, state gap {m['integration_gap']:.2g}"
     )
     print(f"wrote {out / 'polish.json'}")
+    contact = m.get("contact")
+    if contact is not None:  # exit code 1: the controller is saved, but it hits (or grazes) an obstacle
+        margin = result.scenario.config.clearance_margin
+        print(f"underactuated polish: the polished controller {describe_contact(contact, margin)}", file=sys.stderr)
     if not polished.converged:  # exit code 1: the best iterate is saved, flagged as not converged
         last = polished.stages[-1]
         print(
@@ -254,8 +295,7 @@ def _polish(args: argparse.Namespace) -> int:
             f"{last.iterations} iterations); the saved controller is its best iterate, converged = false",
             file=sys.stderr,
         )
-        return 1
-    return 0
+    return 1 if contact is not None or not polished.converged else 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

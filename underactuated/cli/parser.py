@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any, NoReturn
 
+from ..trajectory_csv import CSV_LAYOUTS
 from .commands import cmd_bench, cmd_generate, cmd_info, cmd_polish, cmd_run, cmd_scenarios, cmd_show, cmd_sweep
 
 
@@ -148,7 +149,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_scenarios)
 
     r = sub.add_parser("run", help="find the switching sequence of a scenario with the GA and save the result")
-    r.add_argument("scenario", help="built-in scenario name (see 'scenarios') or a TOML file")
+    r.add_argument(
+        "scenario",
+        help="built-in scenario name (see 'scenarios') or a TOML file; with --resume, a run directory too",
+    )
     r.add_argument("--out", default=None, help="run directory (default: runs/SCENARIO-seedS)")
     r.add_argument("--seed", type=int, default=None, help="GA seed (default: the scenario's)")
     r.add_argument(
@@ -159,10 +163,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a scenario setting, e.g. --set segments=20 --set generations=50",
     )
     r.add_argument("--force", action="store_true", help="write into an existing run directory")
-    r.add_argument("--resume", action="store_true", help="continue the run from its checkpoint")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run from its checkpoint (a finished one too, with more --set generations=N); "
+        "'run RUN_DIR --resume' takes the run's own settings and seed",
+    )
+    r.add_argument(
+        "--quiet",
+        action="store_true",
+        help="only warnings and errors on stderr: no progress bar or lines, no backend, compile or stage notes "
+        "(the summary on stdout stays)",
+    )
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--html", action="store_true", help="also write DIR/animation.html (self-contained)")
+    r.add_argument(
+        "--csv-layout",
+        choices=CSV_LAYOUTS,
+        default="toolkit",
+        help="trajectory.csv's columns: by joint name with units (toolkit), or double_pendulum's "
+        "time,pos1..,vel1..,tau1.. (its load_trajectory reads it)",
+    )
     r.add_argument(
         "--time-limit",
         type=float,
@@ -206,7 +227,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also write animation.html: the switching motion, then the polished one (meshcat, offline)",
     )
-    po.add_argument("--quiet", action="store_true", help="no progress log on stderr")
+    po.add_argument(
+        "--quiet",
+        action="store_true",
+        help="only warnings and errors on stderr: no stage lines (the summary on stdout stays)",
+    )
     po.set_defaults(func=cmd_polish)
 
     sw = sub.add_parser("sweep", help="run a scenario over seeds, settings and arms on Dask (a sweep TOML)")
@@ -227,7 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--workers", type=int, default=None, help="worker processes of the local cluster (default: cores)")
     sw.add_argument("--dry-run", action="store_true", help="list the cells and stop")
-    sw.add_argument("--quiet", action="store_true", help="no progress lines (the log still has them)")
+    sw.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress lines on stderr (sweep.log still has them; the summary and failed cells are printed)",
+    )
     sw.set_defaults(func=cmd_sweep)
 
     b = sub.add_parser("bench", help="rollouts/s of the naive, batched and compiled paths, side by side")
@@ -242,7 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--movie",
         default=None,
         metavar="FILE.gif|FILE.mp4",
-        help="write the motion as a GIF (or an MP4, with ffmpeg) instead, without a browser",
+        help="write the motion as a GIF (or an MP4: ffmpeg from the imageio-ffmpeg wheel, the [movie] extra, "
+        "or the PATH) instead, without a browser",
     )
     w.add_argument("--fps", type=float, default=20.0, help="frames per second of --movie")
     w.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")

@@ -126,6 +126,10 @@ class CompiledEngine:
         }
 
     # ------------------------------------------------------------------ caches
+    def __repr__(self) -> str:
+        kind = "spatial" if isinstance(self.chain, SpatialParams) else "planar"
+        return f"CompiledEngine({self.arm.name}, {kind}, reuse={self.reuse})"
+
     def clear_cache(self) -> None:
         """Forget every cached result and segment-boundary record."""
         self._cache.clear()

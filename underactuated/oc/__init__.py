@@ -52,7 +52,16 @@ from ..exceptions import PolishError, PolishUnavailable
 from .files import POLISH_FILES, as_trajectory, both_motions, load_both, save_polished
 from .problem import actuation_model, build_problem
 from .settings import INSTALL_HINT, KNOWN_GOOD, PolishSettings, require_crocoddyl
-from .solve import INTEGRATION_WARNING, Polished, StageInfo, motion_metrics, polish, replay
+from .solve import (
+    INTEGRATION_WARNING,
+    Polished,
+    StageInfo,
+    closest_contact,
+    describe_contact,
+    motion_metrics,
+    polish,
+    replay,
+)
 
 __all__ = [
     "INSTALL_HINT",
@@ -68,6 +77,8 @@ __all__ = [
     "as_trajectory",
     "both_motions",
     "build_problem",
+    "closest_contact",
+    "describe_contact",
     "load_both",
     "motion_metrics",
     "polish",

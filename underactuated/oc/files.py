@@ -106,8 +106,8 @@ def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
     import dataclasses
     import json
 
+    from ..measure import finite_or_null
     from ..results import FORMAT_VERSION, UNITS, versions
-    from ..search import finite_or_null
 
     sc = result.scenario
     doc = {
@@ -181,6 +181,7 @@ def save_polished(
     from ..rundir import check_marker, write_marked
 
     out = Path(out)
+    result.scenario.config.require_portable("saving the polish (save_polished)")
     check_marker(out, "polish.json", force)
     arm = result.scenario.arm
     doc = _polish_json(polished, result, source)

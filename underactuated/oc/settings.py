@@ -19,8 +19,12 @@ import pinocchio as pin
 from ..exceptions import PolishError, PolishUnavailable
 from ..results import dist_version
 
-#: The install command of the pins below.
-INSTALL_HINT = 'pip install "underactuated-psc[oc]"  (crocoddyl==3.2.1 with pin==4.0.0 and libpinocchio==4.0.0)'
+#: How to install the pins below: the ``[oc]`` extra from a source checkout (the distribution is not
+#: on the package index), or the extra's three pins themselves (pyproject.toml's ``oc``).
+INSTALL_HINT = (
+    'python3 -m pip install ".[oc]" in a source checkout of underactuated, or python3 -m pip install '
+    "crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 (crocoddyl's wheel and the Pinocchio it is built for)"
+)
 #: crocoddyl version -> the Pinocchio versions its wheel is known to run with (others crash).
 KNOWN_GOOD = {"3.2.1": ("4.0.0",)}
 

@@ -1,13 +1,15 @@
 """The solver of the optimal-control polish and its result: FDDP over the continuation stages
 (``_solve_stage``), the replay of the controller in the toolkit's own simulator (``replay``), the
-metrics of a motion as a run has them (``motion_metrics``) and ``polish``, which returns a
-``Polished`` (with one ``StageInfo`` per stage).
+metrics of a motion as a run has them (``motion_metrics``), where a motion comes too close to an
+obstacle (``closest_contact``, ``describe_contact``) and ``polish``, which returns a ``Polished``
+(with one ``StageInfo`` per stage).
 """
 
 from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,7 +74,9 @@ class Polished:
         metrics: the replay's metrics at dt (``final_error``, ``final_velocity_max``,
             ``min_clearance``, ``max_path_deviation``, ``peak_torque``, ``E``, ``feasible``, ...),
             ``replay_gap`` (max |x − xs| of the replay at dt), ``fine`` (the same metrics of the
-            replay at dt / substeps) and ``integration_gap`` (max |x_dt − x_fine| at the samples).
+            replay at dt / substeps), ``integration_gap`` (max |x_dt − x_fine| at the samples) and
+            ``contact`` (``closest_contact`` of the replay at dt where it enters an obstacle or the
+            scenario's ``clearance_margin``, else None; ``describe_contact`` words it).
         stages: one ``StageInfo`` per continuation stage.
         converged: the last stage ended converged (``StageInfo.reason`` ``"stop"`` or ``"cost"``);
             else the controller is FDDP's last accepted iterate, the best it found.
@@ -214,6 +218,42 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
     return {k: m[k] for k in keep}
 
 
+def closest_contact(scenario: Any, q: np.ndarray, dt: float) -> dict[str, Any] | None:
+    """Where a motion ``q (N+1, n)`` sampled every ``dt`` comes closest to the scenario's
+    obstacles (coal's signed distances at the samples, as ``min_clearance``): ``link`` (the joint
+    name of the link), ``obstacle`` (its index in ``scenario.obstacles``), ``shape``, ``center``,
+    ``clearance`` (m; negative: inside) and ``t`` (s); None without obstacles."""
+    scene = scenario.scene
+    if not scene.obstacles:
+        return None
+    d = scene.distances(q)  # (N+1, links, obstacles)
+    k, link, ob = (int(i) for i in np.unravel_index(int(np.argmin(d)), d.shape))
+    return {
+        "link": scenario.arm.joint_names[link],
+        "obstacle": ob,
+        "shape": scene.obstacles[ob].shape,
+        "center": [float(c) for c in scene.obstacles[ob].center],
+        "clearance": float(d[k, link, ob]),
+        "t": k * float(dt),
+    }
+
+
+def describe_contact(contact: dict[str, Any], margin: float = 0.0) -> str:
+    """``closest_contact`` in words: "collides: the link of joint 'joint2' is 0.031 m inside
+    obstacle 0 (circle at (1.2, 0.4)) at t = 2.35 s" (or, clear of it but within ``margin``:
+    "comes within the clearance margin ...")."""
+    where = (
+        f"obstacle {contact['obstacle']} ({contact['shape']} at ({', '.join(f'{c:.3g}' for c in contact['center'])}))"
+    )
+    c, link = contact["clearance"], f"the link of joint {contact['link']!r}"
+    if c < 0:
+        return f"collides: {link} is {-c:.3g} m inside {where} at t = {contact['t']:.4g} s"
+    return (
+        f"comes within the clearance margin ({margin:g} m): {link} is {c:.3g} m from {where} at "
+        f"t = {contact['t']:.4g} s"
+    )
+
+
 # ---------------------------------------------------------------------------------- the solver
 def _solve_stage(
     crocoddyl: Any,
@@ -224,10 +264,12 @@ def _solve_stage(
     reg: float,
     settings: PolishSettings,
     feasible: bool,
+    callbacks: Sequence[Any] = (),
 ) -> tuple[StageInfo, float]:
     """Run FDDP from (xs, us) (a rollout if ``feasible``) in chunks of ``cost_window``
     iterations until a criterion of ``StageInfo.reason`` ends the stage; return its record and
-    the regularisation reached."""
+    the regularisation reached. ``callbacks`` (crocoddyl callbacks) are called after each
+    iteration, after the polish's own counter."""
 
     class Count(crocoddyl.CallbackAbstract):
         def __init__(self) -> None:
@@ -238,7 +280,7 @@ def _solve_stage(
             self.n += 1
 
     count = Count()
-    solver.setCallbacks([count])
+    solver.setCallbacks([count, *callbacks])
     t0 = time.perf_counter()
     last = float(solver.problem.calc(xs, us)) if feasible else None
     reason = "iterations"
@@ -274,12 +316,14 @@ def _solve_stage(
 
 
 # ---------------------------------------------------------------------------------- polish
-def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
+def polish(result: Any, settings: PolishSettings | None = None, callbacks: Sequence[Any] = ()) -> Polished:
     """Polish a switching motion by optimal control (the ``oc`` package doc) and replay the controller.
 
     Args:
         result: a ``Result`` of ``optimize`` (or ``Result.load``) with its trajectory.
         settings: weights, tolerances and budgets (default ``PolishSettings()``).
+        callbacks: crocoddyl callbacks (``crocoddyl.CallbackVerbose()``, ``CallbackLogger()``,
+            your own ``CallbackAbstract``), called by FDDP after every iteration of every stage.
 
     Returns:
         A ``Polished``: the controller (u, K, xs), its replay at dt (t, q, v, tau), the metrics
@@ -298,6 +342,12 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
         raise PolishError(f"settings must be a PolishSettings, got {type(settings).__name__}")
     crocoddyl = require_crocoddyl()
     check_inputs(result, settings)  # before the problem is built
+    callbacks = list(callbacks)
+    bad = [c for c in callbacks if not isinstance(c, crocoddyl.CallbackAbstract)]
+    if bad:
+        raise PolishError(
+            f"callbacks: {bad[0]!r} is not a crocoddyl.CallbackAbstract (e.g. crocoddyl.CallbackVerbose())"
+        )
     problem, costs, inputs = build_problem(result, settings)
     arm, task, sc = inputs["arm"], inputs["task"], inputs["scenario"]
     N, dt = task.N, task.dt
@@ -317,7 +367,15 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
             costs["running"].costs["path"].weight = wp
             costs["terminal"].costs["path"].weight = wp * dt
         stage, reg = _solve_stage(
-            crocoddyl, solver, xs, us, w, reg, settings, feasible=bool(stages) and stages[-1].gap <= 1e-12
+            crocoddyl,
+            solver,
+            xs,
+            us,
+            w,
+            reg,
+            settings,
+            feasible=bool(stages) and stages[-1].gap <= 1e-12,
+            callbacks=callbacks,
         )
         xs, us = [np.array(x) for x in solver.xs], [np.array(u) for u in solver.us]
         stages.append(stage)
@@ -351,6 +409,9 @@ def polish(result: Any, settings: PolishSettings | None = None) -> Polished:
             settings.substeps,
             metrics["integration_gap"],
         )
+    contact = closest_contact(sc, q, dt)
+    # where the replay enters an obstacle or its margin (None: clear of them all, or none)
+    metrics["contact"] = contact if contact is not None and contact["clearance"] < sc.config.clearance_margin else None
     metrics["substeps"] = settings.substeps
     metrics["clearance_points"] = inputs["points"]
     metrics["state_weight"] = inputs["state_weight"]

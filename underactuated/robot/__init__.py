@@ -3,8 +3,9 @@
 ``spec`` (``ArmSpec``: the validated parameters of a serial revolute arm) -> ``urdf`` (the URDF
 generator and the reader of any URDF, through yourdfpy) -> ``model`` (``Arm``: the Pinocchio model,
 its active/passive split and gravity, M, h, forward dynamics, kinematics) -> ``collision``
-(``Obstacle``, ``Scene``: link-obstacle distances through coal); ``registry`` is the shipped arms
-(``underactuated.robots``: ``names``, ``load``, ``spec``, ``build``).
+(``Obstacle``, ``Scene``: link-obstacle distances through coal); ``export`` writes the URDF of a
+Pinocchio model (``Arm.from_pinocchio``); ``registry`` is the shipped arms (``underactuated.robots``:
+``names``, ``load``, ``spec``, ``build``).
 """
 
 from __future__ import annotations

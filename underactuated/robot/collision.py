@@ -79,6 +79,11 @@ class Obstacle:
                     f"±{OBSTACLE_MAX:g} m (beyond it coal's distances lose their digits)"
                 )
 
+    def __repr__(self) -> str:
+        d = self.to_dict()
+        rest = ", ".join(f"{k}={tuple(v) if isinstance(v, list) else v!r}" for k, v in d.items() if k != "shape")
+        return f"Obstacle({self.shape!r}, {rest})"
+
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Obstacle:
         known = {"shape", "center", "radius", "size", "length", "angle"}

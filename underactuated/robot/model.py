@@ -10,6 +10,7 @@ Batched arguments carry the batch on the leading axis: ``q`` is ``(n,)`` or ``(B
 
 from __future__ import annotations
 
+import html
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PassiveJointError, ResourceNotFound, SimulationError, URDFError
+from .export import default_tip, model_urdf
 from .spec import MAX_LINKS, ArmSpec, resolve_joints
 from .urdf import ParsedURDF, generate_urdf, is_file, parse_urdf, short_repr, spec_beside
 
@@ -44,13 +46,14 @@ class Arm:
         damping: viscous damping per joint (n,), N m s/rad.
         friction: Coulomb friction per joint (n,), N m.
         tip_frame: name of the end-effector frame.
-        urdf: the URDF text the model was built from.
+        urdf: the URDF text the model was built from (``from_pinocchio``: written from the model).
         spec: the generating spec, for generated arms; None otherwise.
         passive_source: how the split was found (``"argument"`` or ``"urdf"``).
         gravity_source: where the gravity of ``model`` came from: ``"argument"`` (given to the
             loader or by a scenario), ``"spec"`` (the generating spec, or ``NAME.json`` beside
             ``NAME.urdf``), ``"pinocchio model"`` (``from_pinocchio``) or ``"default"`` (the
             URDF holds none: Pinocchio's 9.81 m/s² along −z).
+        urdf_error: for an arm without a URDF (``urdf == ""``), why none could be written.
     """
 
     name: str
@@ -67,6 +70,7 @@ class Arm:
     passive_source: str = "urdf"
     gravity_source: str = "default"
     package_dirs: tuple[str, ...] = ()  # where its package:// meshes were found (absolute)
+    urdf_error: str = ""
     data: pin.Data = field(init=False, repr=False)
     plane_frame: pin.SE3 | None = field(init=False, repr=False)
 
@@ -166,10 +170,15 @@ class Arm:
         name: str | None = None,
     ) -> Arm:
         """An arm from an existing Pinocchio model (or a ``pinocchio.RobotWrapper``, whose models
-        are used), with its passive joints given by name or index. The models are copied.
+        are used), with its passive joints given by name or index. The models are copied; joints
+        without a frame get one (``frame_positions`` measures joint frames).
 
-        Such an arm has no URDF: it simulates, plans and draws like any other, but its runs cannot
-        be saved as run directories (``Result.save`` says so); load it from its URDF for that.
+        Its URDF is written from the models (``robot.export.model_urdf``: tree, inertias, limits,
+        damping, friction, passive split, frames, geometry) and checked by building it back, so
+        its runs save, load and polish like any other; its gravity, which no URDF holds, stays
+        with the arm and is recorded with its runs. A model no URDF can hold (e.g. a cone, or a
+        mesh without a file, in its geometry; armature) still simulates and draws, but its
+        ``urdf`` is empty, ``urdf_error`` says why, and ``Scenario(robot=arm)`` refuses it.
         """
         if hasattr(model, "model") and hasattr(model, "collision_model"):  # a RobotWrapper
             collision_model = model.collision_model if collision_model is None else collision_model
@@ -195,13 +204,20 @@ class Arm:
         geoms = [pin.GeometryModel() if g is None else g.copy() for g in (collision_model, visual_model)]
         frames = [f.name for f in model.frames]
         if tip is None:
-            tip = "tip" if "tip" in frames else frames[-1]
+            tip = default_tip(frames)
         elif tip not in frames:
             from ..exceptions import UnknownName
 
             raise UnknownName("tip frame", tip, frames)
+        for j in (j for j, joint in enumerate(names, 1) if not model.existFrame(joint, pin.FrameType.JOINT)):
+            model.addJointFrame(j)
+        robot, passive_names = name or model.name or "arm", [names[i] for i in split]
+        try:
+            urdf, why = model_urdf(model, geoms[0], geoms[1], name=robot, passive=passive_names, tip=tip), ""
+        except URDFError as exc:
+            urdf, why = "", str(exc)
         return cls(
-            name=name or model.name or "arm",
+            name=robot,
             model=model,
             collision_model=geoms[0],
             visual_model=geoms[1],
@@ -210,9 +226,10 @@ class Arm:
             damping=np.array(model.damping, dtype=float).copy(),
             friction=np.array(model.friction, dtype=float).copy(),
             tip_frame=tip,
-            urdf="",
+            urdf=urdf,
             passive_source="argument",
             gravity_source="pinocchio model",
+            urdf_error=why,
         )
 
     @classmethod
@@ -264,12 +281,21 @@ class Arm:
                 for kind in (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL)
             )
         except Exception as exc:
-            raise URDFError(f"cannot load the URDF's geometry (a mesh file is missing?): {exc}") from exc
+            looked = (
+                f"looked in package_dirs {dirs}"
+                if package_dirs
+                else "pass package_dirs=[...], the folders of its packages"
+            )
+            raise URDFError(
+                f"cannot load the URDF's geometry (a mesh file is missing?): {exc}; for package:// meshes {looked}, "
+                "or load an example-robot-data robot by Arm.from_example_robot_data(NAME) (scenarios: robot = "
+                '"example-robot-data:NAME"), which finds its meshes'
+            ) from exc
         if gravity is not None:
             model.gravity.linear = gravity_vector(gravity)
         frames = [f.name for f in model.frames]
         if tip is None:
-            tip = "tip" if "tip" in frames else frames[-1]
+            tip = default_tip(frames)
         elif tip not in frames:
             from ..exceptions import UnknownName
 
@@ -290,6 +316,26 @@ class Arm:
             gravity_source=gravity_source,
             package_dirs=tuple(str(Path(d).resolve()) for d in dirs),
         )
+
+    def __repr__(self) -> str:
+        passive = repr(tuple(self.joint_names[i] for i in self.passive))
+        shown = passive if len(passive) <= 50 else f"{len(self.passive)} of {self.n}"
+        name = self.name if len(self.name) <= 40 else self.name[:37] + "..."
+        kind = "planar" if self.planar else "spatial"
+        return f"Arm({name!r}, n={self.n}, passive={shown}, {kind}, gravity={_gravity_text(self.gravity)})"
+
+    def _repr_html_(self) -> str:
+        """The joints as a table (notebooks): name, active or passive, limits."""
+        m, cells = self.model, "".join
+        head = ("", "joint", "", "lower (rad)", "upper (rad)", "velocity (rad/s)", "effort (N m)")
+        rows = [
+            (str(i), html.escape(joint), "passive" if i in self.passive else "active")
+            + tuple(f"{x[i]:.4g}" for x in (m.lowerPositionLimit, m.upperPositionLimit, m.velocityLimit, m.effortLimit))
+            for i, joint in enumerate(self.joint_names)
+        ]
+        body = cells(f"<tr>{cells(f'<td>{c}</td>' for c in row)}</tr>" for row in rows)
+        top = cells(f"<th>{h}</th>" for h in head)
+        return f"<table><caption>{html.escape(repr(self))}</caption><tr>{top}</tr>{body}</table>"
 
     # ------------------------------------------------------------------ properties
     @property
@@ -473,6 +519,14 @@ GRAVITY_SOURCES = {
     "pinocchio model": "the Pinocchio model it was made from",
     "default": "Pinocchio's default: the URDF holds no gravity",
 }
+
+
+def _gravity_text(g: np.ndarray) -> str:
+    """``9.81 m/s² along -z`` (one axis), ``0`` or the vector, for ``Arm.__repr__``."""
+    axes = np.flatnonzero(g)
+    if axes.size != 1:
+        return "0" if axes.size == 0 else f"[{', '.join(f'{x:.4g}' for x in g)}] m/s²"
+    return f"{abs(g[axes[0]]):g} m/s² along {'-' if g[axes[0]] < 0 else '+'}{'xyz'[axes[0]]}"
 
 
 def gravity_vector(gravity: Any) -> np.ndarray:

@@ -254,6 +254,20 @@ class ArmSpec:
         if not self.name or not str(self.name).replace("_", "").replace("-", "").isalnum():
             raise SpecError(f"name = {self.name!r}: use letters, digits, '-' and '_'")
 
+    def __repr__(self) -> str:
+        def values(key: str, unit: str) -> str:
+            xs = getattr(self, key)
+            if len(set(xs)) == 1:
+                return f"{xs[0]:g} {unit}"
+            return f"({', '.join(f'{x:g}' for x in xs[:4])}{', ...' if len(xs) > 4 else ''}) {unit}"
+
+        passive = repr(self.passive) if len(self.passive) <= 6 else f"{len(self.passive)} of {self.n}"
+        default = all(a == DEFAULT_AXIS for a in self.axes) and all(d == DEFAULT_DIRECTION for d in self.directions)
+        return (
+            f"ArmSpec({self.name!r}, n={self.n}, passive={passive}, lengths={values('lengths', 'm')}, "
+            f"masses={values('masses', 'kg')}, {self.plane if default else 'spatial'}, gravity={self.gravity:g} m/s²)"
+        )
+
     def per_link(self, key: str) -> tuple[float, ...]:
         """A per-link field after ``__post_init__`` (a tuple of n floats)."""
         return tuple(getattr(self, key))

@@ -1,6 +1,11 @@
 """The scenario's settings: ``GASettings`` (the ``[ga]`` table) and ``ScenarioConfig`` (a
 scenario file as a frozen, validated record that needs no robot to exist), with the references
 ``"module:function"`` of its cost terms.
+
+A cost term is kept as ``"module:function"`` when another process can import it; a lambda, a
+local function or one defined in a notebook or script (``__main__``) is kept as the callable
+itself: it scores in this process, and what would need it elsewhere (``Result.save``, a
+checkpoint, a resume, a polish's files) refuses with the reason (``ScenarioConfig.require_portable``).
 """
 
 from __future__ import annotations
@@ -14,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ScenarioError, SimulationError, UnderactuatedError, UnknownName
+from .._repr import record_repr
+from ..exceptions import ScenarioError, SimulationError, UnderactuatedError, UnknownName, did_you_mean
 from ..robot.collision import Obstacle
 from ..robot.model import gravity_vector
 from ..robot.urdf import is_file
@@ -113,12 +119,13 @@ class GASettings:
 
 
 def _reference(fn: Any) -> str:
-    """``"module:function"`` of a module-level function (what a saved run can import again)."""
+    """``"module:function"`` of a module-level function (what a saved run can import again), or
+    a ScenarioError saying why another process could not import ``fn``."""
     ref = f"{getattr(fn, '__module__', None)}:{getattr(fn, '__qualname__', None)}"
     if ref.startswith("__main__:"):
         raise ScenarioError(
-            f"cost term {fn!r} is defined in the script being run (__main__): no other process "
-            'can import it; put it in a module and give "module:function"'
+            f"cost term {_term_name(fn)} is defined in the notebook or script being run (__main__): no "
+            'other process can import it; put it in a module and give it, or "module:function"'
         )
     try:
         same = _cost_term(ref) is fn
@@ -126,10 +133,23 @@ def _reference(fn: Any) -> str:
         same = False
     if not same:
         raise ScenarioError(
-            f"cost term {fn!r} cannot be kept with the scenario (a lambda, a local function or "
-            'an object): define it at module level and give it, or "module:function"'
+            f"cost term {_term_name(fn)} cannot be imported by name (a lambda, a local function or "
+            'an object): define it at module level in a module and give it, or "module:function"'
         )
     return ref
+
+
+def _term_name(fn: Any) -> str:
+    return repr(getattr(fn, "__qualname__", None) or fn)
+
+
+def _kept(term: Any) -> Any:
+    """A callable cost term as its ``"module:function"`` reference if another process can import
+    it, else the callable itself (in-process only)."""
+    try:
+        return _reference(term)
+    except ScenarioError:
+        return term
 
 
 def _split_reference(ref: Any) -> tuple[str, str]:
@@ -225,7 +245,7 @@ class ScenarioConfig:
     description: str = ""
     ga: GASettings = field(default_factory=GASettings)
     search: SearchSettings = field(default_factory=SearchSettings)
-    cost_terms: tuple[str, ...] = ()
+    cost_terms: tuple[str | Callable[[Any], Any], ...] = ()
     package_dirs: tuple[str, ...] | None = None
     base_dir: str | None = field(default=None, repr=False, compare=False)
     robot_file: str | None = field(default=None, repr=False, compare=False)
@@ -258,8 +278,41 @@ class ScenarioConfig:
             clearance_margin=self.clearance_margin,
             final_tolerance=self.final_tolerance,
             rest_tolerance=self.rest_tolerance,
-            cost_terms=tuple(_cost_term(ref) for ref in self.cost_terms),
+            cost_terms=tuple(t if callable(t) else _cost_term(t) for t in self.cost_terms),
         )
+
+    def __repr__(self) -> str:
+        return record_repr(
+            "ScenarioConfig",
+            self.name,
+            robot=self.robot,
+            T=self.T,
+            dt=self.dt,
+            K=self.segments,
+            obstacles=len(self.obstacles),
+            path=self.path is not None,
+            constraint=self.constraint,
+            population=self.ga.population,
+            generations=self.ga.generations,
+        )
+
+    @property
+    def in_process_terms(self) -> tuple[Callable[[Any], Any], ...]:
+        """The cost terms kept as callables (no other process can import them)."""
+        return tuple(t for t in self.cost_terms if callable(t))
+
+    def require_portable(self, what: str) -> None:
+        """Raise a ScenarioError if ``what`` (e.g. ``"saving the run"``) needs this config in
+        another process or later and a cost term lives only in this one (a lambda, a local
+        function, a function of the notebook or script), saying why and what to do."""
+        for term in self.in_process_terms:
+            try:
+                _reference(term)
+            except ScenarioError as exc:
+                raise ScenarioError(
+                    f"{what} needs every cost term by reference, to import it again: {exc}. Scoring in this "
+                    "process (optimize, evaluate, plots) works as it is"
+                ) from None
 
     @property
     def robot_source(self) -> str | Path:
@@ -292,6 +345,8 @@ class ScenarioConfig:
                 v = dataclasses.asdict(v)
             elif f.name == "search":
                 v = v.to_dict()
+            elif f.name == "cost_terms":  # an in-process term by its name (require_portable refuses to save it)
+                v = [t if isinstance(t, str) else f"<in-process {getattr(t, '__qualname__', t)!s}>" for t in v]
             elif f.name == "robot" and self.robot_file is None and isinstance(self.robot_source, Path):
                 v = str(self.robot_source)  # a file next to the TOML: keep it findable
             elif isinstance(v, tuple):
@@ -318,7 +373,8 @@ class ScenarioConfig:
             raise ScenarioError(f"search must be a [search] table, got {search!r}")
         unknown = sorted(set(d) - SCENARIO_KEYS)
         if unknown:
-            raise ScenarioError(f"unknown scenario keys {unknown}; allowed: {sorted(SCENARIO_KEYS | {'ga', 'search'})}")
+            allowed = sorted(SCENARIO_KEYS | {"ga", "search"})
+            raise ScenarioError(f"unknown scenario keys {unknown}; allowed: {allowed}{did_you_mean(unknown, allowed)}")
         for key in ("name", "robot", "x0", "goal", "weights"):
             if key not in d:
                 raise ScenarioError(f"{key!r} is missing (required: name, robot, x0, goal, weights)")
@@ -386,9 +442,10 @@ def _check_sequences(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None
         put("package_dirs", (c.package_dirs,))
     for key in ("x0", "goal", "weights", "kp", "kv", "passive", "cost_terms", "package_dirs"):
         put(key, _tuple(key, getattr(c, key)))
-    put("cost_terms", tuple(_reference(t) if callable(t) else t for t in c.cost_terms))
+    put("cost_terms", tuple(_kept(t) if callable(t) else t for t in c.cost_terms))
     for ref in c.cost_terms:  # the form only: a reference is imported when the scenario scores
-        _split_reference(ref)  # (loading a run never runs code it names)
+        if not callable(ref):  # (loading a run never runs code it names); a callable: in-process
+            _split_reference(ref)
     for key in ("x0", "goal", "weights"):
         if getattr(c, key) is None:
             raise ScenarioError(f"{key} is required: a list of 2n numbers ([q; v])")
@@ -421,14 +478,18 @@ def _check_tables(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:
     if isinstance(c.ga, Mapping):
         unknown = sorted(set(c.ga) - set(GA_KEYS))
         if unknown:
-            raise ScenarioError(f"unknown [ga] keys {unknown}; allowed: {list(GA_KEYS)}")
+            raise ScenarioError(
+                f"unknown [ga] keys {unknown}; allowed: {list(GA_KEYS)}{did_you_mean(unknown, GA_KEYS)}"
+            )
         put("ga", GASettings(**c.ga))
     elif not isinstance(c.ga, GASettings):
         raise ScenarioError(f"ga must be a [ga] table, got {c.ga!r}")
     if isinstance(c.search, Mapping):
         unknown = sorted(set(c.search) - set(SEARCH_KEYS) - set(SEARCH_KEY_ALIASES))
         if unknown:
-            raise ScenarioError(f"unknown [search] keys {unknown}; allowed: {list(SEARCH_KEYS)}")
+            raise ScenarioError(
+                f"unknown [search] keys {unknown}; allowed: {list(SEARCH_KEYS)}{did_you_mean(unknown, SEARCH_KEYS)}"
+            )
         both = [(old, new) for old, new in SEARCH_KEY_ALIASES.items() if old in c.search and new in c.search]
         if both:
             old, new = both[0]

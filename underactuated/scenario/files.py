@@ -50,6 +50,11 @@ def load_scenario(name_or_path: str | Path, **overrides: Any) -> Scenario:
         path = Path(text)
         if not (path.suffix == ".toml" or path.exists()):
             raise UnknownName("scenario", text, builtin_names())
+        if path.is_dir():
+            raise ScenarioError(
+                f"{text!r} is a directory, not a scenario file (a run directory: Result.load reads it, "
+                "`underactuated run DIR --resume` continues it)"
+            )
         if not path.is_file():
             raise ScenarioError(f"scenario file {text!r} does not exist; built-in names: {', '.join(builtin_names())}")
         try:

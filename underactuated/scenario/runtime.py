@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .._repr import record_repr
 from ..exceptions import FastPathUnavailable, ScenarioError, UnderactuatedError
 from ..robot.collision import Scene
 from ..robot.model import Arm, gravity_vector
@@ -85,6 +86,16 @@ class Runtime:
     path_points: np.ndarray | None
     task: Task
     backend: str
+
+    def __repr__(self) -> str:
+        return record_repr(
+            "Runtime",
+            arm=self.arm.name,
+            psc=len(self.controllers),
+            obstacles=len(self.scene.obstacles),
+            path=self.path_points is not None,
+            backend=self.backend,
+        )
 
     @cached_property
     def _engine(self) -> tuple[Engine, str]:
@@ -190,8 +201,8 @@ def _load_arm(config: ScenarioConfig) -> Arm:
         if config.robot.startswith(ARM_PREFIX) and config.robot_file is None:
             if config.robot_urdf is None:
                 raise ScenarioError(
-                    f"robot = {config.robot!r} was an Arm object without a URDF (Arm.from_pinocchio): it "
-                    "cannot be built again; change the scenario with replace() on the Scenario itself"
+                    f"robot = {config.robot!r} names an Arm object given to Scenario(robot=arm), and its "
+                    "URDF is not here: give the Arm itself, a URDF file or a shipped robot name"
                 )
             return Arm.from_urdf(config.robot_urdf, passive=passive, package_dirs=config.package_dirs, gravity=gravity)
         dirs = (

@@ -5,6 +5,7 @@ simulates and changes its settings; made from a config, from keywords, or by ``f
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -12,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import html_table
 from ..exceptions import ScenarioError
 from ..robot.collision import Obstacle
 from ..robot.model import Arm
@@ -39,7 +41,8 @@ class Scenario:
     scenario file's keys (``docs/scenario-files.md``; ``ga.``/``search.`` settings by name or
     dotted), obstacles as ``Obstacle`` objects or mappings. Everything is checked here
     (``ScenarioError``). An ``Arm``'s URDF is saved with each run (``robot.urdf``), so its runs
-    load anywhere.
+    load anywhere (an ``Arm.from_pinocchio`` arm's is written from its model; one that no URDF
+    can hold is refused here, with the reason).
     """
 
     config: ScenarioConfig
@@ -218,8 +221,9 @@ class Scenario:
         return self.config.description
 
     @property
-    def cost_terms(self) -> tuple[str, ...]:
-        """The ``"module:function"`` terms added to the objective."""
+    def cost_terms(self) -> tuple[str | Callable[[Any], Any], ...]:
+        """The terms added to the objective: ``"module:function"`` references, and callables
+        that live only in this process (``ScenarioConfig.in_process_terms``)."""
         return self.config.cost_terms
 
     @property
@@ -264,6 +268,21 @@ class Scenario:
 
     def __repr__(self) -> str:
         return f"Scenario({self.config.name!r}, robot={self.config.robot!r}, K={self.config.segments})"
+
+    def _repr_html_(self) -> str:
+        c = self.config
+        rows = {
+            "robot": c.robot,
+            "passive joints": tuple(self.arm.joint_names[i] for i in self.arm.passive),
+            "T, dt, K": f"{c.T:g} s, {c.dt:g} s, {c.segments}",
+            "PSCs": self.n_psc,
+            "obstacles": len(c.obstacles),
+            "tip path": "yes" if c.path is not None else "no",
+            "constraint": c.constraint,
+            "GA": f"population {c.ga.population} x {c.ga.generations} generations",
+            "stages": " -> ".join(c.search.stages),
+        }
+        return html_table(repr(self), rows)
 
     # ------------------------------------------------------------------ runtime parts
     arm = property(lambda self: self.runtime.arm, doc="the arm")
@@ -403,6 +422,11 @@ def _from_keywords(settings: dict[str, Any]) -> tuple[ScenarioConfig, Runtime]:
     name = settings.pop("name", "custom")
     arm = robot if isinstance(robot, Arm) else None
     if arm is not None:
+        if not arm.urdf:  # now, not after a search: a run must save, load and polish
+            raise ScenarioError(
+                f"robot: the Arm {arm.name!r} has no URDF, so its runs could not be saved, loaded or "
+                f"polished: {arm.urdf_error or 'it was made without one'}"
+            )
         if "passive" in settings:
             raise ScenarioError("passive= comes from the Arm itself: give it when making the Arm")
         settings["passive"] = [arm.joint_names[i] for i in arm.passive]

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import record_repr
 from ..exceptions import ScenarioError
 from ..sim.task import Schedule, Task
 
@@ -146,7 +147,7 @@ class SearchSettings:
         stages = self.stages
         if isinstance(stages, str) or not isinstance(stages, (list, tuple)) or not stages:
             raise ScenarioError(f"search.stages = {stages!r}: a list such as ['ga', 'cmaes', 'refine']")
-        stages = [stage_name(s) if isinstance(s, str) else s for s in stages]
+        stages = tuple(stage_name(s) if isinstance(s, str) else s for s in stages)
         bad = [s for s in stages if s not in STAGES]
         if bad:
             raise ScenarioError(f"search.stages: unknown stage {bad[0]!r}; allowed: {', '.join(STAGES)}")
@@ -226,6 +227,10 @@ class SearchSpace:
     task: Task
     settings: SearchSettings
     K: int
+
+    def __repr__(self) -> str:
+        s = self.settings
+        return record_repr("SearchSpace", K=self.K, n_real=self.n_real, gains=s.gains, durations=s.durations)
 
     def __post_init__(self) -> None:
         floor = self.floor_steps

@@ -18,15 +18,15 @@ Modules, in the order data flows through them: ``problem`` (the pymoo problem, o
 algorithm), ``progress`` (the bar and log lines), ``stop`` (stop rules and signals),
 ``algorithms`` (CMA-ES and the single-gene refinement as functions), ``stages`` (the stage
 contract, registry and loop), ``checkpoint`` (data-only checkpoints), ``limits`` (the work a run
-may take), ``ga`` (the run's state and the GA loop), ``metrics`` (result metrics and the
-cross-check), ``optimize`` (the composition).
+may take), ``ga`` (the run's state and the GA loop), ``optimize`` (the composition). The answer's metrics,
+the dt/10 replay and the cross-check are ``underactuated.measure``'s.
 """
 
 from __future__ import annotations
 
+from ..measure import CROSS_CHECK_TOLERANCE, cross_check, finite_or_null, result_metrics  # (moved to measure/)
 from .ga import RunState, run_ga
 from .limits import MAX_MEMORY, MAX_RK4_STEPS, check_seed, check_work, work_estimate
-from .metrics import CROSS_CHECK_TOLERANCE, cross_check, finite_or_null, result_metrics
 from .optimize import optimize
 from .problem import CategoricalMutation, SwitchingProblem, build_algorithm
 from .stages import STAGES, Stage, StageJob, run_stages, stage_seed

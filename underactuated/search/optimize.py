@@ -16,17 +16,15 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import EngineMismatch, UnderactuatedError
+from ..exceptions import EngineMismatch
+from ..measure import cross_check, measure
 from ..results import Generation, Result
 from ..scenario import Scenario
 from ..sim.engines import Engine
-from ..sim.objectives import evaluate
 from . import checkpoint
 from .ga import RunState, run_ga
 from .limits import MAX_MEMORY, MAX_RK4_STEPS, check_seed, check_work
-from .metrics import cross_check, result_metrics
 from .progress import in_jupyter
-from .replay import replay_check
 from .stages import run_stages
 from .stop import Signals, StopRules
 
@@ -114,12 +112,8 @@ def optimize(
 
 
 def _checkpoint_file(scenario: Scenario, checkpoint_dir: str | Path | None) -> Path | None:
-    if checkpoint_dir is not None and not scenario.arm.urdf:
-        raise UnderactuatedError(
-            "this arm was built from a Pinocchio model (Arm.from_pinocchio) and has no URDF: a "
-            "checkpoint could not tell it from another; run without checkpoint_dir, or build "
-            "the arm from its URDF"
-        )
+    if checkpoint_dir is not None:  # a checkpoint must be resumable in another process
+        scenario.config.require_portable("a checkpoint (checkpoint_dir, resume)")
     return Path(checkpoint_dir) / checkpoint.FILE if checkpoint_dir is not None else None
 
 
@@ -153,27 +147,24 @@ def _finish(run: RunState, engine: Engine, passed: bool, stopped: str, setup: fl
     reals = None if state["reals"] is None else np.asarray(state["reals"], dtype=float)
     searched = scenario.score(genes[None, :], engine, None if reals is None else reals[None, :])
     reference = scenario.runtime.reference
-    raw, trajectory = reference.score_with_trajectory(genes, scenario.schedule(reals, 1))
-    ev = evaluate(raw, scenario.objective)
-    wall = run.elapsed()  # the re-scoring included, as the GA's own
-    replay = replay_check(scenario, genes, reals, trajectory, ev, engine.name)
-    metrics = result_metrics(
+    answer = measure(
         scenario,
         genes,
-        ev,
-        trajectory,
-        wall,
-        run.problem.rollouts,
-        run.problem.diverged,
-        (engine.name, "engine passed to optimize") if passed else None,
-        replay,
+        reals,
+        searched_with=engine.name,
+        backend=(engine.name, "engine passed to optimize") if passed else None,
+        rollouts=run.problem.rollouts,
+        diverged=run.problem.diverged,
+        elapsed=run.elapsed,  # the re-scoring included, as the GA's own
     )
+    ev, trajectory, metrics = answer.evaluation, answer.trajectory, dict(answer.metrics)
+    measured = {k: metrics.pop(k) for k in ("metrics_engine", "schedule")}  # (result.json's key order as before)
     if stopped != "generations":  # (a run to its last generation has no such key: the paper's metrics)
         metrics["stopped"] = stopped
     metrics["setup_s"] = float(setup)  # backend construction and kernel compilation, not in wall_time_s
-    metrics["metrics_engine"] = reference.name
+    metrics["metrics_engine"] = measured["metrics_engine"]
     metrics["stages"] = [dict(entry) for entry in state["log"]]
-    metrics["schedule"] = scenario.space.describe(reals)
+    metrics["schedule"] = measured["schedule"]
     boxes = any(o.shape == "box" for o in scenario.obstacles)
     check = cross_check(
         searched,

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._repr import record_repr
 from ..exceptions import SimulationError
 from ..robot.model import Arm
 
@@ -108,6 +109,17 @@ class PSCFamily:
     singular_tol: float = 1e-2
     singular_policy: str = "infeasible"
     torque_limit: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        return record_repr(
+            "PSCFamily",
+            arm=self.arm.name,
+            psc=len(self.controllers),
+            kp=self.kp,
+            kv=self.kv,
+            singular_policy=self.singular_policy,
+            torque_limit=self.torque_limit,
+        )
 
     def __post_init__(self) -> None:  # each PSC knows its family (PSC.torque)
         object.__setattr__(self, "controllers", tuple(dataclasses.replace(c, family=self) for c in self.controllers))

@@ -36,6 +36,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .._repr import batch_repr
 from ..exceptions import ScenarioError
 
 CONSTRAINTS = ("feasibility", "penalty")
@@ -74,6 +75,9 @@ class RawScores:
     stop: np.ndarray
     singular_events: np.ndarray
     saturated_events: np.ndarray
+
+    def __repr__(self) -> str:
+        return batch_repr(self)
 
     @property
     def failed(self) -> np.ndarray:
@@ -170,6 +174,9 @@ class Evaluation:
     G: np.ndarray
     violation: np.ndarray
     fitness: np.ndarray
+
+    def __repr__(self) -> str:
+        return batch_repr(self)
 
     @property
     def feasible(self) -> np.ndarray:

@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from .._repr import batch_repr, record_repr
 from ..exceptions import SimulationError
 from ..robot.model import Arm
 from .controllers import PSCFamily
@@ -68,6 +69,19 @@ class Trajectory:
     saturated_events: int
     stop: int
 
+    def __repr__(self) -> str:
+        n = self.q.shape[1]
+        return record_repr(
+            "Trajectory",
+            samples=len(self.t),
+            T=float(self.t[-1]),
+            n=n,
+            K=len(self.genes),
+            stop=self.stop,
+            diverged=self.diverged,
+            singular=self.singular,
+        )
+
     @property
     def x(self) -> np.ndarray:
         """States ``[q, v]`` ``(N+1, 2n)``."""
@@ -94,6 +108,9 @@ class BatchTrajectory:
     singular_events: np.ndarray
     saturated_events: np.ndarray
     stop: np.ndarray
+
+    def __repr__(self) -> str:
+        return batch_repr(self)
 
     def __len__(self) -> int:
         return self.q.shape[0]

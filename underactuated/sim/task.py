@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .._repr import batch_repr, record_repr
 from ..exceptions import SimulationError
 from ..robot.collision import Scene, path_deviation
 from ..robot.model import Arm
@@ -36,6 +37,9 @@ class Schedule:
     kp: np.ndarray
     kv: np.ndarray
     starts: np.ndarray
+
+    def __repr__(self) -> str:
+        return batch_repr(self)
 
     def __post_init__(self) -> None:
         for name in ("kp", "kv"):
@@ -72,6 +76,17 @@ class Task:
     dt: float = 0.01
     scene: Scene | None = None
     path_points: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        return record_repr(
+            "Task",
+            arm=self.arm.name,
+            psc=len(self.controllers),
+            T=self.T,
+            dt=self.dt,
+            obstacles=0 if self.scene is None else len(self.scene.obstacles),
+            path=self.path_points is not None,
+        )
 
     def __post_init__(self) -> None:
         if self.controllers.arm is not self.arm:
