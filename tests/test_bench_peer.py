@@ -30,12 +30,17 @@ import dataclasses
 import numpy as np
 import pytest
 
-from underactuated.bench import peer as bench_peer
-from underactuated.bench import rates
 from underactuated.exceptions import ScenarioError
 from underactuated.kernel import CompiledEngine, planar_chain
 from underactuated.scenario import load_scenario
 from underactuated.sim.task import Task
+
+#: The benchmark is the checkout's, not the wheel's: against an installed package these tests
+#: skip, and CI runs them from the source tree (``python -m pytest tests/test_bench_peer.py``).
+bench_peer = pytest.importorskip(
+    "underactuated.bench.peer", reason="underactuated.bench is a source checkout's: run python -m pytest from it"
+)
+rates = pytest.importorskip("underactuated.bench.rates")
 
 #: The compared quantities: name -> the scale a difference is measured in ("rel": relative to
 #: max(1, |kernel value|) per row; "abs": absolute).
