@@ -359,7 +359,7 @@ def staged_checkpoint(tmp_path_factory):
         (lambda d: d["stages"].update(next=9), "stages.next 9 is not in"),
         (lambda d: d["population"]["X"][0].__setitem__(0, 10**30), "population.X"),
         (lambda d: d["population"]["X"][0].__setitem__(0, 0.5), "not whole numbers"),
-        (lambda d: d["history"][-1].update(stage="anneal"), "history stages must be among"),
+        (lambda d: d["history"][-1].update(stage="anneal"), r"stage must be one of ga, cmaes, refine"),
         (
             lambda d: d.update(generation=2, history=[h for h in d["history"] if h["stage"] == "ga"][:2]),
             "stage block at GA generation 2",

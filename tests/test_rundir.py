@@ -151,18 +151,17 @@ def test_result_json_is_written_last(result, tmp_path):
     assert max(mtimes, key=mtimes.get) == "result.json"
 
 
-def test_a_rerun_removes_the_old_result_json_before_writing_the_others(other, run):
-    old = (run / "result.json").read_bytes()
-    # a directory where trajectory.npz goes: the rerun fails at its first file ...
+def test_a_rerun_that_cannot_write_a_file_leaves_the_old_run_intact(other, run):
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    # a directory where trajectory.npz goes: the rerun fails before anything is replaced ...
     (run / "trajectory.npz").unlink()
     (run / "trajectory.npz").mkdir()
-    with pytest.raises(OSError):
+    with pytest.raises(UnderactuatedError, match=r"cannot write .*trajectory.npz.*nothing was replaced"):
         save_result(other, run, force=True)
-    # ... and by then the old result.json is gone: the directory is not a run, not a mixed one
-    assert not (run / "result.json").exists()
-    with pytest.raises(UnderactuatedError, match="not a run directory"):
-        load_result(run)
-    assert old  # (it was there before)
+    # ... the old result.json and every other file are as they were, and no temporary is left
+    after = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    assert after == {k: v for k, v in before.items() if k != "trajectory.npz"}
+    assert (run / "result.json").read_bytes() == before["result.json"]
 
 
 def test_a_result_that_cannot_be_written_leaves_the_old_run_intact(result, run):

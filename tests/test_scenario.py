@@ -371,12 +371,22 @@ def test_bad_set_values_end_in_one_error_line(capsys):
 def test_an_overflowing_metric_is_saved_as_null_not_lost(tmp_path):
     import warnings
 
-    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=5, population=4, generations=2, weights=[1e308] * 6)
+    # weights that overflow every objective are refused before the search ...
+    with pytest.raises(ScenarioError, match=r"weights = .*within ±1e\+12"):
+        load_scenario("paper-4.1-obstacle", weights=[1e308] * 6)
+    # ... and a metric that is not finite all the same is kept as null by finite_or_null, which
+    # every run's metrics go through, and saved
+    import dataclasses
+
+    from underactuated.measure import finite_or_null
+
+    sc = load_scenario("paper-4.1-obstacle", T=1.0, segments=5, population=4, generations=2)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         res = optimize(sc, seed=0, progress=False)
-    assert res.metrics["E"] is None and "E" in res.metrics["non_finite"]
-    res.save(tmp_path / "run", figures=False)
+    metrics = finite_or_null({**res.metrics, "E": float("inf")})
+    assert metrics["E"] is None and "E" in metrics["non_finite"]
+    dataclasses.replace(res, metrics=metrics).save(tmp_path / "run", figures=False)
     saved = json.loads((tmp_path / "run" / "result.json").read_text())
     assert saved["metrics"]["E"] is None and saved["genes"] == res.genes.tolist()
 

@@ -28,6 +28,11 @@ Writing is safe against symlinks, kills and concurrent runs (the mechanics are i
   is refused with "in use by PID ...";
 - ``--force`` (``force=True``) replaces exactly ``FORCE_REPLACES`` (``RESULT_FILES``,
   ``animation.html`` and the checkpoint files) and leaves every other file alone.
+
+Reading checks before it uses (``load_result``; ``check_run`` without the robot or the arrays'
+data): ``result.json`` holds no NaN, Infinity or nesting beyond ``_toml.MAX_DEPTH``, and each array
+of ``trajectory.npz`` is refused by its header (``check_npz``: dtype, and a shape within the run's
+N + 1 samples, n joints and K genes) before its data is read or inflated (``read_npz``).
 """
 
 from __future__ import annotations
@@ -36,9 +41,7 @@ import dataclasses
 import io
 import json
 import math
-import platform
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -59,9 +62,11 @@ from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directo
     os_reason,
     write_marked,
 )
+from .safe_read import check_npz, read_json, read_npz
 from .scenario import STAGES, Scenario, ScenarioConfig, stage_name
 from .sim.simulate import Trajectory
 from .trajectory_csv import check_csv_layout, trajectory_csv
+from .versions import erd_version, versions
 from .viz import static_html
 
 
@@ -174,27 +179,6 @@ class Result:
         return cls(scenario, int(seed), g, float(answer.evaluation.fitness[0]), metrics, answer.trajectory, (), r)
 
 
-def dist_version(dist: str) -> str | None:
-    """The installed version of the distribution ``dist``, or None."""
-    try:
-        return metadata.version(dist)
-    except metadata.PackageNotFoundError:
-        return None
-
-
-def versions(*extra: str) -> dict[str, str]:
-    """Python's and the installed versions of the toolkit, its dependencies and ``extra``."""
-    out = {"python": platform.python_version()}
-    for key, dist in (
-        ("underactuated", "underactuated-psc"),
-        *((d, d) for d in ("pin", "coal", "numpy", "pymoo", "yourdfpy", "numba", *extra)),
-    ):
-        version = dist_version(dist)
-        if version is not None:
-            out[key] = version
-    return out
-
-
 def _trajectory_npz(result: Result) -> bytes:
     tr = result.trajectory
     buf = io.BytesIO()
@@ -237,17 +221,19 @@ UNITS = {
 }
 
 
-def _erd_version() -> str:
-    return dist_version("example-robot-data") or "none"
-
-
 def _loader(robot: str) -> dict[str, Any]:
     """The loader of an ecosystem robot (``scenario.ERD_PREFIX``) with its version, else nothing."""
     from .scenario import ERD_PREFIX
 
     if not robot.startswith(ERD_PREFIX):
         return {}
-    return {"loader": {"name": "example-robot-data", "robot": robot[len(ERD_PREFIX) :], "version": _erd_version()}}
+    return {
+        "loader": {
+            "name": "example-robot-data",
+            "robot": robot[len(ERD_PREFIX) :],
+            "version": erd_version(),
+        }
+    }
 
 
 def _result_json(result: Result) -> bytes:
@@ -348,13 +334,30 @@ def _is_number(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def generation_error(h: Any) -> str | None:
+    """None if ``h`` is a valid line of a search history (``Generation``'s fields: whole counts
+    >= 0, finite numbers, a feasible fraction in [0, 1], a known stage), else what is wrong."""
+    names = [f.name for f in dataclasses.fields(Generation)]
+    required = [k for k in names if k != "stage"]  # runs written before the staged search have no stage
+    if not (isinstance(h, dict) and set(required) <= set(h) <= set(names)):
+        return f"must be an object with {', '.join(names)}"
+    if not (isinstance(h.get("stage", "ga"), str) and stage_name(h.get("stage", "ga")) in STAGES):
+        return f"stage must be one of {', '.join(STAGES)}"
+    for key in ("generation", "evaluations"):
+        if not (_is_int(h[key]) and h[key] >= 0):
+            return f"{key} must be an integer >= 0"
+    for key in ("best_fitness", "best_objective", "best_violation", "feasible_fraction"):
+        if not _is_number(h[key]):
+            return f"{key} must be a finite number"
+    if h["best_violation"] < 0 or not 0 <= h["feasible_fraction"] <= 1:
+        return "best_violation must be >= 0 and feasible_fraction in [0, 1]"
+    if not (h["mean_objective_feasible"] is None or _is_number(h["mean_objective_feasible"])):
+        return "mean_objective_feasible must be a finite number or null"
+    return None
+
+
 def _read_doc(path: Path) -> dict[str, Any]:
-    try:
-        doc = json.loads(path.read_bytes().decode("utf-8"))
-    except OSError as exc:
-        raise UnderactuatedError(f"{path} is unreadable: {os_reason(exc)}") from exc
-    except (ValueError, RecursionError) as exc:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
-        raise UnderactuatedError(f"{path} is not valid JSON (damaged or truncated?): {exc}") from exc
+    doc = read_json(path)
     if not isinstance(doc, dict):
         raise UnderactuatedError(
             f"{path} holds a JSON {type(doc).__name__}, not the object of a run ({', '.join(_REQUIRED)}, history)"
@@ -375,21 +378,10 @@ def _read_doc(path: Path) -> dict[str, Any]:
     history = doc.get("history", [])
     if not isinstance(history, list):
         raise UnderactuatedError(f"{path}: 'history' must be a list of generations, got {history!r:.80}")
-    names = [f.name for f in dataclasses.fields(Generation)]
-    required = [k for k in names if k != "stage"]  # runs written before the staged search have no stage
     for i, h in enumerate(history):
-        ok = isinstance(h, dict) and set(required) <= set(h) <= set(names)
-        ok = ok and stage_name(h.get("stage", "ga")) in STAGES
-        ok = ok and _is_int(h["generation"]) and _is_int(h["evaluations"])
-        ok = ok and all(
-            isinstance(h[k], (int, float)) and not isinstance(h[k], bool)
-            for k in ("best_fitness", "best_objective", "best_violation", "feasible_fraction")
-        )
-        ok = ok and (h["mean_objective_feasible"] is None or _is_number(h["mean_objective_feasible"]))
-        if not ok:
-            raise UnderactuatedError(
-                f"{path}: history[{i}] must be an object with {', '.join(names)} (numbers), got {h!r:.120}"
-            )
+        why = generation_error(h)
+        if why is not None:
+            raise UnderactuatedError(f"{path}: history[{i}] {why}, got {h!r:.120}")
     return doc
 
 
@@ -433,7 +425,7 @@ def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
         loader = robot.get("loader") or {}
         raise UnderactuatedError(
             f"{path}: {config.robot} is not the URDF this run used: the run had example-robot-data "
-            f"{loader.get('version', '?')}, this machine has {_erd_version()}; its URDF is kept in {copy}"
+            f"{loader.get('version', '?')}, this machine has {erd_version()}; its URDF is kept in {copy}"
         )
     if facts is not None:
         now = scenario.arm.facts()
@@ -450,28 +442,60 @@ def _is_vector(x: Any, n: int) -> bool:
     return isinstance(x, list) and len(x) == n and all(_is_number(v) for v in x)
 
 
-def _read_arrays(path: Path) -> dict[str, np.ndarray]:
+def array_limits(scenario: Scenario) -> dict[str, tuple[int, ...]]:
+    """The largest shape each array of a run's ``trajectory.npz`` may have for ``scenario``:
+    N + 1 samples (N = T / dt), n joints, K genes, the flags scalars."""
+    return _limits(round(scenario.config.T / scenario.config.dt) + 1, scenario.arm.n, scenario.segments)
+
+
+def _limits(rows: int, n: int, K: int) -> dict[str, tuple[int, ...]]:
+    return {
+        "t": (rows,),
+        "q": (rows, n),
+        "v": (rows, n),
+        "tau": (rows, n),
+        "genes": (K,),
+        "active": (rows,),
+        "tip": (rows, 3),
+        **{k: () for k in ("stop", "diverged", "singular", "singular_events", "saturated_events")},
+    }
+
+
+def check_run(out: str | Path) -> dict[str, Any]:
+    """The ``result.json`` of the run directory ``out`` if it passes ``load_result``'s checks that
+    need neither the robot nor the arrays' data: the document's (``_read_doc``), its config as a
+    scenario's settings, its genes' count, and ``trajectory.npz`` holding every array with a
+    numeric header within the config's shapes (``check_npz``). Else an ``UnderactuatedError``.
+    What a sweep uses to count a cell complete, cheaply."""
+    out = Path(out)
+    path, npz = out / "result.json", out / "trajectory.npz"
     if not path.is_file():
-        raise UnderactuatedError(f"{path} is missing: the run directory is incomplete")
+        raise UnderactuatedError(f"no result.json in {str(out)!r}: not a run directory")
+    doc = _read_doc(path)
     try:
-        with open(path, "rb") as fh:  # np.load(path) leaks its file when the zip is damaged
-            data = np.load(fh, allow_pickle=False)
-            if not isinstance(data, np.lib.npyio.NpzFile):
-                raise UnderactuatedError(f"{path} is not an .npz archive")
-            with data:
-                arrays = {k: data[k] for k in data.files if k in _TRAJECTORY_KEYS}
-    except OSError as exc:
-        raise UnderactuatedError(f"{path} is unreadable: {os_reason(exc)}") from exc
+        config = ScenarioConfig.from_dict(doc["config"])
+    except UnderactuatedError as exc:
+        raise UnderactuatedError(f"{path}: 'config' is not a valid scenario: {exc}") from exc
+    if len(doc["genes"]) != config.segments:
+        raise UnderactuatedError(f"{path}: 'genes' must be {config.segments} PSC indices (its config's segments)")
+    if not npz.is_file():
+        raise UnderactuatedError(f"{npz} is missing: the run directory is incomplete")
+    try:
+        found = check_npz(npz, _limits(round(config.T / config.dt) + 1, len(config.x0) // 2, config.segments))
     except UnderactuatedError:
         raise
-    except Exception as exc:  # a damaged zip raises any of a dozen types (BadZipFile, EOFError, zlib.error, ...)
-        raise UnderactuatedError(f"{path} is damaged or truncated ({type(exc).__name__}: {exc})") from exc
-    missing = [k for k in _TRAJECTORY_KEYS if k not in arrays]
+    except Exception as exc:  # a damaged zip raises any of a dozen types
+        raise UnderactuatedError(f"{npz} is damaged or truncated ({type(exc).__name__}: {exc})") from exc
+    missing = [k for k in _TRAJECTORY_KEYS if k not in found]
     if missing:
-        raise UnderactuatedError(
-            f"{path} lacks the arrays {', '.join(missing)} (a run's has {', '.join(_TRAJECTORY_KEYS)})"
-        )
-    return arrays
+        raise UnderactuatedError(f"{npz} lacks the arrays {', '.join(missing)}")
+    return doc
+
+
+def _read_arrays(path: Path, limits: dict[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
+    """The arrays ``_TRAJECTORY_KEYS`` of a run's ``trajectory.npz``, within ``limits``
+    (``array_limits`` of its scenario), by ``read_npz``."""
+    return read_npz(path, {k: limits[k] for k in _TRAJECTORY_KEYS})
 
 
 def _trajectory_of(arrays: dict[str, np.ndarray], path: Path, scenario: Scenario, genes: np.ndarray) -> Trajectory:
@@ -553,7 +577,7 @@ def load_result(out: str | Path) -> Result:
             f"{path}: 'real_genes' must be {D} numbers in [0, 1] (its config's search space), got {reals!r:.80}"
         )
     npz = out / "trajectory.npz"
-    tr = _trajectory_of(_read_arrays(npz), npz, scenario, genes)
+    tr = _trajectory_of(_read_arrays(npz, array_limits(scenario)), npz, scenario, genes)
     m = doc["metrics"]
     if isinstance(m.get("stages"), list):  # a stage under its old name ("polish") is the same stage
         m["stages"] = [

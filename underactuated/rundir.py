@@ -15,6 +15,7 @@ work (see ``results`` for what a run directory holds).
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import re
@@ -61,6 +62,18 @@ FORCE_REPLACES = RESULT_FILES + VIEW_FILES + CHECKPOINT_FILES
 LOCK_FILE = ".lock"
 
 
+#: The files of a polished directory (``oc.save_polished``); ``polish.json`` is written last.
+POLISH_FILES = (
+    "polish.json",
+    "trajectory.npz",
+    "trajectory.csv",
+    "robot.urdf",
+    "polish_joints.png",
+    "polish_motion.png",
+    "animation.html",
+)
+
+
 #: ``force`` in words, for error and help messages.
 FORCE_TEXT = f"--force replaces exactly {', '.join(FORCE_REPLACES)} and leaves every other file alone"
 
@@ -71,6 +84,19 @@ def atomic_write(path: str | Path, data: bytes) -> Path:
     replaced, not followed. The file gets the mode a plain ``open`` would give it (0666 less the
     umask: 0644 under the usual 022), not ``mkstemp``'s private 0600."""
     path = Path(path)
+    tmp = _stage(path, data)
+    try:
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _stage(path: Path, data: bytes) -> str:
+    """``data`` in a fresh temporary file beside ``path`` (fsynced, the mode of a plain ``open``):
+    its name, for ``os.replace`` into ``path``; nothing is left behind on failure."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_umask())
@@ -78,12 +104,11 @@ def atomic_write(path: str | Path, data: bytes) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-    return path
+    return tmp
 
 
 def _umask() -> int:
@@ -118,11 +143,14 @@ def os_reason(exc: OSError) -> str:
     return exc.strerror or type(exc).__name__
 
 
-def refuse_symlink(out: Path) -> None:
+def refuse_symlink(out: Path, what: str = "run directory") -> None:
+    """Refuse ``out`` if it is a symbolic link (``what`` names it in the message): it would be
+    followed, and its target written."""
     if out.is_symlink():
+        real = "real directory" if what.endswith(("directory", "folder")) else "real file or none"
         raise UnderactuatedError(
-            f"run directory {str(out)!r} is a symbolic link (to {os.readlink(out)!r}); a run directory must be a "
-            "real directory: give its real path"
+            f"{what} {str(out)!r} is a symbolic link (to {os.readlink(out)!r}); it must be a {real}: "
+            "give its real path, or remove the link"
         )
 
 
@@ -139,23 +167,77 @@ def check_marker(out: Path, marker: str, force: bool) -> Path:
 
 
 def write_marked(out: Path, marker: str, doc: bytes, files: dict[str, bytes], owned: tuple[str, ...]) -> Path:
-    """Write rendered ``files`` into ``out``, marker last: remove an old ``out/marker`` (from then on
-    the directory is not complete), write each file with ``atomic_write``, remove the files of
-    ``owned`` that ``files`` does not have (another run's), then write ``marker``; fsync between."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Write rendered ``files`` into ``out``, ``marker`` last, so that a failure leaves the old
+    directory as it was.
+
+    The order:
+
+    1. every file, the marker too, is written under a temporary name beside its own
+       (``.NAME.XXXX.tmp``, fsynced); a name held by a real directory is refused. If any write
+       fails (a full disk, no permission), the temporary files are removed and
+       ``UnderactuatedError`` names the file and the OS's reason: nothing old was touched, the
+       old marker is still there.
+    2. only then the old ``out/marker`` is removed (from here until step 4 the directory is not
+       complete: a reader never sees the old marker beside new files);
+    3. the temporary files are renamed over their names (a symlink there is replaced, never
+       followed), the files of ``owned`` that ``files`` does not have (another run's) removed;
+    4. the marker's temporary file is renamed over ``marker`` (the commit); fsync between steps.
+    """
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UnderactuatedError(f"cannot create {str(out)!r}: {os_reason(exc)}; nothing was written") from exc
     path = out / marker
+    staged: list[tuple[str, Path]] = []
+    try:
+        for name, data in [*files.items(), (marker, doc)]:
+            target = out / name
+            if target.is_dir() and not target.is_symlink():  # os.replace could not put a file there
+                raise _NotWritten(target, IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(target)))
+            try:
+                staged.append((_stage(target, data), target))
+            except OSError as exc:
+                raise _NotWritten(target, exc) from exc
+        for name in owned:  # the old files to remove must be removable: a real directory is not
+            target = out / name
+            if name != marker and name not in files and target.is_dir() and not target.is_symlink():
+                raise _NotWritten(target, IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(target)))
+    except _NotWritten as exc:
+        for tmp, _ in staged:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        raise UnderactuatedError(
+            f"cannot write {exc.target}: {os_reason(exc.error)}; nothing was replaced ({out} is as it was): free "
+            "space or fix that path, then save again"
+        ) from exc.error
     if path.exists() or path.is_symlink():
         os.unlink(path)
         fsync_dir(out)
-    for name, data in files.items():
-        atomic_write(out / name, data)
+    marked = staged.pop()
+    try:
+        for tmp, target in staged:
+            os.replace(tmp, target)
+    except OSError as exc:
+        for tmp, _ in [*staged, marked]:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        raise UnderactuatedError(
+            f"cannot move the new {exc.filename2 or exc.filename} into place: {os_reason(exc)}; {out} is "
+            f"incomplete (no {marker}): save again"
+        ) from exc
     for name in owned:
         if name != marker and name not in files and ((out / name).is_symlink() or (out / name).exists()):
             os.unlink(out / name)
     fsync_dir(out)
-    atomic_write(path, doc)
+    os.replace(*marked)
     fsync_dir(out)
     return out
+
+
+class _NotWritten(Exception):
+    def __init__(self, target: Path, error: OSError):
+        super().__init__(str(target))
+        self.target, self.error = target, error
 
 
 def check_output_dir(out: str | Path, force: bool = False, resume: bool = False) -> Path:
@@ -378,3 +460,59 @@ def check_outside_run_files(run_dir: str | Path, path: str | Path) -> Path:
                 f"give a file outside {', '.join(protected)} (e.g. {base / VIEW_FILES[0]})"
             )
     return path
+
+
+def _own_files(folder: Path) -> list[str]:
+    """The names of the files ``folder`` holds as a run's (``result.json``, a checkpoint or a lock
+    present: ``FORCE_REPLACES`` but ``VIEW_FILES``) or a polish's (``polish.json`` present:
+    ``POLISH_FILES`` but ``VIEW_FILES``), with the lock; none for any other folder."""
+
+    def there(name: str) -> bool:
+        return (folder / name).exists() or (folder / name).is_symlink()
+
+    names: list[str] = []
+    if any(there(name) for name in ("result.json", *CHECKPOINT_FILES, LOCK_FILE)):
+        names += [name for name in FORCE_REPLACES if name not in VIEW_FILES]
+    if there(POLISH_FILES[0]):
+        names += [name for name in POLISH_FILES if name not in VIEW_FILES]
+    return [*dict.fromkeys(names), LOCK_FILE] if names else []
+
+
+def check_not_run_file(path: str | Path, what: str = "output file") -> Path:
+    """``path`` if it is not one of the own files (``_own_files``) of a run or polished directory,
+    neither by its name nor by where a symlink there points; else ``UnderactuatedError``. Any
+    folder's, not only the one being shown: ``show A --html B/result.json`` is refused too."""
+    path = Path(path)
+    here = path.parent.resolve() / path.name
+    for candidate in dict.fromkeys((here, path.resolve())):
+        if candidate.name in _own_files(candidate.parent):
+            kind = "polished" if (candidate.parent / POLISH_FILES[0]).exists() else "run"
+            raise UnderactuatedError(
+                f"{what} {str(path)!r} is {candidate} of the {kind} directory {str(candidate.parent)!r}: writing it "
+                f"would destroy that {kind}; give a file outside it (e.g. {candidate.parent / VIEW_FILES[0]} or a "
+                "path in another folder)"
+            )
+    return path
+
+
+def check_polish_out(out: str | Path, run_dir: str | Path | None = None) -> Path:
+    """The output folder ``out`` of a polish, if writing ``POLISH_FILES`` there cannot destroy a
+    run: refuse a symlink, the run directory ``run_dir`` itself, and any folder that holds a run's
+    ``result.json`` or checkpoint (its ``trajectory.npz``, ``trajectory.csv`` and ``robot.urdf``
+    would be replaced); else ``UnderactuatedError``."""
+    out = Path(out)
+    refuse_symlink(out, "polish output folder")
+    if run_dir is not None and out.resolve() == Path(run_dir).resolve():
+        raise UnderactuatedError(
+            f"polish output folder {str(out)!r} is the run directory itself: its trajectory.npz, trajectory.csv "
+            f"and robot.urdf would replace the run's; leave --out out (the default is {Path(run_dir) / 'polished'}) "
+            "or give a folder of its own"
+        )
+    held = [name for name in ("result.json", *CHECKPOINT_FILES) if (out / name).exists() or (out / name).is_symlink()]
+    if held:
+        raise UnderactuatedError(
+            f"polish output folder {str(out)!r} holds a run ({held[0]}): writing the polish there would replace "
+            "its trajectory.npz, trajectory.csv and robot.urdf; give a folder of its own (the default is "
+            "RUN/polished)"
+        )
+    return out

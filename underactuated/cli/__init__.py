@@ -24,6 +24,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:  # e.g. an output folder that does not exist
         print(f"underactuated {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except (RecursionError, OverflowError, MemoryError) as exc:  # input no check caught: still one line
+        reason = " ".join(str(exc).split()) or "out of memory"
+        print(
+            f"underactuated {args.command}: error: {type(exc).__name__} ({reason}): an input nests too deeply "
+            "or holds numbers too large for it",
+            file=sys.stderr,
+        )
+        return 2
     except KeyboardInterrupt:  # outside a search (which stops cleanly by itself)
         print(f"underactuated {args.command}: interrupted", file=sys.stderr)
         return 130

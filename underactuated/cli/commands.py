@@ -254,20 +254,36 @@ def _polish_settings(items: list[str]) -> Any:
 
 
 def _polish(args: argparse.Namespace) -> int:
-    from ..oc import describe_contact, require_crocoddyl, save_polished
+    from ..oc import Interrupts, PolishInterrupted, describe_contact, require_crocoddyl, save_polished
     from ..oc import polish as run_polish
     from ..results import Result
+    from ..rundir import check_polish_out
 
     settings = _polish_settings(args.set)  # bad settings before anything is loaded
     require_crocoddyl()  # and a missing or broken crocoddyl, before the run is read
     run_dir = Path(args.run_dir)
     result = Result.load(run_dir)
-    out = Path(args.out) if args.out else run_dir / "polished"
+    out = check_polish_out(Path(args.out) if args.out else run_dir / "polished", run_dir)  # before the solve
     if (out / "polish.json").exists() and not args.force:
         raise UnderactuatedError(f"{out / 'polish.json'} exists; pass --force to replace it")
     print(f"polishing {run_dir} ({result.scenario.name}, seed {result.seed}) by optimal control -> {out}")
-    polished = run_polish(result, settings)
-    save_polished(polished, result, out, force=True, figures=not args.no_figures, html=args.html, source=str(run_dir))
+    try:  # SIGINT / SIGTERM: the solve stops within an iteration; nothing is written
+        polished = run_polish(result, settings, trust_cost_terms=args.trust_cost_terms)
+    except PolishInterrupted as exc:
+        kept = f"; {out / 'polish.json'} is left as it was" if (out / "polish.json").exists() else ""
+        print(f"underactuated polish: {exc}; nothing written{kept}", file=sys.stderr)
+        return exc.exit_code
+    with Interrupts() as interrupts:  # the files are written whole (polish.json last), then the signal counts
+        save_polished(  # (force as asked: a polish that another one finished first is refused, not overwritten)
+            polished, result, out, force=args.force, figures=not args.no_figures, html=args.html, source=str(run_dir)
+        )
+    if interrupts.received is not None:
+        print(
+            f"underactuated polish: interrupted by {interrupts.received} while writing; the polish finished and "
+            f"{out / 'polish.json'} was written whole",
+            file=sys.stderr,
+        )
+        return 143 if interrupts.received == "SIGTERM" else 130
     m, sw = polished.metrics, result.metrics
     fmt = lambda x: "null" if x is None else f"{x:.3g}"  # noqa: E731
     metres = (("clearance", "min_clearance"), ("path deviation", "max_path_deviation"))
@@ -375,26 +391,43 @@ def cmd_show(args: argparse.Namespace) -> int:
     server), or play it in a loop in a viewer on 127.0.0.1, print its URL at once and keep the
     server for ``--hold`` seconds (default: until Ctrl-C)."""
     from ..results import load_result
-    from ..rundir import check_outside_run_files
+    from ..rundir import check_not_run_file, check_outside_run_files
     from ..viz import export_html
 
-    if args.html is not None:  # never over a file of the run (result.json, trajectory.npz, ...)
-        check_outside_run_files(args.result_dir, args.html)
-    if args.movie is not None:
-        check_outside_run_files(args.result_dir, args.movie)
+    for flag, path in (("--html", args.html), ("--movie", args.movie)):
+        if path is not None:  # never over a file of a run or a polish (result.json, polish.json, ...)
+            check_outside_run_files(args.result_dir, path)
+            check_not_run_file(path, f"show {flag} file")
     if (Path(args.result_dir) / "polish.json").exists():  # a polished directory: both motions
         return _show_polished(args)
     result = load_result(args.result_dir)
     if args.movie is not None:  # no browser, no server: a GIF or MP4 file
-        from ..viz.plots import animate_motion
-
-        print(f"wrote {animate_motion(result, args.movie, fps=args.fps, speed=args.speed)}")
+        print(f"wrote {_write_movie(result, Path(args.movie), fps=args.fps, speed=args.speed)}")
         return 0
     if args.html is not None:
         out = export_html(result, args.html, speed=args.speed, loop=False)
         print(f"wrote {out}")
         return 0
     return _play(args, result)
+
+
+def _write_movie(result: Any, path: Path, fps: float, speed: float) -> Path:
+    """``animate_motion`` into a fresh temporary file beside ``path`` (same suffix: same format),
+    then moved into place: a symlink at ``path`` is replaced, never followed, and a failed movie
+    leaves the old file as it was."""
+    import os
+    import secrets
+
+    from ..viz.plots import animate_motion
+
+    tmp = path.parent / f".{path.stem}.{secrets.token_hex(4)}.tmp{path.suffix}"
+    try:
+        animate_motion(result, tmp, fps=fps, speed=speed)
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return path
 
 
 def _play(args: argparse.Namespace, motion: Any, scenario: Any = None) -> int:

@@ -221,6 +221,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--set 'terminal_weights=[1e2, 1e4]'; repeatable",
     )
     po.add_argument("--force", action="store_true", help="replace an existing polish.json in the output directory")
+    po.add_argument(
+        "--trust-cost-terms",
+        action="store_true",
+        help="import the run's cost_terms modules to score the polished motion (this runs their code; "
+        "without it they are left out and listed in polish.json's metrics.cost_terms_skipped)",
+    )
     po.add_argument("--no-figures", action="store_true", help="skip the comparison figures")
     po.add_argument(
         "--html",

@@ -37,19 +37,31 @@ Every metric comes from replaying the controller in the toolkit's own simulator 
 Pinocchio forward dynamics ``Arm.forward_dynamics``, RK4; τ_A = u_k + K_k (x*_k − x(t_k)) held
 over [t_k, t_k+1), τ_P = 0), at dt and at dt/``substeps`` to bound the integration error.
 
+Signals. SIGINT and SIGTERM do not stop the process while a polish runs (``Interrupts``: C++
+calls back into Python, and an exception raised there aborts it): the solve ends after at most
+one more FDDP iteration and ``polish`` raises ``PolishInterrupted`` (a ``KeyboardInterrupt``) with
+the best iterate; ``underactuated polish`` then writes nothing and exits 130 / 143.
+
+Cost terms. A run's ``"module:function"`` cost terms only score the polished motion (its
+``objective``); the solve never uses them. Those of a loaded run are not imported (importing runs
+the code a received ``result.json`` names) unless ``polish(..., trust_cost_terms=True)``
+(``--trust-cost-terms``): left out, they are listed in ``metrics["cost_terms_skipped"]``.
+
 crocoddyl is imported on first use (``require_crocoddyl``), never by ``import underactuated``;
 a missing crocoddyl or a Pinocchio it was not built against (an ABI mismatch segfaults inside
 crocoddyl's frame residuals) raises ``PolishUnavailable`` with the install command.
 
 The subpackage, one job per file (each imports only the ones before it): ``settings``
 (``PolishSettings``, ``require_crocoddyl``), ``problem`` (the crocoddyl models, costs and
-``build_problem``), ``solve`` (the FDDP stages, ``replay``, ``motion_metrics``, ``polish`` and its
-``Polished``) and ``files`` (``save_polished``, ``load_both``, ``both_motions``). The module
+``build_problem``), ``interrupts`` (SIGINT and SIGTERM while FDDP runs), ``solve`` (the FDDP
+stages, ``replay``, ``motion_metrics``, ``polish`` and its ``Polished``) and ``files``
+(``save_polished``, ``load_both``, ``both_motions``). The module
 ``underactuated.polish`` is an alias of it kept for one release.
 """
 
 from ..exceptions import PolishError, PolishUnavailable
 from .files import POLISH_FILES, as_trajectory, both_motions, load_both, save_polished
+from .interrupts import Interrupts, PolishInterrupted
 from .problem import actuation_model, build_problem
 from .settings import INSTALL_HINT, KNOWN_GOOD, PolishSettings, require_crocoddyl
 from .solve import (
@@ -68,7 +80,9 @@ __all__ = [
     "INTEGRATION_WARNING",
     "KNOWN_GOOD",
     "POLISH_FILES",
+    "Interrupts",
     "PolishError",
+    "PolishInterrupted",
     "PolishSettings",
     "PolishUnavailable",
     "Polished",

@@ -10,20 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import PolishError
+from ..exceptions import PolishError, UnderactuatedError
 from ..robot.model import Arm
+from ..rundir import POLISH_FILES as _POLISH_FILES
 from .solve import Polished
 
 #: The files of a polished run directory (``save_polished``); ``polish.json`` is written last.
-POLISH_FILES = (
-    "polish.json",
-    "trajectory.npz",
-    "trajectory.csv",
-    "robot.urdf",
-    "polish_joints.png",
-    "polish_motion.png",
-    "animation.html",
-)
+POLISH_FILES = _POLISH_FILES
 
 
 def _feedback_trajectory(arm: Arm, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Any:
@@ -80,26 +73,84 @@ def _one_after_the_other(sw: Any, pol: Any) -> Any:
 def load_both(out: Any) -> tuple[Any, Any]:
     """The switching run and the combined motion (``both_motions``) of a polished directory
     written by ``save_polished``: (``Result`` of its ``source_run``, or of the parent folder when
-    that is gone; ``simulate.Trajectory``). Needs no crocoddyl."""
+    that is gone; ``simulate.Trajectory``). Needs no crocoddyl.
+
+    The run found must be the one polished (``source_identity`` of ``polish.json``: seed, genes
+    and the robot.urdf's SHA-256; seed and genes only in older files): a polished folder copied
+    beside another run raises ``PolishError`` rather than playing one run's motion, then
+    another's polish."""
     import json
     from pathlib import Path
 
     from ..results import load_result
+    from ..safe_read import read_npz
 
     out = Path(out)
     try:
         doc = json.loads((out / "polish.json").read_text())
-        with np.load(out / "trajectory.npz") as z:
-            arrays = {k: z[k] for k in ("t", "q", "v", "tau")}
-    except (OSError, ValueError, KeyError) as exc:
+        if not isinstance(doc, dict):
+            raise ValueError(f"polish.json holds a {type(doc).__name__}, not an object")
+    except (OSError, ValueError, RecursionError) as exc:
         raise PolishError(
             f"{out} is not a polished directory (polish.json and trajectory.npz of 'underactuated polish'): {exc}"
         ) from exc
     source = doc.get("source_run")
-    run = Path(source) if source and (Path(source) / "result.json").exists() else out.parent
+    run = Path(source) if isinstance(source, str) and (Path(source) / "result.json").exists() else out.parent
     result = load_result(run)
+    rows, n = len(result.trajectory.t), result.scenario.arm.n  # the polish replays on the run's grid
+    try:  # each array's header is checked before its data is read: nothing inflates beyond this
+        arrays = read_npz(
+            out / "trajectory.npz", {"t": (rows,), "q": (rows, n), "v": (rows, n), "tau": (rows, n)}, "a polish's"
+        )
+    except UnderactuatedError as exc:
+        raise PolishError(f"{out} is not a polished directory of this run: {exc}") from exc
+    if any(a.shape[0] != rows for a in arrays.values()) or any(
+        a.shape[1:] != (n,) for k, a in arrays.items() if k != "t"
+    ):
+        raise PolishError(
+            f"{out / 'trajectory.npz'} holds arrays of shapes {[a.shape for a in arrays.values()]}: a polish of this "
+            f"run has t ({rows},) and q, v, tau ({rows}, {n})"
+        )
+    differs = _identity_differs(doc, result)
+    if differs:
+        raise PolishError(
+            f"{out} is not the polish of the run in {run}: its {differs}; a polished folder belongs beside the run "
+            f"it was made from: put it back there, or polish this run (underactuated polish {run})"
+        )
     pol = _feedback_trajectory(result.scenario.arm, arrays["t"], arrays["q"], arrays["v"], arrays["tau"])
     return result, _one_after_the_other(result.trajectory, pol)
+
+
+def _identity(result: Any) -> dict[str, Any]:
+    """What ties a polish to its switching run (``polish.json``'s ``source_identity``)."""
+    import hashlib
+
+    return {
+        "seed": result.seed,
+        "genes": np.asarray(result.genes).tolist(),
+        "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
+        "robot_sha256": hashlib.sha256((result.scenario.arm.urdf or "").encode()).hexdigest(),
+    }
+
+
+def _identity_differs(doc: dict[str, Any], result: Any) -> str:
+    """How the run ``result`` differs from the one ``doc`` (a ``polish.json``) was made from, in
+    words ("" if it is the same)."""
+    held = doc.get("source_identity")
+    if not isinstance(held, dict):  # an older polish.json: its seed and genes
+        held = {"seed": doc.get("seed"), "genes": doc.get("genes"), "real_genes": doc.get("real_genes")}
+    now = _identity(result)
+    if held.get("seed") != now["seed"]:
+        return f"seed is {held.get('seed')}, the run's is {now['seed']}"
+    if held.get("genes") is None or not np.array_equal(np.asarray(held["genes"]), np.asarray(now["genes"])):
+        return "genes (the PSC sequence) are not the run's"
+    if held.get("real_genes") is not None and (
+        now["real_genes"] is None or not np.array_equal(np.asarray(held["real_genes"]), np.asarray(now["real_genes"]))
+    ):
+        return "real genes are not the run's"
+    if held.get("robot_sha256") not in (None, now["robot_sha256"]):
+        return f"robot.urdf SHA-256 is {held['robot_sha256'][:12]}..., the run's is {now['robot_sha256'][:12]}..."
+    return ""
 
 
 def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
@@ -107,7 +158,8 @@ def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
     import json
 
     from ..measure import finite_or_null
-    from ..results import FORMAT_VERSION, UNITS, versions
+    from ..results import FORMAT_VERSION, UNITS
+    from ..versions import versions
 
     sc = result.scenario
     doc = {
@@ -117,6 +169,7 @@ def _polish_json(polished: Polished, result: Any, source: str | None) -> bytes:
         "config": sc.to_dict(),
         "seed": result.seed,
         "source_run": source,
+        "source_identity": _identity(result),
         "genes": np.asarray(result.genes).tolist(),
         "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
         "versions": versions("crocoddyl"),
@@ -166,6 +219,7 @@ def save_polished(
     figures: bool = True,
     html: bool = False,
     source: str | None = None,
+    lock: bool = True,
 ) -> Any:
     """Write a polished motion beside its switching run into the directory ``out``:
     ``polish.json`` (solver stages, iterations, wall time, settings, the replay's metrics and the
@@ -174,15 +228,32 @@ def save_polished(
     with ``figures``, ``polish_joints.png`` and ``polish_motion.png`` comparing both motions, with
     ``html``, ``animation.html`` (``viz.static_html``: the switching motion, then the polished one).
     Every file is rendered first and written through a temporary file; ``polish.json`` last.
-    An existing ``polish.json`` is refused unless ``force``. Returns the directory."""
-    import io
+    An existing ``polish.json`` is refused unless ``force``; so is an ``out`` that is the run
+    directory ``source`` or holds a run (``rundir.check_polish_out``). The write holds
+    ``RunLock(out)`` (unless ``lock=False``: the caller holds it), so a second polish into the same
+    folder at the same time is refused with "in use by PID ...". ``polish.json`` records the run's
+    identity (``source_identity``: seed, genes, robot.urdf's SHA-256), checked by ``load_both``.
+    Returns the directory."""
+    import contextlib
     from pathlib import Path
 
-    from ..rundir import check_marker, write_marked
+    from ..rundir import RunLock, check_marker, check_polish_out
 
     out = Path(out)
     result.scenario.config.require_portable("saving the polish (save_polished)")
+    check_polish_out(out, source)
     check_marker(out, "polish.json", force)
+    with RunLock(out) if lock else contextlib.nullcontext():
+        check_polish_out(out, source)  # again under the lock: nothing can have become a run meanwhile
+        check_marker(out, "polish.json", force)
+        return _write_polished(polished, result, out, figures=figures, html=html, source=source)
+
+
+def _write_polished(polished: Polished, result: Any, out: Any, *, figures: bool, html: bool, source: str | None) -> Any:
+    import io
+
+    from ..rundir import write_marked
+
     arm = result.scenario.arm
     doc = _polish_json(polished, result, source)
     buf = io.BytesIO()

@@ -21,6 +21,14 @@ from ..robot.collision import Obstacle
 from ..robot.model import Arm
 from .settings import PolishSettings, require_crocoddyl
 
+#: Most clearance points over all links (each is a residual at every RK4 stage of every node).
+MAX_CLEARANCE_POINTS = 1000
+
+
+def _points_on(length: float, spacing: float) -> int:
+    """The clearance points on a capsule segment of ``length`` with spacing at most ``spacing``."""
+    return max(2, math.ceil(length / spacing) + 1)
+
 
 # ---------------------------------------------------------------------------------- checks
 def check_inputs(result: Any, settings: PolishSettings) -> dict[str, Any]:
@@ -58,6 +66,13 @@ def check_inputs(result: Any, settings: PolishSettings) -> dict[str, Any]:
             cannot.append(f"obstacles with links {bad} that are not one capsule each (cylinder + two spheres)")
     if cannot:
         raise PolishError("the polish cannot express these scenario settings: " + "; ".join(cannot))
+    if task.has_obstacles:
+        points = sum(_points_on(float(np.linalg.norm(b - a)), settings.point_spacing) for _, a, b in sc.scene.capsules)
+        if points > MAX_CLEARANCE_POINTS:
+            raise PolishError(
+                f"PolishSettings.point_spacing = {settings.point_spacing!r} puts {points} clearance points on "
+                f"the links of {arm.name}: at most {MAX_CLEARANCE_POINTS} (MAX_CLEARANCE_POINTS); raise the spacing"
+            )
     return {
         "scenario": sc,
         "arm": arm,
@@ -263,7 +278,7 @@ def _link_points(arm: Arm, scene: Any, spacing: float) -> list[tuple[int, np.nda
     out = []
     for j, (radius, a, b) in enumerate(scene.capsules):
         length = float(np.linalg.norm(b - a))
-        k = max(2, math.ceil(length / spacing) + 1)
+        k = _points_on(length, spacing)
         t = np.linspace(0.0, 1.0, k)[:, None]
         out.append((j + 1, a + t * (b - a), float(radius), length / (k - 1)))
     return out

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PolishError, PolishUnavailable
-from ..results import dist_version
+from ..versions import dist_version
 
 #: How to install the pins below: the ``[oc]`` extra from a source checkout (the distribution is not
 #: on the package index), or the extra's three pins themselves (pyproject.toml's ``oc``).
@@ -102,13 +102,27 @@ def require_crocoddyl() -> Any:
 
 
 # ---------------------------------------------------------------------------------- settings
+#: The bounds of the size-like settings (each stage, iteration, replay step and clearance point
+#: costs time and memory; these are far beyond what a polish needs, and refuse a typo such as
+#: ``substeps = 1e9`` before any work): continuation stages (``terminal_weights`` entries),
+#: FDDP iterations per stage, iterations between cost comparisons, line-search step lengths,
+#: replay sub-steps, and the smallest clearance point spacing, m (the points per link grow as
+#: length / spacing; ``problem.MAX_CLEARANCE_POINTS`` bounds their total).
+MAX_STAGES = 20
+MAX_ITERATIONS = 100_000
+MAX_COST_WINDOW = 10_000
+MAX_LINE_SEARCH = 30
+MAX_SUBSTEPS = 100
+MIN_POINT_SPACING = 1e-3
+
+
 @dataclass(frozen=True)
 class PolishSettings:
     """Weights, tolerances and budgets of ``polish`` (SI units; costs as in the ``oc`` package doc).
 
     Attributes:
         terminal_weights: weights w of the terminal goal cost w ½‖x_N − x_goal‖², one solve
-            per entry, in order (continuation), each > 0.
+            per entry, in order (continuation), each > 0; 1 to ``MAX_STAGES`` entries.
         control_weight: weight of ½‖u‖² per second, (N m)⁻².
         state_weight: weight of ½‖x − x_goal‖² per second; None: 1e-2 for rest-to-rest tasks,
             1e-3 for tasks with a tip path (there the pull toward the goal works against the
@@ -123,25 +137,27 @@ class PolishSettings:
         path_ramp: the first stage's path weight as a fraction of ``path_weight`` (geometric in
             between; in (0, 1], 1: constant). Starting lower lets FDDP close the warm start's
             gaps in far fewer iterations.
-        point_spacing: largest spacing s of the clearance points along a link, m.
+        point_spacing: largest spacing s of the clearance points along a link, m (at least
+            ``MIN_POINT_SPACING``).
         clearance_margin: required link–obstacle clearance, m (None: the scenario's).
         clearance_buffer: added to the margin inside the problem, m (≥ 0).
-        max_iterations: FDDP iterations per continuation stage.
+        max_iterations: FDDP iterations per continuation stage (1 to ``MAX_ITERATIONS``).
         stop_tolerance: FDDP's own stopping threshold on Σ_k ‖Q_u,k‖² (``solver.th_stop``).
         cost_tolerance: a stage also ends, converged, when its cost fell by less than this
             fraction over the last ``cost_window`` iterations with the dynamics gaps closed
             (0: FDDP's criterion only). Past the first few iterations FDDP (Gauss–Newton, no
             second-order dynamics) creeps along the shallow valley of the small regularisation
             costs; the end state and clearance no longer change there.
-        cost_window: iterations between two cost comparisons.
+        cost_window: iterations between two cost comparisons (1 to ``MAX_COST_WINDOW``).
         init_reg: FDDP's initial regularisation (later chunks start from the last one).
-        line_search: FDDP's trial step lengths, decreasing from 1 (``solver.alphas``).
+        line_search: FDDP's trial step lengths, decreasing from 1 (``solver.alphas``; at most
+            ``MAX_LINE_SEARCH``).
         reg_raise_below: FDDP raises its regularisation after a step no longer than this
             (``solver.th_stepInc``; it lowers it after one longer than 0.5). With crocoddyl's
             own ten halvings (down to 2⁻⁹) and 0.01, the obstacle task alternated a full step with
             a rejected search of ten trial rollouts while the regularisation bounced between two
             values; four halvings and 0.2 keep it where steps of 1/4–1/2 are accepted.
-        substeps: the second replay integrates with dt / substeps (≥ 2).
+        substeps: the second replay integrates with dt / substeps (2 to ``MAX_SUBSTEPS``).
     """
 
     terminal_weights: tuple[float, ...] = (1e2, 1e4, 1e6)
@@ -170,6 +186,11 @@ class PolishSettings:
         object.__setattr__(self, "terminal_weights", weights)
         if not weights or not all(math.isfinite(w) and w > 0 for w in weights):
             raise PolishError(f"PolishSettings.terminal_weights = {list(weights)}: one or more finite weights > 0")
+        if len(weights) > MAX_STAGES:
+            raise PolishError(
+                f"PolishSettings.terminal_weights has {len(weights)} weights: 1 to {MAX_STAGES} "
+                "(one continuation stage each; MAX_STAGES)"
+            )
         for key in (
             "control_weight",
             "state_weight",
@@ -208,6 +229,10 @@ class PolishSettings:
             raise PolishError(
                 f"PolishSettings.line_search = {list(steps)}: decreasing step lengths in (0, 1], the first 1"
             )
+        if len(steps) > MAX_LINE_SEARCH:
+            raise PolishError(
+                f"PolishSettings.line_search has {len(steps)} step lengths: 1 to {MAX_LINE_SEARCH} (MAX_LINE_SEARCH)"
+            )
         if not (isinstance(self.reg_raise_below, (int, float)) and 0 < self.reg_raise_below < 0.5):
             raise PolishError(
                 f"PolishSettings.reg_raise_below = {self.reg_raise_below!r}: a step length in (0, 0.5) "
@@ -215,10 +240,21 @@ class PolishSettings:
             )
         if self.path_ramp > 1:
             raise PolishError(f"PolishSettings.path_ramp = {self.path_ramp!r}: a fraction in (0, 1]")
-        for key, low in (("max_iterations", 1), ("cost_window", 1), ("substeps", 2)):
+        if self.point_spacing < MIN_POINT_SPACING:
+            raise PolishError(
+                f"PolishSettings.point_spacing = {self.point_spacing!r}: at least {MIN_POINT_SPACING:g} m "
+                "(MIN_POINT_SPACING; the clearance points per link grow as length / spacing)"
+            )
+        for key, low, high, name in (
+            ("max_iterations", 1, MAX_ITERATIONS, "MAX_ITERATIONS"),
+            ("cost_window", 1, MAX_COST_WINDOW, "MAX_COST_WINDOW"),
+            ("substeps", 2, MAX_SUBSTEPS, "MAX_SUBSTEPS"),
+        ):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
                 raise PolishError(f"PolishSettings.{key} = {value!r}: must be an integer >= {low}")
+            if value > high:
+                raise PolishError(f"PolishSettings.{key} = {value!r}: must be an integer from {low} to {high} ({name})")
 
     def state_weight_for(self, has_path: bool) -> float:
         """The state regularisation weight of a task with (or without) a tip path."""

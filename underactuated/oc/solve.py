@@ -2,14 +2,16 @@
 (``_solve_stage``), the replay of the controller in the toolkit's own simulator (``replay``), the
 metrics of a motion as a run has them (``motion_metrics``), where a motion comes too close to an
 obstacle (``closest_contact``, ``describe_contact``) and ``polish``, which returns a ``Polished``
-(with one ``StageInfo`` per stage).
+(with one ``StageInfo`` per stage). SIGINT and SIGTERM stop a polish between two FDDP iterations
+(``Interrupts``, ``PolishInterrupted``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,6 +20,7 @@ import numpy as np
 from ..exceptions import PolishError
 from ..robot.model import Arm
 from ..sim.objectives import RawScores, evaluate, state_cost
+from .interrupts import Interrupts, PolishInterrupted
 from .problem import build_problem, check_inputs
 from .settings import PolishSettings, require_crocoddyl
 
@@ -41,8 +44,9 @@ class StageInfo:
         stop: FDDP's stopping criterion Σ_k ‖Q_u,k‖² at the end.
         wall_time_s: its wall time, s.
         reason: why it ended: ``"stop"`` (FDDP's criterion), ``"cost"`` (cost stationary within
-            ``cost_tolerance``), ``"iterations"`` (``max_iterations`` reached) or ``"failed"``
-            (FDDP gave up: regularisation at its maximum).
+            ``cost_tolerance``), ``"iterations"`` (``max_iterations`` reached), ``"failed"``
+            (FDDP gave up: regularisation at its maximum) or ``"interrupted"`` (SIGINT or SIGTERM;
+            only in ``PolishInterrupted.stages``).
     """
 
     terminal_weight: float
@@ -76,7 +80,9 @@ class Polished:
             ``replay_gap`` (max |x − xs| of the replay at dt), ``fine`` (the same metrics of the
             replay at dt / substeps), ``integration_gap`` (max |x_dt − x_fine| at the samples) and
             ``contact`` (``closest_contact`` of the replay at dt where it enters an obstacle or the
-            scenario's ``clearance_margin``, else None; ``describe_contact`` words it).
+            scenario's ``clearance_margin``, else None; ``describe_contact`` words it) and
+            ``cost_terms_skipped`` (the run's ``"module:function"`` cost terms left out of
+            ``objective``: not imported, ``polish``'s ``trust_cost_terms``; empty when none were).
         stages: one ``StageInfo`` per continuation stage.
         converged: the last stage ended converged (``StageInfo.reason`` ``"stop"`` or ``"cost"``);
             else the controller is FDDP's last accepted iterate, the best it found.
@@ -106,7 +112,14 @@ class Polished:
 
 # ---------------------------------------------------------------------------------- replay
 def replay(
-    arm: Arm, x0: np.ndarray, u: np.ndarray, K: np.ndarray, xs: np.ndarray, dt: float, substeps: int = 1
+    arm: Arm,
+    x0: np.ndarray,
+    u: np.ndarray,
+    K: np.ndarray,
+    xs: np.ndarray,
+    dt: float,
+    substeps: int = 1,
+    check: Callable[[], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Integrate the arm under the sampled feedback controller (u_k, K_k, xs_k).
 
@@ -119,6 +132,8 @@ def replay(
         x0: initial state ``(2n,)`` = [q; v], rad and rad/s.
         u: feedforward torques ``(N, m)``, N m; K: gains ``(N, m, 2n)``; xs: states ``(N+1, 2n)``.
         dt: sample period, s; substeps: RK4 steps per sample period.
+        check: called before each sample period (``polish``: raises ``PolishInterrupted`` after
+            a signal).
 
     Returns:
         q, v ``(N+1, n)`` at t_k = k dt, and the applied torques tau ``(N+1, n)`` (row N repeats
@@ -133,6 +148,8 @@ def replay(
     h = dt / substeps
     fd = arm.forward_dynamics
     for k in range(N):
+        if check is not None:
+            check()
         qk, vk = q[k], v[k]
         tau[k, act] = u[k] + K[k] @ (xs[k] - np.concatenate([qk, vk]))
         t = tau[k]
@@ -154,10 +171,11 @@ def replay(
 def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray, genes: np.ndarray) -> dict[str, Any]:
     """Metrics of a motion ``q, v, tau (N+1, n)`` of ``scenario``'s task, as a run's
     ``result.json`` has them (``search.result_metrics`` of the raw scores ``objectives.evaluate``
-    makes under the scenario's objective): ``final_error`` (rad), ``final_velocity_max`` (rad/s),
-    ``min_clearance`` (coal, m; None without obstacles), ``max_path_deviation`` (m; None without a
-    path), ``peak_torque`` per joint (N m), ``E``, ``terminal_cost``, ``objective``, ``feasible``
-    (collision-free, on the path, within the final and rest tolerances)."""
+    makes under the scenario's objective, which imports its cost terms): ``final_error`` (rad),
+    ``final_velocity_max`` (rad/s), ``min_clearance`` (coal, m; None without obstacles),
+    ``max_path_deviation`` (m; None without a path), ``peak_torque`` per joint (N m), ``E``,
+    ``terminal_cost``, ``objective``, ``feasible`` (collision-free, on the path, within the final
+    and rest tolerances)."""
     from ..search import result_metrics
     from ..sim.simulate import Trajectory
 
@@ -197,7 +215,14 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
         stop=N,
     )
     m = result_metrics(
-        scenario, np.asarray(genes), evaluate(raw, scenario.objective), tr, 0.0, 0, 0, backend=("polish", "")
+        scenario,
+        np.asarray(genes),
+        evaluate(raw, scenario.objective),
+        tr,
+        0.0,
+        0,
+        0,
+        backend=("polish", ""),
     )
     keep = (
         "final_q",
@@ -265,19 +290,31 @@ def _solve_stage(
     settings: PolishSettings,
     feasible: bool,
     callbacks: Sequence[Any] = (),
+    interrupts: Interrupts | None = None,
 ) -> tuple[StageInfo, float]:
     """Run FDDP from (xs, us) (a rollout if ``feasible``) in chunks of ``cost_window``
     iterations until a criterion of ``StageInfo.reason`` ends the stage; return its record and
     the regularisation reached. ``callbacks`` (crocoddyl callbacks) are called after each
-    iteration, after the polish's own counter."""
+    iteration, after the polish's own counter.
+
+    A signal recorded by ``interrupts`` ends the stage (``"interrupted"``) after at most one more
+    iteration: the counter, called from C++, cannot raise, so it makes FDDP give up instead (every
+    step then raises the regularisation, whose maximum is set below it: FDDP returns after its
+    next step); the settings it changed are restored when the solve returns."""
+    keep = {"th_stepInc": solver.th_stepInc, "reg_max": solver.reg_max}
 
     class Count(crocoddyl.CallbackAbstract):
         def __init__(self) -> None:
             crocoddyl.CallbackAbstract.__init__(self)
             self.n = 0
+            self.ending = False
 
         def __call__(self, _solver: Any) -> None:
             self.n += 1
+            if interrupts is not None and interrupts.received is not None and not self.ending:
+                self.ending = True
+                _solver.th_stepInc = 1.0
+                _solver.reg_max = 0.0
 
     count = Count()
     solver.setCallbacks([count, *callbacks])
@@ -285,12 +322,20 @@ def _solve_stage(
     last = float(solver.problem.calc(xs, us)) if feasible else None
     reason = "iterations"
     while count.n < settings.max_iterations:
+        if interrupts is not None and interrupts.received is not None:
+            reason = "interrupted"
+            break
         chunk = min(settings.cost_window, settings.max_iterations - count.n)
         before = count.n
         ok = bool(solver.solve(xs, us, chunk, False, reg))
+        if count.ending:
+            solver.th_stepInc, solver.reg_max = keep["th_stepInc"], keep["reg_max"]
         xs, us = list(solver.xs), list(solver.us)
         reg = max(float(solver.preg), settings.init_reg)
         cost, gap = float(solver.cost), float(solver.ffeas)
+        if interrupts is not None and interrupts.received is not None:
+            reason = "interrupted"
+            break
         if ok:
             reason = "stop"
             break
@@ -316,7 +361,42 @@ def _solve_stage(
 
 
 # ---------------------------------------------------------------------------------- polish
-def polish(result: Any, settings: PolishSettings | None = None, callbacks: Sequence[Any] = ()) -> Polished:
+def _scored_here(scenario: Any) -> bool:
+    """Whether ``scenario`` has scored in this process: its objective, which imports its cost
+    terms, is built (``Scenario.objective`` is cached): a result of ``optimize`` here, or a loaded
+    one the caller scored; loading a run builds it not."""
+    return "objective" in vars(scenario)
+
+
+def _scoring(scenario: Any, trust_cost_terms: bool) -> tuple[Any, list[str]]:
+    """The scenario the polished motion is scored under (``motion_metrics``), and the cost terms
+    left out: ``scenario`` itself, or a copy (the same runtime) without its references.
+
+    The run's ``"module:function"`` references are imported only if the caller trusts them
+    (``trust_cost_terms``) or the scenario already imported them (``_scored_here``): a received
+    run folder whose ``result.json`` names a module next to it would otherwise run that module.
+    Terms given as callables are the caller's own objects (never in a loaded run): kept."""
+    refs = [str(t) for t in scenario.config.cost_terms if not callable(t)]
+    if trust_cost_terms or not refs or _scored_here(scenario):
+        scenario.objective  # noqa: B018 - imports them now: an unimportable one fails before the solve
+        return scenario, []
+    kept = tuple(t for t in scenario.config.cost_terms if callable(t))
+    log.warning(
+        "polish: the run's cost terms %s are left out of the polished motion's objective (not imported: "
+        "importing them runs the code they name; pass trust_cost_terms=True, or --trust-cost-terms, if you "
+        "trust this run); metrics['cost_terms_skipped'] lists them",
+        ", ".join(refs),
+    )
+    return type(scenario)(dataclasses.replace(scenario.config, cost_terms=kept), scenario.runtime), refs
+
+
+def polish(
+    result: Any,
+    settings: PolishSettings | None = None,
+    callbacks: Sequence[Any] = (),
+    *,
+    trust_cost_terms: bool = False,
+) -> Polished:
     """Polish a switching motion by optimal control (the ``oc`` package doc) and replay the controller.
 
     Args:
@@ -324,6 +404,13 @@ def polish(result: Any, settings: PolishSettings | None = None, callbacks: Seque
         settings: weights, tolerances and budgets (default ``PolishSettings()``).
         callbacks: crocoddyl callbacks (``crocoddyl.CallbackVerbose()``, ``CallbackLogger()``,
             your own ``CallbackAbstract``), called by FDDP after every iteration of every stage.
+        trust_cost_terms: import the run's ``"module:function"`` cost terms to score the polished
+            motion (its ``objective``). Off by default: importing runs the code they name, and a
+            run folder from elsewhere can name any module (one of its own, beside it). Without
+            it, terms of a scenario that has not scored in this process (a loaded run) are left
+            out of ``metrics["objective"]`` and listed in ``metrics["cost_terms_skipped"]`` (the
+            solve never uses them); a result of ``optimize`` in this process has imported them
+            already and keeps them.
 
     Returns:
         A ``Polished``: the controller (u, K, xs), its replay at dt (t, q, v, tau), the metrics
@@ -335,6 +422,9 @@ def polish(result: Any, settings: PolishSettings | None = None, callbacks: Seque
         PolishUnavailable: crocoddyl is missing or does not run with this Pinocchio.
         PolishError: a bad setting or result, or a scenario setting the polish cannot express;
             all raised before the solver starts.
+        PolishInterrupted: SIGINT or SIGTERM (in the main thread; recorded while the polish runs,
+            ``Interrupts``) stopped it after at most one more FDDP iteration, or in the replay;
+            it holds the best iterate (a ``KeyboardInterrupt``: ``except Exception`` lets it by).
     """
     start = time.perf_counter()
     settings = PolishSettings() if settings is None else settings
@@ -348,7 +438,39 @@ def polish(result: Any, settings: PolishSettings | None = None, callbacks: Seque
         raise PolishError(
             f"callbacks: {bad[0]!r} is not a crocoddyl.CallbackAbstract (e.g. crocoddyl.CallbackVerbose())"
         )
+    scoring, skipped = _scoring(result.scenario, trust_cost_terms)
+    with Interrupts() as interrupts:  # from here on C++ calls back into Python: signals only set a flag
+        return _polish(crocoddyl, result, settings, callbacks, scoring, skipped, interrupts, start)
+
+
+def _polish(
+    crocoddyl: Any,
+    result: Any,
+    settings: PolishSettings,
+    callbacks: list[Any],
+    scoring: Any,
+    skipped: list[str],
+    interrupts: Interrupts,
+    start: float,
+) -> Polished:
+    """``polish`` after its checks, under ``interrupts``; the motion scored as a task of ``scoring``."""
+    stages: list[StageInfo] = []
+    xs: list[np.ndarray] = []
+    us: list[np.ndarray] = []
+
+    def check(where: str) -> None:
+        if interrupts.received is not None:
+            raise PolishInterrupted(
+                interrupts.received,
+                where,
+                sum(s.iterations for s in stages),
+                stages,
+                np.array(xs) if xs else None,
+                np.array(us) if us else None,
+            )
+
     problem, costs, inputs = build_problem(result, settings)
+    check("while building the problem")
     arm, task, sc = inputs["arm"], inputs["task"], inputs["scenario"]
     N, dt = task.N, task.dt
     solver = crocoddyl.SolverFDDP(problem)
@@ -358,14 +480,17 @@ def polish(result: Any, settings: PolishSettings | None = None, callbacks: Seque
     xs = [np.array(x) for x in inputs["x_warm"]]
     xs[0] = np.asarray(task.x0, dtype=float)
     us = [np.array(u) for u in inputs["u_warm"]]
-    stages: list[StageInfo] = []
     reg = settings.init_reg
     path = task.path_points is not None
-    for w, wp in zip(settings.terminal_weights, settings.path_weights):
+    total = len(settings.terminal_weights)
+    for i, (w, wp) in enumerate(zip(settings.terminal_weights, settings.path_weights)):
         costs["terminal"].costs["goal"].weight = w
         if path:
             costs["running"].costs["path"].weight = wp
             costs["terminal"].costs["path"].weight = wp * dt
+        log.info(
+            "polish stage %d/%d w=%.3g: solving (at most %d FDDP iterations)", i + 1, total, w, settings.max_iterations
+        )
         stage, reg = _solve_stage(
             crocoddyl,
             solver,
@@ -376,9 +501,11 @@ def polish(result: Any, settings: PolishSettings | None = None, callbacks: Seque
             settings,
             feasible=bool(stages) and stages[-1].gap <= 1e-12,
             callbacks=callbacks,
+            interrupts=interrupts,
         )
         xs, us = [np.array(x) for x in solver.xs], [np.array(u) for u in solver.us]
         stages.append(stage)
+        check(f"in stage {i + 1}/{total} (w={w:.3g})")
         log.info(
             "polish stage w=%.3g: %d iterations, cost %.6g, gap %.1e, %.1f s, ended by %s",
             w,
@@ -396,11 +523,12 @@ def polish(result: Any, settings: PolishSettings | None = None, callbacks: Seque
     U = np.array(us)
     K = np.array([np.array(k) for k in solver.K])
     x0 = np.asarray(task.x0, dtype=float)
-    q, v, tau = replay(arm, x0, U, K, X, dt)
-    qf, vf, tauf = replay(arm, x0, U, K, X, dt, settings.substeps)
-    metrics = motion_metrics(sc, q, v, tau, result.genes)
+    in_replay = lambda: check("in the replay, the solve done")  # noqa: E731
+    q, v, tau = replay(arm, x0, U, K, X, dt, check=in_replay)
+    qf, vf, tauf = replay(arm, x0, U, K, X, dt, settings.substeps, check=in_replay)
+    metrics = motion_metrics(scoring, q, v, tau, result.genes)
     metrics["replay_gap"] = float(np.abs(np.concatenate([q, v], axis=1) - X).max())
-    metrics["fine"] = motion_metrics(sc, qf, vf, tauf, result.genes)
+    metrics["fine"] = motion_metrics(scoring, qf, vf, tauf, result.genes)
     metrics["integration_gap"] = float(max(np.abs(q - qf).max(), np.abs(v - vf).max()))
     if not metrics["integration_gap"] <= INTEGRATION_WARNING:
         log.warning(
@@ -415,6 +543,7 @@ def polish(result: Any, settings: PolishSettings | None = None, callbacks: Seque
     metrics["substeps"] = settings.substeps
     metrics["clearance_points"] = inputs["points"]
     metrics["state_weight"] = inputs["state_weight"]
+    metrics["cost_terms_skipped"] = list(skipped)
     converged = stages[-1].converged
     wall_total = time.perf_counter() - start
     metrics["wall_time_s"] = wall_total

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .._repr import record_repr
+from .._toml import MAX_DEPTH, nesting_error
 from ..exceptions import ScenarioError, SimulationError, UnderactuatedError, UnknownName, did_you_mean
 from ..robot.collision import Obstacle
 from ..robot.model import gravity_vector
@@ -28,6 +29,7 @@ from ..sim.controllers import SINGULAR_POLICIES
 from ..sim.engines import BACKENDS
 from ..sim.objectives import CONSTRAINTS, ObjectiveSettings
 from ..sim.simulate import time_grid
+from .cost_terms import import_term, kept_term, reference, split_reference
 from .space import SEARCH_KEY_ALIASES, SEARCH_KEYS, SearchSettings, search_key
 
 #: Settings that must be finite numbers (TOML integers are taken as floats).
@@ -67,6 +69,58 @@ def _is_real(value: Any) -> bool:
 
 #: Largest number of RK4 steps T / dt of one rollout (a scenario beyond it is refused).
 MAX_STEPS = 1_000_000
+#: Largest state weight (each of ``weights``), ``terminal_weight``, ``penalty`` and
+#: ``path_penalty``: the objective sums weight · error² over up to ``MAX_STEPS`` samples, and a
+#: penalty multiplies a violation; beyond it every objective overflows to inf and the search
+#: compares nothing (the paper's weights are 1e4, its penalties 4000 and 800).
+WEIGHT_MAX = 1e12
+#: Largest magnitude of a start or goal state entry (rad, rad/s), a PD gain (``kp``, ``kv``) and
+#: a torque limit (N m): beyond them a step's arithmetic overflows (the paper's gains are ≤ 14).
+STATE_MAX, GAIN_MAX, TORQUE_MAX = 1e4, 1e9, 1e9
+#: Largest magnitude of a length setting (``path_tolerance``, ``clearance_margin``, a path
+#: point's coordinate), m: ``spec.LENGTH_BOUNDS``' upper bound, as for the links and obstacles.
+LENGTH_MAX = 1e3
+#: Longest time step ``dt``, s (T is then at most ``MAX_STEPS`` s).
+DT_MAX = 1.0
+#: Largest tolerance (``singular_tol``, ``replay_tolerance``, ``final_tolerance``,
+#: ``rest_tolerance``; rad, rad/s): beyond it a tolerance accepts everything.
+TOLERANCE_MAX = 1e6
+#: Bounds of settings (a list's entries each), and what they are.
+_BOUNDS: dict[str, tuple[float, str]] = {
+    "x0": (STATE_MAX, "rad, rad/s: STATE_MAX"),
+    "goal": (STATE_MAX, "rad, rad/s: STATE_MAX"),
+    "weights": (WEIGHT_MAX, "WEIGHT_MAX"),
+    "kp": (GAIN_MAX, "GAIN_MAX"),
+    "kv": (GAIN_MAX, "GAIN_MAX"),
+    "torque_limit": (TORQUE_MAX, "N m: TORQUE_MAX"),
+    "terminal_weight": (WEIGHT_MAX, "WEIGHT_MAX"),
+    "penalty": (WEIGHT_MAX, "WEIGHT_MAX"),
+    "path_penalty": (WEIGHT_MAX, "WEIGHT_MAX"),
+    "path_tolerance": (LENGTH_MAX, "m: LENGTH_MAX"),
+    "clearance_margin": (LENGTH_MAX, "m: LENGTH_MAX"),
+    "dt": (DT_MAX, "s: DT_MAX"),
+    "singular_tol": (TOLERANCE_MAX, "TOLERANCE_MAX"),
+    "replay_tolerance": (TOLERANCE_MAX, "rad: TOLERANCE_MAX"),
+    "final_tolerance": (TOLERANCE_MAX, "rad: TOLERANCE_MAX"),
+    "rest_tolerance": (TOLERANCE_MAX, "rad/s: TOLERANCE_MAX"),
+}
+
+
+def _check_bound(key: str, values: Any) -> None:
+    """A ScenarioError unless each number of ``values`` (a number, a tuple of them or of points)
+    is within ±``_BOUNDS[key]`` (``path``: ``LENGTH_MAX``)."""
+    bound, unit = _BOUNDS[key] if key in _BOUNDS else (LENGTH_MAX, "m: LENGTH_MAX")
+    flat = [
+        x for v in (values if isinstance(values, tuple) else (values,)) for x in (v if isinstance(v, tuple) else (v,))
+    ]
+    if any(abs(x) > bound for x in flat):
+        raise ScenarioError(f"{key} = {_short(values)}: each value must be within ±{bound:g} ({unit}, scenario.config)")
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to 80 characters."""
+    text = repr(list(value) if isinstance(value, tuple) else value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _numbers(key: str, values: tuple[Any, ...], depth: int = 1) -> tuple[Any, ...]:
@@ -116,74 +170,6 @@ class GASettings:
     def mutation_rate(self, segments: int) -> float:
         """The per-gene mutation probability for K = ``segments`` genes."""
         return self.mutation or 1.0 / segments
-
-
-def _reference(fn: Any) -> str:
-    """``"module:function"`` of a module-level function (what a saved run can import again), or
-    a ScenarioError saying why another process could not import ``fn``."""
-    ref = f"{getattr(fn, '__module__', None)}:{getattr(fn, '__qualname__', None)}"
-    if ref.startswith("__main__:"):
-        raise ScenarioError(
-            f"cost term {_term_name(fn)} is defined in the notebook or script being run (__main__): no "
-            'other process can import it; put it in a module and give it, or "module:function"'
-        )
-    try:
-        same = _cost_term(ref) is fn
-    except ScenarioError:
-        same = False
-    if not same:
-        raise ScenarioError(
-            f"cost term {_term_name(fn)} cannot be imported by name (a lambda, a local function or "
-            'an object): define it at module level in a module and give it, or "module:function"'
-        )
-    return ref
-
-
-def _term_name(fn: Any) -> str:
-    return repr(getattr(fn, "__qualname__", None) or fn)
-
-
-def _kept(term: Any) -> Any:
-    """A callable cost term as its ``"module:function"`` reference if another process can import
-    it, else the callable itself (in-process only)."""
-    try:
-        return _reference(term)
-    except ScenarioError:
-        return term
-
-
-def _split_reference(ref: Any) -> tuple[str, str]:
-    """``(module, function)`` of a ``cost_terms`` entry, or a ScenarioError naming the form."""
-    import re
-
-    if (
-        not isinstance(ref, str)
-        or not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", ref)
-        or ref.startswith("__main__:")
-    ):
-        raise ScenarioError(
-            f'cost_terms entry {ref!r}: a reference "package.module:function" to a function '
-            "term(raw: RawScores) -> (B,) added to the objective (not in __main__)"
-        )
-    module, name = ref.split(":")
-    return module, name
-
-
-def _cost_term(ref: Any) -> Any:
-    """The callable a ``cost_terms`` entry ``"package.module:function"`` names (imported now)."""
-    import importlib
-
-    module, name = _split_reference(ref)
-    try:
-        fn = getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError, ValueError) as exc:
-        raise ScenarioError(
-            f"cost_terms entry {ref!r} cannot be imported ({type(exc).__name__}: {exc}); it must "
-            "be importable wherever the scenario runs (its workers and later loads too)"
-        ) from None
-    if not callable(fn):
-        raise ScenarioError(f"cost_terms entry {ref!r} is not callable")
-    return fn
 
 
 def _gravity(value: Any) -> float | tuple[float, ...]:
@@ -256,6 +242,10 @@ class ScenarioConfig:
 
     def __post_init__(self) -> None:
         put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
+        for f in dataclasses.fields(self):  # before any check recurses into a value or its repr
+            where = nesting_error(getattr(self, f.name))
+            if where is not None:
+                raise ScenarioError(f"{f.name}: {where} nests lists or tables more than {MAX_DEPTH} levels deep")
         _check_strings(self)
         _check_sequences(self, put)
         _check_world(self, put)
@@ -278,7 +268,7 @@ class ScenarioConfig:
             clearance_margin=self.clearance_margin,
             final_tolerance=self.final_tolerance,
             rest_tolerance=self.rest_tolerance,
-            cost_terms=tuple(t if callable(t) else _cost_term(t) for t in self.cost_terms),
+            cost_terms=tuple(t if callable(t) else import_term(t) for t in self.cost_terms),
         )
 
     def __repr__(self) -> str:
@@ -307,7 +297,7 @@ class ScenarioConfig:
         function, a function of the notebook or script), saying why and what to do."""
         for term in self.in_process_terms:
             try:
-                _reference(term)
+                reference(term)
             except ScenarioError as exc:
                 raise ScenarioError(
                     f"{what} needs every cost term by reference, to import it again: {exc}. Scoring in this "
@@ -359,6 +349,9 @@ class ScenarioConfig:
         """A config from plain data (``to_dict``, a parsed TOML, or the flat ``config`` of a
         ``result.json`` written before ``[ga]`` was kept as a table)."""
         d = dict(data)
+        where = nesting_error(d)
+        if where is not None:
+            raise ScenarioError(f"{where} nests lists or tables more than {MAX_DEPTH} levels deep")
         ga = d.pop("ga", None) or {}
         if not isinstance(ga, (Mapping, GASettings)):
             raise ScenarioError(f"ga must be a [ga] table, got {ga!r}")
@@ -387,6 +380,9 @@ class ScenarioConfig:
         """A copy with some settings changed: field names (``segments=8``), GA settings by name
         or as ``ga.population`` (``population=20`` works too), search settings as
         ``search.gains``. Unknown names raise ``UnknownName`` listing the valid ones."""
+        where = nesting_error(overrides)
+        if where is not None:
+            raise ScenarioError(f"{where} nests lists or tables more than {MAX_DEPTH} levels deep")
         top: dict[str, Any] = {}
         ga: dict[str, Any] = {}
         search: dict[str, Any] = {}
@@ -442,10 +438,10 @@ def _check_sequences(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None
         put("package_dirs", (c.package_dirs,))
     for key in ("x0", "goal", "weights", "kp", "kv", "passive", "cost_terms", "package_dirs"):
         put(key, _tuple(key, getattr(c, key)))
-    put("cost_terms", tuple(_kept(t) if callable(t) else t for t in c.cost_terms))
+    put("cost_terms", tuple(kept_term(t) if callable(t) else t for t in c.cost_terms))
     for ref in c.cost_terms:  # the form only: a reference is imported when the scenario scores
         if not callable(ref):  # (loading a run never runs code it names); a callable: in-process
-            _split_reference(ref)
+            split_reference(ref)
     for key in ("x0", "goal", "weights"):
         if getattr(c, key) is None:
             raise ScenarioError(f"{key} is required: a list of 2n numbers ([q; v])")
@@ -560,3 +556,11 @@ def _check_ranges(c: ScenarioConfig, steps: int) -> None:
         raise ScenarioError(f"segments = {c.segments} exceed the {round(c.T / c.dt)} time steps")
     if isinstance(c.path, str) and c.path != "tip-line":
         raise ScenarioError(f"path = {c.path!r}; allowed: 'tip-line' or a list of 2-D/3-D points")
+    if any(w < 0 for w in c.weights):
+        raise ScenarioError(f"weights = {_short(c.weights)}: each must be >= 0 (a negative weight rewards the error)")
+    for key in _BOUNDS:
+        value = getattr(c, key)
+        if value is not None and not isinstance(value, str):
+            _check_bound(key, value)
+    if isinstance(c.path, tuple):
+        _check_bound("path", c.path)

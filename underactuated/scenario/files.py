@@ -8,7 +8,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .._toml import tomllib
+from .._toml import MAX_DEPTH, NestingError, loads, nesting_error, tomllib
 from ..exceptions import ScenarioError, UnknownName
 from .config import ScenarioConfig
 from .scenario import Scenario
@@ -30,7 +30,11 @@ def parse_overrides(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
         if not sep or not key.strip():
             raise ScenarioError(f"--set {item!r}: expected key=value (e.g. --set segments=20)")
         try:
-            out[key.strip()] = tomllib.loads(f"v = {value}")["v"]
+            out[key.strip()] = loads(f"v = {value}")["v"]
+        except NestingError:
+            raise ScenarioError(
+                f"--set {key.strip()}=...: its value nests lists more than {MAX_DEPTH} levels deep"
+            ) from None
         except tomllib.TOMLDecodeError:
             out[key.strip()] = value  # a bare string
     return out
@@ -63,8 +67,8 @@ def load_scenario(name_or_path: str | Path, **overrides: Any) -> Scenario:
             raise ScenarioError(f"scenario file {text!r} cannot be read as UTF-8 text: {exc}") from exc
         name, base_dir = path.stem, str(path.resolve().parent)
     try:
-        data = tomllib.loads(raw)
-    except tomllib.TOMLDecodeError as exc:
+        data = loads(raw)
+    except (tomllib.TOMLDecodeError, NestingError) as exc:
         raise ScenarioError(f"scenario {text!r} is not valid TOML: {exc}") from exc
     data.setdefault("name", name)
     try:
@@ -72,5 +76,8 @@ def load_scenario(name_or_path: str | Path, **overrides: Any) -> Scenario:
     except ScenarioError as exc:
         raise ScenarioError(f"scenario {text!r}: {exc}") from exc
     if overrides:
+        where = nesting_error(overrides)
+        if where is not None:
+            raise ScenarioError(f"override {where} nests lists or tables more than {MAX_DEPTH} levels deep")
         config = config.replace(**overrides)
     return Scenario.from_config(config)

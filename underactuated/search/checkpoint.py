@@ -29,11 +29,12 @@ from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.core.population import Population
 from pymoo.util.optimum import filter_optimum
 
+from .._toml import MAX_DEPTH, nesting_error
 from ..exceptions import UnderactuatedError
-from ..results import Generation
+from ..results import Generation, generation_error
 from ..rundir import atomic_write
 from ..scenario import Scenario, ScenarioConfig
-from ..scenario.space import STAGES, stage_name
+from ..scenario.space import stage_name
 
 FILE = "checkpoint.json"
 #: The pickled checkpoint of versions before data-only checkpoints (never loaded).
@@ -143,9 +144,24 @@ def _differences(saved: dict[str, Any], scenario: Scenario, seed: int) -> list[s
     return diffs
 
 
+#: Longest run a checkpoint may have taken so far, s (ten years: beyond it, not a real run's).
+MAX_ELAPSED = 3.2e8
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _is_real(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
 def _array(pop: dict[str, Any], key: str, shape: tuple[int, int], dtype: type) -> np.ndarray:
     try:
-        a = np.array(pop[key], dtype=float)
+        rows = pop[key]
+        if not (isinstance(rows, list) and all(isinstance(r, list) and all(map(_is_real, r)) for r in rows)):
+            raise TypeError("not a list of rows of numbers")
+        a = np.array(rows, dtype=float)
         if dtype is not float:
             if not np.all(np.isfinite(a)) or np.any(a != np.round(a)):
                 raise ValueError("not whole numbers")
@@ -177,9 +193,19 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             )
         raise UnderactuatedError(f"nothing to resume: no checkpoint at {path}")
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except RecursionError:
+            raise ValueError(f"its lists or objects nest more than {MAX_DEPTH} levels deep") from None
+        where = nesting_error(doc)
+        if where is not None:
+            raise ValueError(f"{where} nests lists or objects more than {MAX_DEPTH} levels deep")
         if not isinstance(doc, dict) or doc.get("format") != FORMAT:
             raise ValueError(f"not a {FORMAT} file")
+        if not _is_int(doc.get("seed")):
+            raise ValueError(f"seed must be an integer, got {doc.get('seed')!r:.80}")
+        if not isinstance(doc.get("config"), dict) or not isinstance(doc.get("robot", {}), dict):
+            raise ValueError("config and robot must be objects")
         diffs = _differences(doc, scenario, seed)
         if diffs:
             raise UnderactuatedError(
@@ -195,6 +221,10 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             "G": _array(pop, "G", (P, c), float),
             "CV": _array(pop, "CV", (P, 1), float),
         }
+        if not np.all(np.isfinite(state["F"])):
+            raise ValueError("population.F holds objectives that are not finite numbers")
+        if np.any(state["CV"] < 0) or np.any(np.isnan(state["CV"])) != np.any(np.isnan(state["G"])):
+            raise ValueError("population.CV must be violations >= 0 (NaN only where G has NaN)")
         ints, reals = state["X"][:, :K], state["X"][:, K:]
         if not np.all(np.isfinite(state["X"])) or np.any(ints != np.round(ints)):
             raise ValueError("population.X holds genes that are not whole numbers")
@@ -207,20 +237,24 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             if (
                 not isinstance(values, list)
                 or len(values) != P
-                or not all(v is None or (isinstance(v, int) and not isinstance(v, bool)) for v in values)
+                or not all((v is None and key == "rank") or (_is_int(v) and v >= 0) for v in values)
             ):
-                raise ValueError(f"population.{key} must be {P} integers")
+                raise ValueError(f"population.{key} must be {P} integers >= 0" + (" or null" if key == "rank" else ""))
             state[key] = values
         evaluated = pop["evaluated"]
         if not isinstance(evaluated, list) or not all(isinstance(e, str) for e in evaluated):
             raise ValueError("population.evaluated must be a list of names")
         state["evaluated"] = set(evaluated)
         generation = doc["generation"]
-        if not isinstance(generation, int) or not 1 <= generation <= scenario.generations:
+        if not _is_int(generation) or not 1 <= generation <= scenario.generations:
             raise ValueError(f"generation {generation!r} is not in 1..{scenario.generations}")
+        if not isinstance(doc["history"], list):
+            raise ValueError("history must be a list of generations")
+        for i, h in enumerate(doc["history"]):
+            why = generation_error(h)
+            if why is not None:
+                raise ValueError(f"history[{i}] {why}")
         state["history"] = [Generation(**h) for h in doc["history"]]
-        if any(h.stage not in STAGES for h in state["history"]):
-            raise ValueError(f"history stages must be among {', '.join(STAGES)}")
         ga_lines = sum(1 for h in state["history"] if h.stage == "ga")
         if ga_lines != generation:
             raise ValueError(f"the history has {ga_lines} GA lines for generation {generation}")
@@ -233,7 +267,9 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
             later = sum(int(e.get("rollouts", 0)) for e in state["stages"]["log"] if e["stage"] != "ga")
             state["stages"] = None
             state["history"] = [h for h in state["history"] if h.stage == "ga"]
-            doc["rollouts"] = int(doc["rollouts"]) - later  # the GA's own count goes on
+            if not _is_int(doc["rollouts"]) or doc["rollouts"] < later:
+                raise ValueError("rollouts must be an integer, at least the later stages' rollouts")
+            doc["rollouts"] = doc["rollouts"] - later  # the GA's own count goes on
         if state["stages"] is not None and generation != scenario.generations and not state["stages"].get("ga_stopped"):
             raise ValueError(
                 f"a stage block at GA generation {generation} of {scenario.generations}: the later "
@@ -243,10 +279,11 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         if not isinstance(rng, dict) or rng.get("bit_generator") != "PCG64":
             raise ValueError("rng is not a PCG64 state")
         for key in ("n_eval", "rollouts", "diverged"):
-            if not isinstance(doc[key], int) or doc[key] < 0:
+            if not _is_int(doc[key]) or doc[key] < 0:
                 raise ValueError(f"{key} must be an integer >= 0")
-        if not isinstance(doc["elapsed"], (int, float)) or not math.isfinite(doc["elapsed"]):
-            raise ValueError("elapsed must be a number of seconds")
+        elapsed = doc["elapsed"]
+        if not (_is_real(elapsed) and math.isfinite(elapsed) and 0 <= elapsed <= MAX_ELAPSED):
+            raise ValueError(f"elapsed must be a number of seconds in [0, {MAX_ELAPSED:g}]")
         state.update(
             generation=generation,
             rng=rng,
@@ -258,7 +295,7 @@ def load(path: Path, scenario: Scenario, seed: int) -> dict[str, Any]:
         return state
     except UnderactuatedError:
         raise
-    except (OSError, ValueError, KeyError, TypeError, OverflowError, AttributeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, OverflowError, AttributeError, RecursionError) as exc:
         raise UnderactuatedError(f"checkpoint {path} is corrupt ({exc}); delete it to start afresh") from exc
 
 
@@ -272,6 +309,10 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
     nxt = raw.get("next")
     if not isinstance(nxt, int) or isinstance(nxt, bool) or not 1 <= nxt <= len(names):
         raise ValueError(f"stages.next {nxt!r} is not in 1..{len(names)}")
+    if not (isinstance(raw.get("genes"), list) and all(_is_int(g) for g in raw["genes"])):
+        raise ValueError(f"stages.genes must be {K} PSC indices")
+    if raw.get("reals") is not None and not (isinstance(raw["reals"], list) and all(map(_is_real, raw["reals"]))):
+        raise ValueError(f"stages.reals must be {D} numbers in [0, 1]")
     genes = np.array(raw.get("genes"), dtype=float)
     if (
         genes.shape != (K,)
@@ -287,7 +328,7 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
         raise ValueError(f"stages.reals must be {D} numbers" if D else "stages.reals must be null")
     if reals is not None:
         reals = np.array(reals, dtype=float)
-        if reals.shape != (D,) or not np.all((reals >= 0) & (reals <= 1)):
+        if reals.shape != (D,) or not np.all((reals >= 0) & (reals <= 1)):  # (NaN fails both)
             raise ValueError(f"stages.reals must be {D} numbers in [0, 1]")
     log = raw.get("log")
     if isinstance(log, list):  # a stage named by its old name ("polish") is the same stage
@@ -302,8 +343,8 @@ def _stages(raw: Any, scenario: Scenario) -> dict[str, Any] | None:
     ):
         raise ValueError(f"stages.log must hold the {nxt} stages done, {list(names[:nxt])}")
     for i, e in enumerate(log):
-        ok = isinstance(e.get("rollouts"), int) and not isinstance(e.get("rollouts"), bool) and e["rollouts"] >= 0
-        ok = ok and isinstance(e.get("fitness"), (int, float)) and not isinstance(e.get("fitness"), bool)
+        ok = _is_int(e.get("rollouts")) and e["rollouts"] >= 0
+        ok = ok and _is_real(e.get("fitness"))
         ok = (
             ok
             and math.isfinite(e["fitness"])

@@ -54,12 +54,19 @@ def _require_dask() -> Any:
 
 
 # ------------------------------------------------------------------------------------- sweep
+#: The parts of a sweep folder the sweep writes; none may be a symbolic link (``claim``).
+PARTS = (SWEEP_FILE, LOG_FILE, "cells", "figures", TABLE_CSV, TABLE_JSONL, TABLE_MD)
+
+
 def claim(out: Path, spec: SweepSpec, cells_: Sequence[Cell]) -> None:
     """Make ``out`` the folder of this sweep (its ``sweep.json``: the spec and every cell's key),
-    or check that it is; refuse a folder of another sweep, or one holding anything else."""
-    refuse_symlink(out)
+    or check that it is; refuse a folder of another sweep, or one holding anything else, and a
+    folder or a part of it (``PARTS``) that is a symbolic link."""
+    refuse_symlink(out, "sweep folder")
     if out.exists() and not out.is_dir():
         raise UnderactuatedError(f"sweep folder {str(out)!r} exists and is not a directory")
+    for part in PARTS:  # a link there would be followed: the log appended to, figures and cells written, elsewhere
+        refuse_symlink(out / part, f"the sweep folder's {part}")
     mark = out / SWEEP_FILE
     same = {k: v for k, v in spec.to_dict().items() if k not in ("retries", "description")}
     identity = digest({"spec": same, "cells": [c.key for c in cells_]})
@@ -213,6 +220,8 @@ def _clock(seconds: float) -> str:
 
 
 def _write_outputs(out: Path, table: SweepTable) -> None:
+    for part in PARTS:  # checked again: the sweep may have run for hours since ``claim``
+        refuse_symlink(out / part, f"the sweep folder's {part}")
     atomic_write(out / TABLE_CSV, table.to_csv().encode())
     atomic_write(out / TABLE_JSONL, table.to_jsonl().encode())
     atomic_write(out / TABLE_MD, table.to_markdown().encode())

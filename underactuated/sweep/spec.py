@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .._toml import tomllib
+from .._toml import MAX_DEPTH, NestingError, loads, nesting_error, tomllib
 from ..exceptions import ScenarioError, did_you_mean
 
 #: Keys of a sweep file.
@@ -73,6 +73,9 @@ class SweepSpec:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base_dir: str | None = None, name: str = "sweep") -> SweepSpec:
         """A spec from a parsed sweep file."""
+        where = nesting_error(dict(data))
+        if where is not None:
+            raise ScenarioError(f"{where} nests lists or tables more than {MAX_DEPTH} levels deep")
         unknown = sorted(set(data) - set(SWEEP_KEYS))
         if unknown:
             raise ScenarioError(
@@ -149,8 +152,8 @@ def load_sweep(source: SweepSpec | str | Path | Mapping[str, Any], base_dir: str
     if not path.is_file():
         raise ScenarioError(f"sweep file {str(path)!r} does not exist (a TOML file with scenario = ... and [axes])")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        data = loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, NestingError) as exc:
         raise ScenarioError(f"sweep file {str(path)!r} is not readable TOML: {exc}") from exc
     try:
         return SweepSpec.from_dict(data, str(path.resolve().parent), name=path.stem)

@@ -7,10 +7,12 @@ import csv
 import io
 import json
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._toml import MAX_DEPTH, nesting_error
 from ..exceptions import MissingDependency, UnderactuatedError
 from .spec import SWEEP_FILE, TABLE_JSONL
 
@@ -30,6 +32,52 @@ ROW_HEAD = (
     "seed",
     "n_joints",
 )
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _numbers(x: Any) -> bool:
+    return isinstance(x, list) and all(_number(v) for v in x)
+
+
+#: The metrics a row's readers use (``to_markdown``, ``summary_figure``), with the check of each
+#: (absent is allowed: a row then has no value; present, it must pass).
+METRIC_CHECKS: dict[str, tuple[Any, str]] = {
+    "fitness": (_number, "a finite number"),
+    "final_error": (lambda x: x is None or _number(x), "a finite number or null"),
+    "E": (lambda x: x is None or _number(x), "a finite number or null (one that overflowed)"),
+    "wall_time_s": (lambda x: _number(x) and x >= 0, "a number of seconds >= 0"),
+    "switches": (lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= 0, "an integer >= 0"),
+    "feasible": (lambda x: isinstance(x, bool), "true or false"),
+    "min_clearance": (lambda x: x is None or _number(x), "a finite number or null"),
+    "max_path_deviation": (lambda x: x is None or _number(x), "a finite number or null"),
+    "final_q": (_numbers, "a list of finite numbers"),
+}
+
+
+def doc_columns(doc: Mapping[str, Any], own: Iterable[str] = ()) -> dict[str, Any]:
+    """The columns a cell's row takes from its ``result.json`` ``doc``: every metric whose name is
+    not one of the row's own columns (``own``: ``ROW_HEAD``, the ``axis.*`` columns, ``genes``,
+    ``real_genes``; those always keep the row's values), then ``n_joints``, ``genes`` and
+    ``real_genes``. A metric of ``METRIC_CHECKS`` of the wrong type, or genes that are not PSC
+    indices, raise an ``UnderactuatedError`` naming the key."""
+    metrics = doc.get("metrics")
+    if not isinstance(metrics, Mapping):
+        raise UnderactuatedError(f"'metrics' must be an object, got {type(metrics).__name__}")
+    for key, (ok, what) in METRIC_CHECKS.items():
+        if key in metrics and not ok(metrics[key]):
+            raise UnderactuatedError(f"metrics.{key} must be {what}, got {metrics[key]!r:.80}")
+    genes, reals = doc.get("genes"), doc.get("real_genes")
+    if not (isinstance(genes, list) and all(isinstance(g, int) and not isinstance(g, bool) and g >= 0 for g in genes)):
+        raise UnderactuatedError(f"'genes' must be a list of PSC indices, got {genes!r:.80}")
+    if not (reals is None or _numbers(reals)):
+        raise UnderactuatedError(f"'real_genes' must be a list of numbers or null, got {reals!r:.80}")
+    mine = {*ROW_HEAD, *own, "genes", "real_genes"}
+    out = {k: v for k, v in metrics.items() if isinstance(k, str) and k not in mine and not k.startswith("axis.")}
+    out.update(n_joints=len(metrics.get("final_q") or []) or None, genes=genes, real_genes=reals)
+    return out
 
 
 # ------------------------------------------------------------------------------------ table
@@ -94,13 +142,13 @@ class SweepTable:
                 cells += [f"failed: {r['error']}"] + [""] * 6
             else:
                 cells += [
-                    f"{r['final_error']:.4f}",
+                    f(r.get("final_error")),
                     f(r.get("min_clearance")),
                     f(r.get("max_path_deviation")),
-                    str(r["feasible"]),
-                    f"{r['E']:.4g}",
-                    str(r["switches"]),
-                    f"{r['wall_time_s']:.1f}",
+                    str(r.get("feasible")),
+                    "–" if r.get("E") is None else f"{r['E']:.4g}",
+                    str(r.get("switches")),
+                    "–" if r.get("wall_time_s") is None else f"{r['wall_time_s']:.1f}",
                 ]
             lines.append("| " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
@@ -120,14 +168,31 @@ class SweepTable:
 
 
 def read_table(out: str | Path) -> SweepTable:
-    """The table a finished sweep wrote into ``out``."""
+    """The table a finished sweep wrote into ``out``. Rows that are not objects with the
+    ``ROW_HEAD`` columns, or whose metrics fail ``METRIC_CHECKS``, raise an ``UnderactuatedError``
+    naming the file and the line."""
     out = Path(out)
+    table = out / TABLE_JSONL
     try:
         doc = json.loads((out / SWEEP_FILE).read_text(encoding="utf-8"))
-        rows = [json.loads(line) for line in (out / TABLE_JSONL).read_text(encoding="utf-8").splitlines() if line]
-    except (OSError, ValueError) as exc:
-        raise UnderactuatedError(f"{str(out)!r} holds no finished sweep ({exc})") from exc
-    return SweepTable(tuple(rows), tuple(doc["spec"]["axes"]))
+        axes = doc["spec"]["axes"]
+        if not (isinstance(axes, list) and all(isinstance(a, str) for a in axes)):
+            raise ValueError(f"{SWEEP_FILE}: spec.axes must be a list of axis names")
+        rows = [json.loads(line) for line in table.read_text(encoding="utf-8").splitlines() if line]
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
+        raise UnderactuatedError(f"{str(out)!r} holds no finished sweep ({type(exc).__name__}: {exc})") from exc
+    for i, row in enumerate(rows, 1):
+        where = nesting_error(row)
+        if where is not None:
+            raise UnderactuatedError(f"{table} line {i}: {where} nests more than {MAX_DEPTH} levels deep")
+        if not (isinstance(row, dict) and set(ROW_HEAD) <= set(row)):
+            raise UnderactuatedError(f"{table} line {i}: a row must be an object with {', '.join(ROW_HEAD)}")
+        if row["status"] not in ("ok", "failed"):
+            raise UnderactuatedError(f"{table} line {i}: status must be 'ok' or 'failed', got {row['status']!r:.40}")
+        for key, (ok, what) in METRIC_CHECKS.items():
+            if key in row and row["status"] == "ok" and not ok(row[key]):
+                raise UnderactuatedError(f"{table} line {i}: {key} must be {what}, got {row[key]!r:.80}")
+    return SweepTable(tuple(rows), tuple(axes))
 
 
 # ------------------------------------------------------------------------------------ figures

@@ -17,12 +17,14 @@ from typing import Any
 
 from .. import __version__
 from ..exceptions import UnderactuatedError
+from ..results import check_run
 from ..rundir import LOCK_FILE, RunLock, atomic_write
 from ..runner import run_into
 from ..scenario import Scenario, ScenarioConfig
 from ..search.checkpoint import FILE as CHECKPOINT
 from .cells import Cell
 from .spec import SWEEP_FILE
+from .table import doc_columns
 
 
 # ------------------------------------------------------------------------------------- rows
@@ -44,12 +46,8 @@ def cell_row(cell: Cell, run_dir: Path, doc: Mapping[str, Any] | None, **info: A
     }
     row.update({f"axis.{k}": v for k, v in cell.values})
     row.update(info)
-    if doc is not None:
-        metrics = doc.get("metrics", {})
-        row["n_joints"] = len(metrics.get("final_q") or []) or None
-        row["genes"] = doc.get("genes")
-        row["real_genes"] = doc.get("real_genes")
-        row.update(metrics)
+    if doc is not None:  # the row's own columns win over the cell's metric keys (table.doc_columns)
+        row.update(doc_columns(doc, row))
     return row
 
 
@@ -57,14 +55,13 @@ def complete(run_dir: Path, cell: Cell) -> dict[str, Any] | None:
     """The ``result.json`` of this cell if the directory holds its complete result, else None."""
     try:
         mark = json.loads((run_dir / "cell.json").read_text(encoding="utf-8"))
-        doc = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        doc = check_run(run_dir)  # result.json loads as a valid result; trajectory.npz's headers fit it
+        doc_columns(doc)  # and its row's values have their types
+    except (OSError, ValueError, RecursionError, UnderactuatedError):
         return None
     if not (isinstance(mark, dict) and mark.get("key") == cell.key and isinstance(doc, dict)):
         return None
     if doc.get("seed") != cell.seed or not isinstance(doc.get("metrics"), dict):
-        return None
-    if not (run_dir / "trajectory.npz").is_file():
         return None
     if (doc["metrics"].get("cross_check") or {}).get("agree") is False:  # kept by a failed run: rerun it
         return None

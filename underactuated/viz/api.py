@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..exceptions import ViewerError
-from ..rundir import atomic_write
+from ..rundir import atomic_write, check_not_run_file
 from .recording import RecordingWindow
 from .scene import NO_PSC, Drawing, DrawingContent
 from .server import ServerWindow, require_meshcat, start_server, stop_server
@@ -457,9 +457,11 @@ def export_html(
 
     The file inlines meshcat's JavaScript (about 1 MB) and the animation; it needs no server
     and no network. It is written through a temporary file moved into place (a symlink at
-    ``path`` is replaced, not followed). Returns the path.
+    ``path`` is replaced, not followed); a ``path`` that is a run's or a polished directory's own
+    file (``rundir.check_not_run_file``: result.json, polish.json, trajectory.npz, ...) is refused.
+    Returns the path.
     """
-    out = Path(path)
+    out = check_not_run_file(path, "HTML file")  # never a run's or a polish's own file (result.json, ...)
     text = static_html(source, scenario, **kwargs)
     out.parent.mkdir(parents=True, exist_ok=True)
     return atomic_write(out, text.encode("utf-8"))
