@@ -98,7 +98,7 @@ def read_npz(path: Path, limits: dict[str, tuple[int, ...]], what: str = "a run'
     except UnderactuatedError:
         raise
     except zipfile.BadZipFile as exc:
-        raise UnderactuatedError(f"{path} is not an .npz archive (damaged or truncated? {exc})") from exc
+        raise UnderactuatedError(f"{path} is damaged or truncated, or not an .npz archive ({exc})") from exc
     except MemoryError as exc:
         raise UnderactuatedError(f"{path}: its arrays do not fit in memory (damaged or another run's?)") from exc
     except Exception as exc:  # a damaged zip raises any of a dozen types (BadZipFile, EOFError, zlib.error, ...)
