@@ -46,9 +46,23 @@ def _number(key: str, value: Any) -> float:
     return float(value)
 
 
-def _count(key: str, value: Any, low: int = 1) -> int:
+#: Upper bounds of the ``[search]`` settings (each refused beyond, naming the bound): the scale of
+#: the gains (``gain_range``), the ratio of the longest segment to the shortest, the shortest
+#: segment (s; ``MAX_STEPS`` steps of the longest dt), a CMA-ES stage's rollouts and
+#: population, and the rounds of a refinement.
+GAIN_SCALE_MAX = 1e3
+DURATION_RATIO_MAX = 1e6
+MIN_DURATION_MAX = 1e6
+CMAES_ROLLOUTS_MAX = 10**9
+CMAES_POPULATION_MAX = 10**6
+REFINE_ROUNDS_MAX = 10**6
+
+
+def _count(key: str, value: Any, low: int = 1, high: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise ScenarioError(f"search.{key} = {value!r}: must be an integer >= {low}")
+    if high is not None and value > high:
+        raise ScenarioError(f"search.{key} = {value!r}: must be at most {high:,}")
     return int(value)
 
 
@@ -134,15 +148,22 @@ class SearchSettings:
         lo, hi = (_number("gain_range", x) for x in rng)
         if not 0 < lo < hi:
             raise ScenarioError(f"search.gain_range = {list(rng)}: need 0 < lo < hi (scales of the scenario's gains)")
+        if hi > GAIN_SCALE_MAX or lo < 1 / GAIN_SCALE_MAX:
+            raise ScenarioError(
+                f"search.gain_range = {list(rng)}: scales must be within [{1 / GAIN_SCALE_MAX:g}, {GAIN_SCALE_MAX:g}]"
+            )
         put("gain_range", (lo, hi))
         if self.min_duration is not None:
             md = _number("min_duration", self.min_duration)
-            if md <= 0:
-                raise ScenarioError(f"search.min_duration = {md}: must be > 0 s")
+            if md <= 0 or md > MIN_DURATION_MAX:
+                raise ScenarioError(f"search.min_duration = {md}: must be > 0 s and at most {MIN_DURATION_MAX:g} s")
             put("min_duration", md)
         ratio = _number("duration_ratio", self.duration_ratio)
-        if not ratio > 1:
-            raise ScenarioError(f"search.duration_ratio = {ratio}: must be > 1 (longest over shortest segment)")
+        if not 1 < ratio <= DURATION_RATIO_MAX:
+            raise ScenarioError(
+                f"search.duration_ratio = {ratio}: must be > 1 and at most {DURATION_RATIO_MAX:g} (longest over "
+                "shortest segment)"
+            )
         put("duration_ratio", ratio)
         stages = self.stages
         if isinstance(stages, str) or not isinstance(stages, (list, tuple)) or not stages:
@@ -155,14 +176,24 @@ class SearchSettings:
             raise ScenarioError(f"search.stages = {list(stages)}: the first stage, and only it, must be 'ga'")
         put("stages", tuple(stages))
         n_cma = self.stages.count("cmaes")
-        put("cmaes_rollouts", _per_stage("cmaes_rollouts", self.cmaes_rollouts, n_cma, _count))
+        put(
+            "cmaes_rollouts",
+            _per_stage(
+                "cmaes_rollouts", self.cmaes_rollouts, n_cma, lambda key, x: _count(key, x, 1, CMAES_ROLLOUTS_MAX)
+            ),
+        )
         put("cmaes_sigma", _per_stage("cmaes_sigma", self.cmaes_sigma, n_cma, _step))
         if self.cmaes_population is not None:
             put(
                 "cmaes_population",
-                _per_stage("cmaes_population", self.cmaes_population, n_cma, lambda key, x: _count(key, x, 4)),
+                _per_stage(
+                    "cmaes_population",
+                    self.cmaes_population,
+                    n_cma,
+                    lambda key, x: _count(key, x, 4, CMAES_POPULATION_MAX),
+                ),
             )
-        put("refine_rounds", _count("refine_rounds", self.refine_rounds))
+        put("refine_rounds", _count("refine_rounds", self.refine_rounds, 1, REFINE_ROUNDS_MAX))
         for key in ("repeat_if_improved", "ga_reals"):
             if not isinstance(getattr(self, key), bool):
                 raise ScenarioError(f"search.{key} = {getattr(self, key)!r}: must be true or false")
