@@ -11,3 +11,15 @@ def final_speed(raw):
 
 def wrong_shape(raw):
     return np.zeros(3)
+
+
+def raises(raw):
+    """A cost term with a bug: it raises."""
+    raise RuntimeError("boom in the term")
+
+
+def exits(raw):
+    """A cost term that calls sys.exit (as a script would)."""
+    import sys
+
+    sys.exit(3)

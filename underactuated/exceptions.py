@@ -136,3 +136,9 @@ class RunInterrupted(KeyboardInterrupt):
         where = f"; checkpoint {checkpoint}" if checkpoint is not None else "; no checkpoint directory, nothing kept"
         when = f"after generation {generation}/{generations}" if stage is None else f"{stage}, the GA done"
         super().__init__(f"interrupted by {signal} {when}{where}")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM of an ``underactuated`` command outside the commands' own handlers (``run``,
+    ``polish`` and ``sweep`` install theirs): a ``KeyboardInterrupt``, so that every command stops
+    the way Ctrl-C stops it; the CLI exits 143 with one line."""

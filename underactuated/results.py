@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,6 +49,7 @@ import numpy as np
 from ._repr import html_table, record_repr
 from .exceptions import UnderactuatedError
 from .measure import check_answer, measure
+from .run_record import encode, robot_record, scenario_of
 from .rundir import (  # noqa: F401  (check_output_dir, RunLock: the run directory's API, as before)
     CHECKPOINT_FILES,
     FORCE_REPLACES,
@@ -66,7 +66,7 @@ from .safe_read import check_npz, read_json, read_npz
 from .scenario import STAGES, Scenario, ScenarioConfig, stage_name
 from .sim.simulate import Trajectory
 from .trajectory_csv import check_csv_layout, trajectory_csv
-from .versions import erd_version, versions
+from .versions import versions
 from .viz import static_html
 
 
@@ -158,9 +158,10 @@ class Result:
         return save_result(self, out, force=force, figures=figures, html=html, csv_layout=csv_layout)
 
     @staticmethod
-    def load(out: str | Path) -> Result:
-        """Read a run directory written by ``save``."""
-        return load_result(out)
+    def load(out: str | Path, robot: str | Path | None = None) -> Result:
+        """Read a run directory written by ``save`` (``robot``: its arm from this URDF file or shipped
+        name, when the run's ``robot.urdf`` is gone; ``load_result``)."""
+        return load_result(out, robot)
 
     @classmethod
     def from_genes(cls, scenario: Scenario, genes: Any, real_genes: Any = None, *, seed: int = 0) -> Result:
@@ -221,24 +222,7 @@ UNITS = {
 }
 
 
-def _loader(robot: str) -> dict[str, Any]:
-    """The loader of an ecosystem robot (``scenario.ERD_PREFIX``) with its version, else nothing."""
-    from .scenario import ERD_PREFIX
-
-    if not robot.startswith(ERD_PREFIX):
-        return {}
-    return {
-        "loader": {
-            "name": "example-robot-data",
-            "robot": robot[len(ERD_PREFIX) :],
-            "version": erd_version(),
-        }
-    }
-
-
 def _result_json(result: Result) -> bytes:
-    import hashlib
-
     arm = result.scenario.arm
     doc = {
         "format_version": FORMAT_VERSION,
@@ -248,24 +232,13 @@ def _result_json(result: Result) -> bytes:
         "genes": result.genes.tolist(),
         "real_genes": None if result.reals is None else np.asarray(result.reals, dtype=float).tolist(),
         "versions": versions(),
-        "robot": {
-            "source": result.scenario.config.robot,
-            "file": "robot.urdf",
-            "sha256": hashlib.sha256(arm.urdf.encode()).hexdigest(),
-            "package_dirs": list(arm.package_dirs),
-            **_loader(result.scenario.config.robot),
-            "gravity_source": arm.gravity_source,
-            "model": arm.facts(),
-        },
+        "robot": robot_record(result.scenario),
         "joints": {"names": list(arm.joint_names), "passive": [arm.joint_names[i] for i in arm.passive]},
         "units": UNITS,
         "metrics": result.metrics,
         "history": [dataclasses.asdict(h) for h in result.history],
     }
-    try:
-        return (json.dumps(doc, indent=2, allow_nan=False) + "\n").encode()
-    except ValueError as exc:
-        raise UnderactuatedError(f"result.json cannot hold this result ({exc}); nothing was written") from exc
+    return encode(doc)
 
 
 def save_result(
@@ -385,63 +358,6 @@ def _read_doc(path: Path) -> dict[str, Any]:
     return doc
 
 
-def _scenario_of(doc: dict[str, Any], path: Path) -> Scenario:
-    """The run's scenario; its robot from the run's own ``robot.urdf`` when there is one (the run
-    directory is self-contained: the original file may have moved or changed)."""
-    import hashlib
-
-    from .scenario import ERD_PREFIX
-
-    copy = path.parent / "robot.urdf"
-    robot = doc.get("robot")
-    ecosystem = str(doc["config"].get("robot", "")).startswith(ERD_PREFIX)  # its loader finds the meshes
-    if copy.is_file() and isinstance(robot, dict) and not ecosystem:
-        if hashlib.sha256(copy.read_bytes()).hexdigest() != robot.get("sha256"):
-            raise UnderactuatedError(f"{copy} is not the URDF this run used (its SHA-256 differs from result.json's)")
-    facts = robot.get("model") if isinstance(robot, dict) else None
-    if facts is not None and not (isinstance(facts, dict) and _is_vector(facts.get("gravity"), 3)):
-        raise UnderactuatedError(
-            f"{path}: 'robot.model' must be an object with 'gravity' (3 numbers, m/s²), got {facts!r:.120}"
-        )
-    try:
-        config = ScenarioConfig.from_dict(doc["config"])
-        if facts is not None and config.gravity is None:  # what the run was planned with (no URDF holds it)
-            config = dataclasses.replace(config, robot_gravity=tuple(float(x) for x in facts["gravity"]))
-        if copy.is_file() and not ecosystem:
-            meshes = robot.get("package_dirs") if isinstance(robot, dict) else None
-            config = dataclasses.replace(config, robot_file=str(copy.resolve()))
-            if isinstance(meshes, list) and meshes and all(isinstance(d, str) for d in meshes):
-                config = dataclasses.replace(config, mesh_dirs=tuple(meshes))  # where its meshes were found
-        scenario = Scenario.from_config(config)
-    except UnderactuatedError as exc:
-        raise UnderactuatedError(f"{path}: 'config' is not a valid scenario: {exc}") from exc
-    except (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError, RecursionError) as exc:
-        raise UnderactuatedError(f"{path}: 'config' is not a valid scenario ({type(exc).__name__}: {exc})") from exc
-    if (
-        ecosystem
-        and isinstance(robot, dict)
-        and robot.get("sha256") not in (None, hashlib.sha256(scenario.arm.urdf.encode()).hexdigest())
-    ):
-        loader = robot.get("loader") or {}
-        raise UnderactuatedError(
-            f"{path}: {config.robot} is not the URDF this run used: the run had example-robot-data "
-            f"{loader.get('version', '?')}, this machine has {erd_version()}; its URDF is kept in {copy}"
-        )
-    if facts is not None:
-        now = scenario.arm.facts()
-        differ = [k for k in now if facts.get(k) != now[k]]  # JSON keeps every float exactly
-        if differ:
-            raise UnderactuatedError(
-                f"{path}: the arm built again is not the one this run was planned on: "
-                + "; ".join(f"{k} {facts.get(k)!r:.80} -> {now[k]!r:.80}" for k in differ)
-            )
-    return scenario
-
-
-def _is_vector(x: Any, n: int) -> bool:
-    return isinstance(x, list) and len(x) == n and all(_is_number(v) for v in x)
-
-
 def array_limits(scenario: Scenario) -> dict[str, tuple[int, ...]]:
     """The largest shape each array of a run's ``trajectory.npz`` may have for ``scenario``:
     N + 1 samples (N = T / dt), n joints, K genes, the flags scalars."""
@@ -548,16 +464,18 @@ def _trajectory_of(arrays: dict[str, np.ndarray], path: Path, scenario: Scenario
     )
 
 
-def load_result(out: str | Path) -> Result:
+def load_result(out: str | Path, robot: str | Path | None = None) -> Result:
     """Read a run directory written by ``save_result``. A damaged one (truncated or missing
     files, missing keys, wrong types, files of two runs) raises ``UnderactuatedError`` naming
-    the file and what is wrong."""
+    the file and what is wrong; so does one without its ``robot.urdf`` whose source robot is not
+    the URDF it used (``run_record.scenario_of``), unless ``robot`` (a URDF file or shipped name)
+    is passed on purpose."""
     out = Path(out)
     path = out / "result.json"
     if not path.is_file():
         raise UnderactuatedError(f"no result.json in {str(out)!r}: not a run directory")
     doc = _read_doc(path)
-    scenario = _scenario_of(doc, path)
+    scenario = scenario_of(doc, path, robot)
     genes = np.asarray(doc["genes"])
     if len(genes) != scenario.segments or genes.max() >= scenario.n_psc:
         raise UnderactuatedError(

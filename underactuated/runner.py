@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .exceptions import EngineMismatch, UnderactuatedError
+from .run_record import check_recordable
 from .rundir import RunLock
 from .scenario import ERD_PREFIX, ScenarioConfig
 from .search import MAX_MEMORY, MAX_RK4_STEPS, optimize
@@ -56,7 +57,8 @@ def run_into(
         seed, resume, progress, limits, time_limit, stagnation: as in ``search.optimize``
             (``resume``: from ``out``'s checkpoint).
         figures, html, csv_layout: as in ``Result.save``: the PNG figures, ``animation.html``,
-            ``trajectory.csv``'s columns (checked before the search starts).
+            ``trajectory.csv``'s columns (checked before the search starts, with everything else a
+            save needs: ``run_record.check_recordable``).
         lock: the ``RunLock`` on ``out`` the caller holds (a sweep cell takes its own, waiting
             for a busy cell); None: take ``RunLock(out)`` here, for the whole run.
 
@@ -66,6 +68,7 @@ def run_into(
     """
     out = Path(out)
     check_csv_layout(csv_layout)
+    check_recordable(scenario, figures=figures, html=html)  # a save that would fail, before any rollout
     if lock is not None and not (lock.held and lock.out == out):
         raise UnderactuatedError(f"run_into({str(out)!r}, lock=...): the lock given is not held on that directory")
     with RunLock(out) if lock is None else contextlib.nullcontext(lock):  # one run per directory

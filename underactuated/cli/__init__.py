@@ -4,18 +4,35 @@ turns errors into one line and an exit code."""
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from typing import Any
 
-from ..exceptions import UnderactuatedError
+from ..exceptions import Terminated, UnderactuatedError
 from .parser import build_parser
 
 __all__ = ["build_parser", "main"]
 
 
+def _terminate(signum: int, frame: Any) -> None:
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
+    try:
+        return _run(args)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, old)
+
+
+def _run(args: Any) -> int:
     try:
         return int(args.func(args) or 0)
     except UnderactuatedError as exc:
@@ -32,6 +49,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    except Terminated:  # SIGTERM outside a search (which stops cleanly by itself)
+        print(f"underactuated {args.command}: interrupted by SIGTERM", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:  # outside a search (which stops cleanly by itself)
         print(f"underactuated {args.command}: interrupted", file=sys.stderr)
         return 130

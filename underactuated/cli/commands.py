@@ -11,7 +11,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import EngineMismatch, RunInterrupted, UnderactuatedError
+from ..exceptions import EngineMismatch, RunInterrupted, Terminated, UnderactuatedError
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
@@ -122,6 +122,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ..run_record import check_recordable
     from ..rundir import check_output_dir, safe_run_name
     from ..runner import run_into
     from ..scenario import load_scenario, parse_overrides
@@ -134,6 +135,7 @@ def _run(args: argparse.Namespace) -> int:
         scenario, run_seed = load_scenario(args.scenario, **parse_overrides(args.set)), None
     if not args.no_limits:
         check_work(scenario)  # before the output directory is touched
+    check_recordable(scenario, figures=not args.no_figures, html=args.html)  # and what its save needs
     if args.html:  # the page is made with the result: refuse now one that cannot be made
         from ..viz import check_playback
 
@@ -230,8 +232,29 @@ def _measures(m: dict[str, Any], *named: tuple[str, str], spec: str = ".4g") -> 
 
 
 def cmd_polish(args: argparse.Namespace) -> int:
-    with _log_to_stderr(args.quiet):
-        return _polish(args)
+    import signal
+
+    received: list[str] = []  # SIGINT / SIGTERM while the run loads: recorded, then exit 130 / 143
+
+    def record(signum: int, frame: Any) -> None:
+        received.append(signal.Signals(signum).name)
+
+    record.pending = received  # type: ignore[attr-defined]  # (``oc.Interrupts`` inside takes it up)
+    old = {s: signal.signal(s, record) for s in (signal.SIGINT, signal.SIGTERM)}  # (main thread: the CLI's)
+    try:
+        with _log_to_stderr(args.quiet):
+            return _polish(args, received)
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+def _loading_stopped(received: list[str]) -> int | None:
+    """The exit code of a signal recorded while the polish loads (one line; nothing written), or None."""
+    if not received:
+        return None
+    print(f"underactuated polish: interrupted by {received[0]} while loading the run; nothing written", file=sys.stderr)
+    return 143 if received[0] == "SIGTERM" else 130
 
 
 def _polish_settings(items: list[str]) -> Any:
@@ -253,7 +276,7 @@ def _polish_settings(items: list[str]) -> Any:
     return PolishSettings(**values)
 
 
-def _polish(args: argparse.Namespace) -> int:
+def _polish(args: argparse.Namespace, received: list[str]) -> int:
     from ..oc import Interrupts, PolishInterrupted, describe_contact, require_crocoddyl, save_polished
     from ..oc import polish as run_polish
     from ..results import Result
@@ -262,10 +285,14 @@ def _polish(args: argparse.Namespace) -> int:
     settings = _polish_settings(args.set)  # bad settings before anything is loaded
     require_crocoddyl()  # and a missing or broken crocoddyl, before the run is read
     run_dir = Path(args.run_dir)
+    if (code := _loading_stopped(received)) is not None:
+        return code
     result = Result.load(run_dir)
     out = check_polish_out(Path(args.out) if args.out else run_dir / "polished", run_dir)  # before the solve
     if (out / "polish.json").exists() and not args.force:
         raise UnderactuatedError(f"{out / 'polish.json'} exists; pass --force to replace it")
+    if (code := _loading_stopped(received)) is not None:  # (the solve records its own: ``oc.Interrupts``)
+        return code
     print(f"polishing {run_dir} ({result.scenario.name}, seed {result.seed}) by optimal control -> {out}")
     try:  # SIGINT / SIGTERM: the solve stops within an iteration; nothing is written
         polished = run_polish(result, settings, trust_cost_terms=args.trust_cost_terms)
@@ -277,13 +304,14 @@ def _polish(args: argparse.Namespace) -> int:
         save_polished(  # (force as asked: a polish that another one finished first is refused, not overwritten)
             polished, result, out, force=args.force, figures=not args.no_figures, html=args.html, source=str(run_dir)
         )
-    if interrupts.received is not None:
+    got = interrupts.received or (received[0] if received else None)  # (or between the solve and the save)
+    if got is not None:
         print(
-            f"underactuated polish: interrupted by {interrupts.received} while writing; the polish finished and "
+            f"underactuated polish: interrupted by {got} while writing; the polish finished and "
             f"{out / 'polish.json'} was written whole",
             file=sys.stderr,
         )
-        return 143 if interrupts.received == "SIGTERM" else 130
+        return 143 if got == "SIGTERM" else 130
     m, sw = polished.metrics, result.metrics
     fmt = lambda x: "null" if x is None else f"{x:.3g}"  # noqa: E731
     metres = (("clearance", "min_clearance"), ("path deviation", "max_path_deviation"))
@@ -315,12 +343,14 @@ def _polish(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from ..sweep import axis_sizes, cells, default_out, load_sweep, sweep
+    from ..sweep import SweepInterrupted, axis_sizes, cells, check_scheduler, default_out, load_sweep, sweep
 
     if args.workers is not None and args.scheduler:
         raise UnderactuatedError("--workers sizes the local cluster: leave it out with --scheduler")
     if args.workers is not None and args.workers < 1:
         raise UnderactuatedError(f"--workers {args.workers}: at least 1 worker process")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)  # a scheme Dask cannot use: before anything is built
     spec = load_sweep(args.sweep)
     todo = cells(spec)  # every axis value checked before anything starts
     out = Path(args.out) if args.out else default_out(spec)
@@ -352,16 +382,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             connect_timeout=args.connect_timeout,
             todo=todo,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # SIGINT / SIGTERM (SweepInterrupted: the table written), or a second Ctrl-C
         again = ["underactuated", "sweep", args.sweep, "--out", str(out)]
         again += ["--scheduler", args.scheduler] if args.scheduler else []
         again += ["--workers", str(args.workers)] if args.workers is not None else []
+        what = str(exc) if isinstance(exc, SweepInterrupted) else "interrupted"
         print(
-            f"underactuated sweep: interrupted; finished cells are kept in {out}/cells; continue with: "
-            f"{shlex.join(again)}",
+            f"underactuated sweep: {what}; finished cells are kept in {out}/cells; continue with: {shlex.join(again)}",
             file=sys.stderr,
         )
-        return 130
+        return exc.exit_code if isinstance(exc, SweepInterrupted) else 130
     failed = table.failed()
     print(f"{len(table.ok())} cells ok, {len(failed)} failed; wrote {out / 'table.csv'}, table.jsonl, table.md")
     for r in failed:
@@ -440,11 +470,15 @@ def _play(args: argparse.Namespace, motion: Any, scenario: Any = None) -> int:
     with Viewer() as viewer:
         viewer.animate(motion, args.speed, scenario=scenario, loop=True)
         print(f"viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
-        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C ends the show, then the viewer closes
+        try:  # Ctrl-C ends the show, then the viewer closes; SIGTERM too, and the CLI exits 143
             if args.hold is None:
                 viewer.wait()
             else:
                 time.sleep(max(0.0, float(args.hold)))
+        except Terminated:
+            raise
+        except KeyboardInterrupt:
+            pass
     return 0
 
 

@@ -54,6 +54,10 @@ class Interrupts:
     actuation and residual models); an exception raised there, as the default SIGINT handler's
     ``KeyboardInterrupt``, cannot pass through C++ and aborts the process (SIGABRT). A recorded
     signal ends the solve after at most one more iteration (``_solve_stage``).
+
+    An outer handler that records signals too (``underactuated polish`` records them from its
+    start) marks itself with a ``pending`` list of the signal names it received: a signal it holds
+    counts here from the start, and one received here is handed back to it at the end.
     """
 
     def __init__(self) -> None:
@@ -64,13 +68,23 @@ class Interrupts:
         if self.received is None:
             self.received = signal.Signals(signum).name
 
+    def _outer(self) -> list[str] | None:
+        outer = [getattr(old, "pending", None) for old in self._old.values()]
+        return next((p for p in outer if isinstance(p, list)), None)
+
     def __enter__(self) -> Interrupts:
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old[sig] = signal.signal(sig, self._handle)
+            outer = self._outer()
+            if outer and self.received is None:  # a signal before this block: it counts from the start
+                self.received = outer[0]
         return self
 
     def __exit__(self, *exc: object) -> None:
+        outer = self._outer()
+        if outer is not None and not outer and self.received is not None:
+            outer.append(self.received)  # (the outer recorder learns of it too)
         for sig, old in self._old.items():
             signal.signal(sig, old)
         self._old.clear()

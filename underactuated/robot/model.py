@@ -22,6 +22,7 @@ import pinocchio as pin
 
 from ..exceptions import PassiveJointError, ResourceNotFound, SimulationError, URDFError
 from .export import default_tip, model_urdf
+from .meshes import geometry_error
 from .spec import MAX_LINKS, ArmSpec, resolve_joints
 from .urdf import ParsedURDF, generate_urdf, is_file, parse_urdf, short_repr, spec_beside
 
@@ -280,17 +281,8 @@ class Arm:
                 pin.buildGeomFromUrdfString(model, parsed.xml, kind, package_dirs=dirs)
                 for kind in (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL)
             )
-        except Exception as exc:
-            looked = (
-                f"looked in package_dirs {dirs}"
-                if package_dirs
-                else "pass package_dirs=[...], the folders of its packages"
-            )
-            raise URDFError(
-                f"cannot load the URDF's geometry (a mesh file is missing?): {exc}; for package:// meshes {looked}, "
-                "or load an example-robot-data robot by Arm.from_example_robot_data(NAME) (scenarios: robot = "
-                '"example-robot-data:NAME"), which finds its meshes'
-            ) from exc
+        except Exception as exc:  # a mesh missing or unreadable: one line, its path and what to do
+            raise geometry_error(exc, dirs, bool(package_dirs)) from exc
         if gravity is not None:
             model.gravity.linear = gravity_vector(gravity)
         frames = [f.name for f in model.frames]

@@ -70,6 +70,17 @@ def import_term(ref: Any) -> Any:
             f"cost_terms entry {ref!r} cannot be imported ({type(exc).__name__}: {exc}); it must "
             "be importable wherever the scenario runs (its workers and later loads too)"
         ) from None
+    except SystemExit as exc:  # the module's own code exited: not the whole process, silently
+        raise ScenarioError(
+            f"cost_terms entry {ref!r}: importing {module} called sys.exit({exc.code!r}); a cost term's module must "
+            "import without exiting"
+        ) from None
+    except Exception as exc:  # the module's own code raised while it was imported
+        reason = " ".join(str(exc).split())[:300]
+        raise ScenarioError(
+            f"cost_terms entry {ref!r}: importing {module} raised {type(exc).__name__}"
+            f"{': ' + reason if reason else ''}; fix the module"
+        ) from exc
     if not callable(fn):
         raise ScenarioError(f"cost_terms entry {ref!r} is not callable")
     return fn

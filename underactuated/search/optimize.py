@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import EngineMismatch
-from ..measure import cross_check, measure
+from ..measure import cross_check, finite_or_null, measure
 from ..results import Generation, Result
 from ..scenario import Scenario
 from ..sim.engines import Engine
@@ -175,7 +175,7 @@ def _finish(run: RunState, engine: Engine, passed: bool, stopped: str, setup: fl
         box_obstacles=boxes,
         same_engine=engine is reference,
     )
-    metrics["cross_check"] = check
+    metrics["cross_check"] = finite_or_null(check)  # (a disagreement's inf as null: the run is saved to inspect)
     result = Result(scenario, run.seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(run.history), reals)
     if not check["agree"]:
         worst = check["worst"]

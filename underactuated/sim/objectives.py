@@ -213,7 +213,7 @@ def _evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     failed = raw.failed
     F = raw.E + s.terminal_weight * raw.terminal
     for term in s.cost_terms:  # the user's terms, (B,) each
-        value = np.asarray(term(raw), dtype=float)
+        value = _term_value(term, raw)
         if value.shape != F.shape:
             raise ScenarioError(
                 f"cost term {getattr(term, '__name__', term)!r} returned shape {value.shape}; "
@@ -238,3 +238,29 @@ def _evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     violation = np.maximum(G, 0.0).sum(axis=1)
     fitness = np.where(violation > 0, np.minimum(s.infeasible_fitness(violation), np.finfo(float).max), F)
     return Evaluation(raw, F, G, violation, fitness)
+
+
+def _term_value(term: Callable[[RawScores], np.ndarray], raw: RawScores) -> np.ndarray:
+    """``term(raw)`` as floats; an exception of the user's term, or its ``sys.exit``, as a one-line
+    ``ScenarioError`` naming the term (``module:function``) and what it raised."""
+    name = f"{getattr(term, '__module__', None) or '?'}:{getattr(term, '__qualname__', None) or repr(term)}"
+    try:
+        value = term(raw)
+    except SystemExit as exc:  # not a silent exit of the whole process from inside the scoring
+        raise ScenarioError(
+            f"cost term {name} called sys.exit({exc.code!r}) while scoring; a cost term must return one number per "
+            "row (raise an error to stop)"
+        ) from None
+    except Exception as exc:
+        reason = " ".join(str(exc).split())[:300]
+        raise ScenarioError(
+            f"cost term {name} raised {type(exc).__name__}{': ' + reason if reason else ''}; fix the term "
+            "(it gets the RawScores of a batch and returns one number per row)"
+        ) from exc
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(
+            f"cost term {name} returned {type(value).__name__} {value!r:.60}, not numbers; it must return one "
+            "number per row"
+        ) from exc

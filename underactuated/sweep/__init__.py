@@ -35,7 +35,11 @@ weight, and ``kp``, ``kv`` and ``torque_limit`` fall back to their defaults. Dot
   single-threaded worker process per core) and returns the ``SweepTable``. A cell's directory is
   ``OUT/cells/<hash>``, named by a hash of its full config; a cell whose ``result.json`` is there
   is not run again, a cell whose worker died resumes from its checkpoint on another worker, and a
-  cell that fails on its own is recorded with its error while the others go on.
+  cell that fails on its own is recorded with its error while the others go on. A sweep ends
+  whatever the cluster does (``watch``): a scheduler lost or not answering, or no worker for
+  ``NO_WORKERS_WAIT`` s, ends it with ``ClusterLost``, and SIGINT / SIGTERM with
+  ``SweepInterrupted``; either way after the table is written, the cells not finished recorded as
+  failed (the same sweep run again continues them).
 - ``run_cell`` is the task: the same ``optimize`` and ``Result.save`` as ``underactuated run``, so
   a cell's genes and metrics equal that run's bit for bit.
 
@@ -45,11 +49,12 @@ version of ``underactuated``.
 The files, one job each, data flowing one way (each imports only those before it): ``spec`` (the
 sweep file: ``SweepSpec``, ``load_sweep``, its keys and limits), ``cells`` (a spec expanded into
 checked ``Cell`` s), ``worker`` (the Dask task ``run_cell`` and the cell's lock), ``table``
-(``SweepTable``, ``read_table``, the summary figure) and ``driver`` (``sweep``: the folder, the
-client, the submissions and retries, the progress and the outputs).
+(``SweepTable``, ``read_table``, the summary figure), ``watch`` (the bounded wait on the tasks:
+submissions, retries, the scheduler's liveness, signals) and ``driver`` (``sweep``: the folder,
+the client, the progress and the outputs).
 """
 
-from .cells import Cell, axis_sizes, cells
+from .cells import Cell, axis_sizes, cells, check_cost_terms
 from .driver import CLOSE_TIMEOUT, claim, close_local, connect, default_out, local_client, sweep
 from .spec import (
     ARM_TABLE_KEYS,
@@ -64,9 +69,11 @@ from .spec import (
     TABLE_JSONL,
     TABLE_MD,
     SweepSpec,
+    check_scheduler,
     load_sweep,
 )
 from .table import ROW_HEAD, SUMMARY_METRICS, SweepTable, read_table, summary_figure
+from .watch import NO_WORKERS_WAIT, PROBE_TIMEOUT, ClusterLost, SweepInterrupted
 from .worker import BUSY_WAIT, CellBusy, prepare_worker, run_cell
 
 #: The name benchmarks/sweep_bench.py imports (``sweep()``'s embedded LocalCluster and its client).
@@ -80,6 +87,8 @@ __all__ = [
     "LOG_FILE",
     "MAX_CELLS",
     "MODES",
+    "NO_WORKERS_WAIT",
+    "PROBE_TIMEOUT",
     "ROW_HEAD",
     "SPECIAL_AXES",
     "SUMMARY_METRICS",
@@ -90,10 +99,14 @@ __all__ = [
     "TABLE_MD",
     "Cell",
     "CellBusy",
+    "ClusterLost",
+    "SweepInterrupted",
     "SweepSpec",
     "SweepTable",
     "axis_sizes",
     "cells",
+    "check_cost_terms",
+    "check_scheduler",
     "claim",
     "close_local",
     "connect",

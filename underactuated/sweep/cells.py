@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.util
 import itertools
 import json
 import math
+import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,8 +21,9 @@ from ..robot.model import Arm
 from ..robot.spec import DEFAULT_GRAVITY, ArmSpec
 from ..robot.urdf import generate_urdf
 from ..scenario import Runtime, Scenario, load_scenario
+from ..scenario.cost_terms import split_reference
 from ..search import check_seed, check_work
-from .spec import ARM_TABLE_KEYS, MAX_CELLS, SPECIAL_AXES, SweepSpec, canonical, digest, flat
+from .spec import ARM_TABLE_KEYS, SPECIAL_AXES, SweepSpec, canonical, check_cells, digest, flat
 
 #: Per-joint settings that an arm of another size adapts or drops (package doc).
 _PER_JOINT = ("x0", "goal", "weights", "kp", "kv", "torque_limit", "passive")
@@ -31,7 +34,8 @@ _PER_JOINT = ("x0", "goal", "weights", "kp", "kv", "torque_limit", "passive")
 class Cell:
     """One run of a sweep: its axis values (``values``, as written, arms as labels), the
     scenario config as plain data, the seed, and the URDF text of a generated arm (written into
-    the cell's directory by the worker). ``key`` is the hash of all of it."""
+    the cell's directory by the worker). ``key`` is the hash of all of it; ``arm_sha256`` the
+    SHA-256 of the arm's URDF as planned (a worker refuses a robot file edited since)."""
 
     index: int
     values: tuple[tuple[str, Any], ...]
@@ -40,6 +44,7 @@ class Cell:
     urdf: str | None
     key: str
     figures: bool = False
+    arm_sha256: str | None = None  # the planned arm's URDF (the worker's must be the same)
 
     @property
     def dirname(self) -> str:
@@ -165,6 +170,28 @@ def _adapt(base: Any, n: int, given: Iterable[str]) -> dict[str, Any]:
     return out
 
 
+def check_cost_terms(terms: Iterable[Any], where: str = "") -> None:
+    """Refuse a ``"module:function"`` cost term whose module cannot be found here, before any cell
+    runs, without importing (running) it: ``importlib.util.find_spec`` of its top-level package,
+    which for a top-level name looks the module up without executing it (a dotted name's parents
+    would run: the top-level package stands for them). In-process callables are skipped."""
+    for ref in terms:
+        if callable(ref):
+            continue
+        module, _ = split_reference(ref)
+        top = module.partition(".")[0]
+        try:
+            found = top in sys.modules or importlib.util.find_spec(top) is not None
+        except (ImportError, ValueError):  # a broken finder or spec: not importable either
+            found = False
+        if not found:
+            what = f"module {top!r}" if top == module else f"package {top!r} (of module {module!r})"
+            raise ScenarioError(
+                f"{where}cost_terms entry {ref!r}: no {what} can be imported here; install it or put its "
+                "folder on PYTHONPATH (the sweep and every worker import it), or fix the name"
+            )
+
+
 def _named(what: str, fn: Callable[..., Any]) -> Any:
     """``fn()``, its error prefixed with ``what`` (the axis, value or cell it is about)."""
     try:
@@ -206,10 +233,9 @@ def _combinations(spec: SweepSpec, axes: list[tuple[str, list[Any]]]) -> list[tu
                 f'mode = "zip" needs axes of equal length, got '
                 f"{ {k: len(v) for k, v in axes} } (an arm table with a list of links counts each)"
             )
+        check_cells(sizes[0], spec.mode)
         return [(i,) * len(axes) for i in range(sizes[0])]
-    total = math.prod(sizes)
-    if total > MAX_CELLS:
-        raise ScenarioError(f"the sweep has {total} cells; at most {MAX_CELLS} (sweep.MAX_CELLS)")
+    check_cells(math.prod(sizes), spec.mode)
     return list(itertools.product(*(range(n) for n in sizes)))
 
 
@@ -226,6 +252,8 @@ def cells(spec: SweepSpec) -> list[Cell]:
         where = "scenario" if "scenario" not in dict(spec.axes) else f"axis 'scenario', value {name!r}"
         plain = _named(where, lambda name=name: load_scenario(spec.resolve(name)))
         bases[name] = _named("[set]", lambda plain=plain: plain.replace(**settings))
+        label = f"scenario {name!r}" if where == "scenario" else where
+        check_cost_terms(bases[name].config.cost_terms, f"{label}{' with [set]' if settings else ''}: ")
     first = next(iter(bases.values()))
     shapes_vary = "arm" in dict(spec.axes) or len({len(b.config.x0) for b in bases.values()}) > 1
     for key, given in spec.axes:  # every key is known before any value is built
@@ -243,6 +271,8 @@ def cells(spec: SweepSpec) -> list[Cell]:
                 _named(where, lambda v=v, key=key: first.config.replace(**{key: v}))
             else:
                 _named(where, lambda v=v, key=key: first.replace(**{key: v}))
+            if key == "cost_terms":
+                check_cost_terms(v if isinstance(v, list) else [v], f"{where}: ")
     for v in dict(spec.axes).get("seed", ()):
         _named(f"axis 'seed', value {_short(v)}", lambda v=v: check_seed(v))
     axes = _expand(spec)
@@ -284,15 +314,30 @@ def cells(spec: SweepSpec) -> list[Cell]:
         seed = base.seed if seed is None else int(seed)
         # the identity: what the run depends on; a file robot by its content, not its path
         same = dict(config, robot=config["robot"] if not Path(str(config["robot"])).is_absolute() else "<file>")
+        arm_sha256 = hashlib.sha256(scenario.arm.urdf.encode()).hexdigest()
         identity = {
             "config": same,
             "seed": seed,
-            "robot": hashlib.sha256(scenario.arm.urdf.encode()).hexdigest(),
+            "robot": arm_sha256,
             "version": __version__,
         }
         out.append(
-            Cell(index, tuple(values), config, seed, None if arm is None else arm.urdf, digest(identity), spec.figures)
+            Cell(
+                index,
+                tuple(values),
+                config,
+                seed,
+                None if arm is None else arm.urdf,
+                digest(identity),
+                spec.figures,
+                arm_sha256,
+            )
         )
+    seen: set[str] = set()
+    for c in out:  # the terms the axes set, each module once
+        refs = [r for r in c.config.get("cost_terms") or () if isinstance(r, str) and r not in seen]
+        seen.update(refs)
+        check_cost_terms(refs, f"cell {c.index} ({c.label()}): ")
     unique = len({c.key for c in out})
     if unique != len(out):
         raise ScenarioError(

@@ -20,6 +20,8 @@ from typing import Any
 from .. import __version__
 from ..exceptions import UnderactuatedError
 from ..rundir import atomic_write, refuse_symlink, safe_run_name
+from ..search.stop import Signals
+from . import watch
 from .cells import Cell, cells
 from .spec import (
     CONNECT_TIMEOUT,
@@ -29,11 +31,13 @@ from .spec import (
     TABLE_JSONL,
     TABLE_MD,
     SweepSpec,
+    check_scheduler,
     digest,
     load_sweep,
 )
 from .table import SweepTable, summary_figure
-from .worker import CellBusy, cell_row, complete, prepare_worker, quiet_logs, quiet_worker, restore_logs, run_cell
+from .watch import ClusterLost, Stop, SweepInterrupted
+from .worker import cell_row, complete, prepare_worker, quiet_logs, quiet_worker, restore_logs, run_cell
 
 log = logging.getLogger("underactuated.sweep")
 
@@ -163,10 +167,11 @@ def close_local(
 
 def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
     """A client of the scheduler at ``address``, or a clear error within ``timeout`` seconds."""
+    check_scheduler(address)
     distributed = _require_dask()
     try:
         return distributed.Client(address, timeout=timeout)
-    except (OSError, TimeoutError, ValueError) as exc:
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:  # TypeError: e.g. TLS settings Dask cannot use
         raise UnderactuatedError(
             f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s "
             f"({type(exc).__name__}: {exc}); is `dask scheduler` running there?"
@@ -206,6 +211,10 @@ class _Reporter:
             + (f" on {row['worker']}" if row.get("worker") else "")
         )
 
+    def note(self, text: str) -> None:
+        """A line for the sweep log only (the caller says it on the terminal its own way)."""
+        log.info(text)
+
     def close(self) -> None:
         log.removeHandler(self.handler)
         self.handler.close()
@@ -233,21 +242,6 @@ def _write_outputs(out: Path, table: SweepTable) -> None:
 
 def default_out(spec: SweepSpec) -> Path:
     return Path("sweeps") / safe_run_name(spec.name)
-
-
-def _retryable() -> tuple[type[BaseException], ...]:
-    """Errors of a task that died outside its cell: its worker was lost, or the cell was busy."""
-    kinds: list[type[BaseException]] = [CellBusy]
-    for module, name in (
-        ("distributed", "KilledWorker"),
-        ("distributed.scheduler", "KilledWorker"),
-        ("distributed.comm.core", "CommClosedError"),
-        ("distributed.client", "FutureCancelledError"),
-        ("concurrent.futures", "CancelledError"),
-    ):
-        with contextlib.suppress(ImportError, AttributeError):
-            kinds.append(getattr(__import__(module, fromlist=[name]), name))
-    return tuple(kinds)
 
 
 def sweep(
@@ -283,8 +277,10 @@ def sweep(
         raise UnderactuatedError(f"workers = {workers!r}: an integer >= 1 (worker processes of the local cluster)")
     if workers is not None and (client is not None or scheduler is not None):
         raise UnderactuatedError("workers sizes the local cluster: leave it out with a client or a scheduler")
+    if client is None and scheduler is not None:
+        check_scheduler(scheduler)  # a scheme Dask cannot use here: refused before any cell is built
     todo = list(todo) if todo is not None else cells(spec)  # every check before the folder is touched
-    distributed = _require_dask()
+    _require_dask()
     out = Path(out) if out is not None else default_out(spec)
     if not (
         isinstance(connect_timeout, (int, float))
@@ -319,18 +315,30 @@ def sweep(
     reporter.say(
         f"sweep {spec.name}: {len(todo)} cells, {len(rows)} complete already, {len(todo) - len(rows)} to run -> {out}"
     )
+    stop: Stop | None = None
+    address = scheduler or "the local cluster"
+    stack = contextlib.ExitStack()
+    # SIGINT, SIGTERM: recorded (a second one acts at once) while the cells run and the cluster closes
+    signals = stack.enter_context(Signals())
     try:
         pending = [c for c in todo if c.index not in rows]
-        if pending:
+        if pending and not signals.received:
             started = time.perf_counter()
             if own is not None:
                 client = own
             elif client is None:
                 cluster, client = local_client(workers)
                 own = client
-            n = len(client.nthreads())
+            address = str(client.scheduler.address)
+            try:
+                n = len(client.nthreads(callback_timeout=watch.PROBE_TIMEOUT))
+            except Exception as exc:  # noqa: BLE001 - whatever the comm raises: no scheduler to run on
+                raise UnderactuatedError(
+                    f"the Dask scheduler at {address} does not answer ({type(exc).__name__}: {exc}); "
+                    "is `dask scheduler` running there?"
+                ) from None
             reporter.say(
-                f"dask: {client.scheduler.address}, {n} workers"
+                f"dask: {address}, {n} workers"
                 + (f", started in {time.perf_counter() - started:.1f} s" if cluster is not None else "")
                 + ("; waiting for workers to join" if n == 0 else "")
             )
@@ -345,48 +353,93 @@ def sweep(
                     key=f"underactuated-cell-{c.dirname}-{os.urandom(3).hex()}",
                 )
 
-            retryable = _retryable()
-            futures = {submit(c): c for c in pending}
-            tries = {c.index: 0 for c in pending}
-            queue = distributed.as_completed(list(futures))
-            for fut in queue:
-                c = futures.pop(fut)
-                try:
-                    row = fut.result()
-                except retryable as exc:  # the task died outside the cell (its worker, a busy lock)
-                    if tries[c.index] < spec.retries:
-                        tries[c.index] += 1
-                        reporter.say(
-                            f"cell {c.dirname} ({c.label()}): {type(exc).__name__}: {exc}; resubmitted "
-                            f"({tries[c.index]} of {spec.retries})"
-                        )
-                        again = submit(c)
-                        futures[again] = c
-                        queue.add(again)
-                        continue
-                    row = cell_row(c, out / "cells" / c.dirname, None, error=f"{type(exc).__name__}: {exc}")
-                except Exception as exc:  # noqa: BLE001 - e.g. a worker that cannot load the task: recorded
-                    row = cell_row(c, out / "cells" / c.dirname, None, error=f"{type(exc).__name__}: {exc}")
+            def record(c: Cell, row: dict[str, Any]) -> None:
                 rows[c.index] = row
                 reporter.cell(row, c.label())
                 if on_row is not None:
                     on_row(row)
-        table = SweepTable(tuple(rows[c.index] for c in todo), tuple(k for k, _ in spec.axes))
-        _write_outputs(out, table)
-        reporter.say(f"sweep {spec.name}: {len(table.ok())} ok, {len(table.failed())} failed; wrote {out / TABLE_CSV}")
+
+            stop = watch.run_tasks(
+                client,
+                pending,
+                submit,
+                spec.retries,
+                record,
+                lambda c, why: cell_row(c, out / "cells" / c.dirname, None, error=why),
+                lambda c: _finished_row(out, c),
+                reporter.say,
+                signals,
+                address,
+            )
+        if stop is None and signals.received and len(rows) < len(todo):  # before any cell was submitted
+            stop = watch.Stop("signal", signals.received)
+        if stop is not None:
+            table = _end_early(out, spec, todo, rows, stop, reporter)
+        else:
+            table = SweepTable(tuple(rows[c.index] for c in todo), tuple(k for k, _ in spec.axes))
+            _write_outputs(out, table)
+            reporter.say(
+                f"sweep {spec.name}: {len(table.ok())} ok, {len(table.failed())} failed; wrote {out / TABLE_CSV}"
+            )
+        if stop is not None and stop.kind == "signal":
+            raise SweepInterrupted(stop.reason, len(table.ok()), len(todo), table, str(out / TABLE_CSV))
+        if stop is not None:
+            raise ClusterLost(
+                f"{stop.reason}; the sweep ended with {len(table.ok())} of {len(todo)} cells done, the others "
+                f"recorded as failed in {out / TABLE_CSV}; run the same sweep again (finished cells are kept) "
+                "once the cluster is back",
+                table,
+            )
         return table
-    except KeyboardInterrupt:
-        reporter.say(
-            f"sweep {spec.name}: interrupted with {len(todo) - len(rows)} cells not finished; "
-            "finished cells are kept, the same command continues"
-        )
+    except KeyboardInterrupt as exc:
+        if not isinstance(exc, SweepInterrupted):
+            reporter.say(
+                f"sweep {spec.name}: interrupted with {len(todo) - len(rows)} cells not finished; "
+                "finished cells are kept, the same command continues"
+            )
         raise
     finally:
-        if cluster is not None:
-            close_local(cluster, own, say=reporter.say)
-        elif own is not None:
-            own.close()
-        reporter.close()
+        former = quiet_logs() if stop is not None else None  # a lost scheduler's comms end noisily
+        try:
+            if cluster is not None:
+                close_local(cluster, own, say=reporter.say)
+            elif own is not None:
+                with contextlib.suppress(Exception):  # its scheduler may be gone: nothing left to close
+                    own.close(timeout=CLOSE_TIMEOUT)
+        finally:
+            if former is not None:
+                restore_logs(former)
+            reporter.close()
+            stack.close()
+
+
+def _finished_row(out: Path, cell: Cell) -> dict[str, Any] | None:
+    """The row of ``cell`` if its directory holds its complete result (its task's row was lost)."""
+    run_dir = out / "cells" / cell.dirname
+    doc = complete(run_dir, cell)
+    return None if doc is None else cell_row(cell, run_dir, doc, status="ok", **_cell_info(run_dir))
+
+
+def _end_early(
+    out: Path, spec: SweepSpec, todo: Sequence[Cell], rows: dict[int, dict[str, Any]], stop: Any, reporter: _Reporter
+) -> SweepTable:
+    """The table of a sweep that ended early (``stop``): every cell without a row gets one, from
+    its directory if it completed there meanwhile, else failed with the reason; written as at the
+    end of a sweep (each file whole, through ``atomic_write``)."""
+    why = f"interrupted by {stop.reason}" if stop.kind == "signal" else stop.reason
+    for c in todo:
+        if c.index not in rows:
+            row = _finished_row(out, c)
+            rows[c.index] = row or cell_row(
+                c, out / "cells" / c.dirname, None, error=f"not finished: {why}; the same sweep run again continues it"
+            )
+    table = SweepTable(tuple(rows[c.index] for c in todo), tuple(k for k, _ in spec.axes))
+    _write_outputs(out, table)
+    reporter.note(
+        f"sweep {spec.name}: ended early ({why}): {len(table.ok())} ok, {len(table.failed())} failed or not run; "
+        f"wrote {out / TABLE_CSV}"
+    )
+    return table
 
 
 def _cell_info(run_dir: Path) -> dict[str, Any]:

@@ -6,13 +6,15 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .._toml import MAX_DEPTH, NestingError, loads, nesting_error, tomllib
-from ..exceptions import ScenarioError, did_you_mean
+from ..exceptions import ScenarioError, UnderactuatedError, did_you_mean
 
 #: Keys of a sweep file.
 SWEEP_KEYS = ("scenario", "mode", "set", "axes", "figures", "retries", "description")
@@ -29,6 +31,9 @@ SWEEP_FILE, TABLE_CSV, TABLE_JSONL, TABLE_MD = "sweep.json", "table.csv", "table
 LOG_FILE = "sweep.log"
 #: Seconds to wait for a scheduler given by address.
 CONNECT_TIMEOUT = 10.0
+#: The address schemes of a scheduler a sweep connects to (none: Dask's default, ``tcp``); ``tls``
+#: only with Dask's TLS settings (``check_scheduler``).
+SCHEDULER_SCHEMES = ("tcp", "tls")
 
 
 def canonical(obj: Any) -> str:
@@ -69,6 +74,8 @@ class SweepSpec:
         for key, values in self.axes:
             if not isinstance(values, tuple) or not values:
                 raise ScenarioError(f"axis {key!r} is empty: give it a list of one or more values")
+        sizes = [_axis_size(key, values) for key, values in self.axes]
+        check_cells(math.prod(sizes) if self.mode == "product" else max(sizes), self.mode)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base_dir: str | None = None, name: str = "sweep") -> SweepSpec:
@@ -129,6 +136,71 @@ class SweepSpec:
             if p.is_file():
                 return str(p.resolve())
         return value
+
+
+def _axis_size(key: str, values: tuple[Any, ...]) -> int:
+    """The values an axis stands for (an arm table with a list of ``links``: one per entry)."""
+    if key != "arm":
+        return len(values)
+    return sum(
+        len(v["links"]) if isinstance(v, Mapping) and isinstance(v.get("links"), list) and v["links"] else 1
+        for v in values
+    )
+
+
+def check_cells(total: int, mode: str) -> None:
+    """Refuse a sweep of more than ``MAX_CELLS`` cells, crossed or zipped alike (checked when the
+    sweep file is read, before any cell is built, and again once the arm tables are expanded)."""
+    if total > MAX_CELLS:
+        raise ScenarioError(
+            f"the sweep has {total} cells (mode = {mode!r}); at most {MAX_CELLS} (sweep.MAX_CELLS): split it into "
+            "several sweeps"
+        )
+
+
+def check_scheduler(address: Any) -> str:
+    """``address`` if a sweep can connect to it: ``tcp://HOST:PORT`` or ``HOST:PORT`` (Dask's default
+    scheme, tcp), or ``tls://HOST:PORT`` when Dask's configuration holds the TLS settings of a client
+    (``distributed.comm.tls.ca-file``, ``.client.cert``); else a ``UnderactuatedError`` naming the address
+    and what is allowed (checked before any cell is built)."""
+    allowed = "tcp://HOST:PORT or HOST:PORT (tls://HOST:PORT with Dask's TLS settings)"
+    if not isinstance(address, str) or not address.strip():
+        raise UnderactuatedError(f"scheduler {address!r}: give its address, {allowed}")
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEDULER_SCHEMES:
+        raise UnderactuatedError(
+            f"scheduler {address!r}: the scheme {scheme + '://'!r} is not supported; use {allowed}"
+        )
+    host, colon, port = rest.rpartition(":")
+    if host.startswith("[") and host.endswith("]"):  # an IPv6 address
+        host = host[1:-1]
+    if (
+        not colon
+        or not host
+        or not re.fullmatch(r"[A-Za-z0-9._:%-]+", host)
+        or not port.isdigit()
+        or not 1 <= int(port) <= 65535
+    ):
+        raise UnderactuatedError(f"scheduler {address!r} is not an address with a port (1 to 65535); use {allowed}")
+    if scheme == "tls" and not _tls_configured():
+        raise UnderactuatedError(
+            f"scheduler {address!r}: tls:// needs Dask's TLS settings of a client (distributed.comm.tls.ca-file, "
+            ".client.cert and .client.key in the Dask configuration, or DASK_DISTRIBUTED__COMM__TLS__CA_FILE and "
+            "the like); set them, or use tcp://HOST:PORT"
+        )
+    return address
+
+
+def _tls_configured() -> bool:
+    try:
+        import dask  # the optional [sweep] extra; without it, connecting says what to install
+    except ImportError:
+        return True
+    return bool(dask.config.get("distributed.comm.tls.ca-file", None)) and bool(
+        dask.config.get("distributed.comm.tls.client.cert", None)
+    )
 
 
 def flat(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -5,9 +5,11 @@ cell at a time per process) and returns its row; ``prepare_worker`` warms a work
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import logging
 import os
+import shlex
 import socket
 import threading
 import time
@@ -22,6 +24,7 @@ from ..rundir import LOCK_FILE, RunLock, atomic_write
 from ..runner import run_into
 from ..scenario import Scenario, ScenarioConfig
 from ..search.checkpoint import FILE as CHECKPOINT
+from ..search.checkpoint import load as load_checkpoint
 from .cells import Cell
 from .spec import SWEEP_FILE
 from .table import doc_columns
@@ -135,7 +138,10 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
                     atomic_write(run_dir / "arm.urdf", cell.urdf.encode())
                     base_dir = str(run_dir.resolve())
                 scenario = Scenario.from_config(ScenarioConfig.from_dict(dict(cell.config), base_dir=base_dir))
+                check_arm(cell, scenario)
                 resume = (run_dir / CHECKPOINT).is_file()
+                if resume:
+                    check_checkpoint(run_dir, scenario, cell.seed)
                 # an EngineMismatch run is kept for inspection, as `run` keeps it (and run again later)
                 run_into(
                     scenario, run_dir, seed=cell.seed, resume=resume, progress=False, figures=cell.figures, lock=lock
@@ -164,6 +170,33 @@ def run_cell(cell: Cell, out: str, version: str | None = None) -> dict[str, Any]
                 started=began,
                 finished=time.time(),
             )
+
+
+def check_arm(cell: Cell, scenario: Scenario) -> None:
+    """Refuse to run ``cell`` with another arm than the one planned: its robot file edited since
+    the sweep was planned (the cell's key, ``arm_sha256``, covers the planned URDF text)."""
+    if cell.arm_sha256 is None:
+        return
+    now = hashlib.sha256(scenario.arm.urdf.encode()).hexdigest()
+    if now != cell.arm_sha256:
+        raise UnderactuatedError(
+            f"the robot {str(cell.config.get('robot'))!r} is not the arm this cell was planned with (its URDF's "
+            f"SHA-256 is now {now[:12]}..., planned {cell.arm_sha256[:12]}...): the file changed since the sweep "
+            "started; restore it, or run the sweep again to plan the cells with the new arm"
+        )
+
+
+def check_checkpoint(run_dir: Path, scenario: Scenario, seed: int) -> None:
+    """Refuse a ``checkpoint.json`` in a cell folder that is not this cell's (another scenario,
+    setting or seed, or not a checkpoint at all), naming the folder to delete."""
+    try:
+        load_checkpoint(run_dir / CHECKPOINT, scenario, seed)
+    except UnderactuatedError as exc:
+        why = str(exc).split(". Resume with")[0].split("; delete it")[0]
+        raise UnderactuatedError(
+            f"the cell folder {str(run_dir)!r} holds a {CHECKPOINT} that is not this cell's ({why}); delete that "
+            f"cell folder (rm -r {shlex.quote(str(run_dir))}) and run the sweep again: the cell then starts afresh"
+        ) from None
 
 
 class CellBusy(UnderactuatedError):
