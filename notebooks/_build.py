@@ -602,6 +602,113 @@ viz.export_html(res, OUT / "08_spatial.html")"""),
 ]
 
 
+NOTEBOOKS["09_acrobot_swingup.ipynb"] = [
+    md("""\
+# 09 · The standard acrobot: swing-up, hold, and a replay in MuJoCo
+
+The field's standard underactuated benchmark is the acrobot of dfki's double_pendulum project
+(design C.1, model 1.0). The shipped arm `acrobot-dfki` has its parameters; the built-in scenario
+`acrobot-swingup` asks for hanging → upright in 10 s at dt = 0.002 s with the elbow within ±6 N m.
+
+A plan here is a **controller** (`Result.controller()`): `ctrl(t, x) -> tau`, its batched form,
+and `get_control_output(x, t)` in double_pendulum's argument order. After T it ends in an LQR
+**hold** at the goal. The loop is then closed in the toolkit's simulator and in **MuJoCo**
+compiling the run's own URDF (the `[mujoco]` extra)."""),
+    code(SETUP),
+    code(BUDGET + """
+if budget == "small":
+    overrides = {**overrides, "search.cmaes_rollouts": 200}"""),
+    code("""\
+from underactuated import robots
+from underactuated.control import convention, hanging_angle
+
+arm = robots.load("acrobot-dfki")
+print(arm.describe())
+print("elbow effort limit:", arm.model.effortLimit[1], "N m")
+# the toolkit measures q1 from the base's x axis (horizontal); double_pendulum from hanging down
+print("hanging is q1 =", round(hanging_angle(arm), 6), "rad in the toolkit's angles")
+dp = convention(arm, "double_pendulum")
+print("upright in their angles:", dp.from_toolkit(np.array([np.pi / 2, 0, 0, 0])))"""),
+    md("""\
+## Planning by switching PSCs
+
+The acrobot has C(2, 1) = 2 PSCs: the collocated one (regulate the elbow) and the other (regulate
+the shoulder through the coupling). The precise search co-optimises their gains and switching
+instants under the torque limit."""),
+    code("""\
+from underactuated import load_scenario, optimize
+
+sc = load_scenario("acrobot-swingup", **overrides)
+print(sc.description)
+result = optimize(sc, seed=0)
+m = result.metrics
+print("final error", round(m["final_error"], 4), "rad; final |qd| max", round(m["final_velocity_max"], 4),
+      "rad/s; peak torque", [round(t, 3) for t in m["peak_torque"]], "N m")"""),
+    code("""\
+import matplotlib.pyplot as plt
+
+tr = result.trajectory
+fig, ax = plt.subplots(figsize=(7, 2.5))
+ax.plot(tr.t, tr.tau[:, 1], label="elbow torque")
+for s in (-1, 1):
+    ax.axhline(s * arm.model.effortLimit[1], color="k", ls="--", lw=0.8)
+ax.set_xlabel("t (s)")
+ax.set_ylabel("N m")
+ax.legend()
+print("within the limit at every step:", bool(np.all(np.abs(tr.tau[:, 1]) <= arm.model.effortLimit[1] + 1e-9)))"""),
+    md("""\
+## The plan as a controller, in two simulators
+
+`Result.controller()` applies the simulator's law exactly, so its replay in the toolkit is the
+saved trajectory; MuJoCo, compiling the run's `robot.urdf`, closes the same loop. The hold engages
+at T; a switching plan that arrives only near upright may not be caught by it (the polish below
+brings the arm to upright exactly)."""),
+    code("""\
+from underactuated.plant.replay import replay_run
+
+try:
+    rep = replay_run(result, engine="mujoco", hold=2.0)
+except ImportError as exc:  # no [mujoco] extra: the toolkit's replay alone
+    print(exc)
+    rep = replay_run(result, engine="toolkit", hold=2.0)
+for key in ("final_error", "final_velocity_max", "peak_torque", "held_error"):
+    print(f"{key:20s}", {e: rep[e][key] for e in ("toolkit", "mujoco") if e in rep})"""),
+    md("""\
+## Polish with the torque box, then hold
+
+With the `[oc]` extra, `underactuated polish RUN` (crocoddyl's box-constrained FDDP, the elbow
+within ±6 N m) refines the switching plan to the upright goal, and
+`underactuated replay RUN/polished --engine mujoco --hold 5` replays its feedback controller with
+the hold. On this machine the polish of the full 10-s task takes about 10 minutes, so this
+notebook runs it only with the full budget and crocoddyl installed."""),
+    code("""\
+try:
+    from underactuated import polish
+    polish.require_crocoddyl()
+    can_polish = budget == "full"
+except Exception as exc:  # PolishUnavailable: crocoddyl is not installed here
+    print(exc)
+    can_polish = False
+if can_polish:
+    polished = polish.polish(result)
+    ctrl = polished.controller(result)
+    print("polished final error", polished.metrics["final_error"], "peak torque", polished.metrics["peak_torque"])
+else:
+    ctrl = result.controller()
+print(ctrl)"""),
+    md(VIEWER_MD),
+    code("""\
+from underactuated import viz
+
+viewer = viz.Viewer()
+viewer.animate(result)
+viewer.jupyter_cell()"""),
+    code("""\
+viz.export_html(result, OUT / "09_acrobot.html")"""),
+    md(CLOSE_MD),
+    code("viewer.close()"),
+]
+
 def build(out_dir: str | Path | None = None) -> list[Path]:
     """Write every notebook into ``out_dir`` (default: this folder); return the paths written."""
     folder = HERE if out_dir is None else Path(out_dir)

@@ -338,4 +338,4 @@ def test_scenarios_show_prints_a_template_that_loads_as_the_builtin(tmp_path, ca
     f.write_text(capsys.readouterr().out)
     assert load_scenario(f).config == load_scenario("paper-4.1-obstacle").config
     assert main(["scenarios", "--show", "nope"]) == 2
-    assert "unknown scenario 'nope'; valid: paper-4.1-free" in capsys.readouterr().err
+    assert "unknown scenario 'nope'; valid: acrobot-swingup, paper-4.1-free" in capsys.readouterr().err

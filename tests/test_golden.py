@@ -35,6 +35,7 @@ NEW = (
     "effort_exceeded",
     "replay",
     "infeasible_reasons",
+    "limit_violation",
 )
 
 
@@ -61,6 +62,7 @@ def test_builtin_answers_are_bit_identical(name, seed):
     assert metrics.pop("effort_exceeded") == [
         f"joint{j + 1}" for j in (0, 1) if want["metrics"]["peak_torque"][j] > 10.0
     ]
+    assert metrics.pop("limit_violation") is None  # the built-ins enforce no joint limits
     replay = metrics.pop("replay")  # the dt/10 replay agrees: the feasibility of the golden answers stands
     assert replay["passed"] and replay["final_q_difference"] < 1e-4
     assert (not metrics.pop("infeasible_reasons")) == want["metrics"]["feasible"]

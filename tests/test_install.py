@@ -94,7 +94,7 @@ def test_wheel_is_pure_python_with_robots_inside(wheel):
     with zipfile.ZipFile(wheel) as zf:
         names = zf.namelist()
         urdfs = sorted(n for n in names if n.startswith("underactuated/_robots/") and n.endswith(".urdf"))
-        assert urdfs == [f"underactuated/_robots/{name}.urdf" for name in SHIPPED]
+        assert urdfs == sorted(f"underactuated/_robots/{name}.urdf" for name in SHIPPED)
         for name in SHIPPED:
             for ext in ("urdf", "json"):
                 assert (

@@ -20,7 +20,9 @@ CELL_TIMEOUT = 300  # s, per cell: the small GA budget takes seconds, a loaded 2
 
 
 def test_the_course_is_complete():
-    assert [p.name[:2] for p in PATHS] == ["01", "02", "03", "04", "05", "06", "07", "08"], [p.name for p in PATHS]
+    assert [p.name[:2] for p in PATHS] == ["01", "02", "03", "04", "05", "06", "07", "08", "09"], [
+        p.name for p in PATHS
+    ]
 
 
 @pytest.mark.parametrize("path", PATHS, ids=[p.stem for p in PATHS])

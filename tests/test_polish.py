@@ -357,9 +357,6 @@ def test_arm_without_passive_joint(result, no_solver):
 
 
 def test_settings_it_cannot_express(result, no_solver):
-    limited = result.scenario.replace(torque_limit=[5.0, 5.0, 5.0])
-    with pytest.raises(P.PolishError, match="torque_limit"):
-        P.polish(dataclasses.replace(result, scenario=limited))
     arm = Arm.from_spec(ArmSpec.uniform(3, passive=[2], friction=[0.01, 0.0, 0.0]))
     sc = Scenario(robot=arm, x0=[0] * 6, goal=[1, 1, 1, 0, 0, 0], weights=[1] * 6, T=1.0)
     with pytest.raises(P.PolishError, match="Coulomb friction"):
@@ -490,3 +487,39 @@ def test_a_colliding_controller_is_named_with_its_link_obstacle_and_clearance(po
         f"{-contact['clearance']:.3g} m inside obstacle 0 (circle at (" in err
     )
     assert polished.metrics["contact"] is None  # no obstacle: nothing to name
+
+
+# ------------------------------------------------------------------------------ the torque box
+def test_the_box_constrained_polish_never_exceeds_the_limit(result, polished):
+    """A torque limit of 70 % of the unconstrained polish's peak: SolverBoxFDDP keeps every u in the
+    box (crocoddyl issue #1512 once skipped the box QP silently, so the solver's own u is checked),
+    the replay's torque is within the limit at every step, and the controller replays it."""
+    from underactuated.control import closed_loop
+
+    peak = np.asarray(polished.metrics["peak_torque"], dtype=float)
+    limit = np.where(peak > 0, 0.7 * peak, 1.0)
+    limit[2] = 0.0
+    limited = dataclasses.replace(result, scenario=result.scenario.replace(torque_limit=limit.tolist()))
+    p = P.polish(limited)
+    act = list(limited.scenario.arm.active)
+    assert p.metrics["torque_box"] == pytest.approx(limit[act].tolist())
+    assert p.metrics["box_violation"] <= 1e-9
+    assert np.all(np.abs(p.u) <= limit[act] + 1e-9)
+    assert np.all(np.abs(p.tau) <= limit + 1e-9)  # every step of the replay, the passive joint at 0
+    assert np.abs(p.tau[:, act]).max() >= 0.99 * limit[act].min()  # the box is active somewhere
+    ctrl = p.controller(limited, hold=False)
+    cl = closed_loop(limited.scenario.arm, ctrl, limited.scenario.task.x0, limited.scenario.T)
+    assert np.abs(cl.q - p.q).max() <= 1e-12 and np.abs(cl.tau[:-1] - p.tau[:-1]).max() <= 1e-12
+    assert np.all(np.abs(cl.tau) <= limit + 1e-9)
+
+
+def test_an_arm_with_one_active_joint_polishes():
+    """The acrobot (one active joint): crocoddyl's bindings give its (n, 1) actuation matrices and
+    (1, 2n) gains as 1-D arrays; the polish writes and returns them in their matrix shapes."""
+    sc = load_scenario("acrobot-swingup", T=0.5, segments=5, population=8, generations=2, backend="pinocchio")
+    r = optimize(sc.replace(goal=[-1.2707963267948966, 0.0, 0.0, 0.0]), seed=0, progress=False)
+    p = P.polish(r, P.PolishSettings(max_iterations=30, terminal_weights=(1e2, 1e4)))
+    N = r.scenario.task.N
+    assert p.u.shape == (N, 1) and p.K.shape == (N, 1, 4)
+    assert np.all(np.abs(p.tau[:, 1]) <= 6.0 + 1e-9) and np.all(p.tau[:, 0] == 0.0)
+    assert p.metrics["final_error"] < r.metrics["final_error"]

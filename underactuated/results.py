@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from ._repr import html_table, record_repr
+from .control import SwitchingController, switching_controller
 from .exceptions import UnderactuatedError
 from .measure import check_answer, measure
 from .run_record import encode, robot_record, scenario_of
@@ -162,6 +163,15 @@ class Result:
         """Read a run directory written by ``save`` (``robot``: its arm from this URDF file or shipped
         name, when the run's ``robot.urdf`` is gone; ``load_result``)."""
         return load_result(out, robot)
+
+    def controller(self, hold: Any = True, convention: str | None = None, **lqr: Any) -> SwitchingController:
+        """This run's plan as a controller another simulator or a robot can call:
+        ``ctrl(t, x) -> tau (n,)``, ``ctrl.batch(t, X (B, 2n))``, ``ctrl.get_control_output(x, t)``
+        (``control.plan``). It applies the simulator's law exactly (schedule, searched gains,
+        singular policy, torque limits) and after T its LQR hold at the goal (``hold=True``; a
+        ``control.Hold``; False for none; ``lqr``: ``Q``, ``R``, ``region`` of ``control.lqr_hold``).
+        ``convention="double_pendulum"``: it takes states in that project's angles."""
+        return switching_controller(self.scenario, self.genes, self.reals, hold=hold, convention=convention, **lqr)
 
     @classmethod
     def from_genes(cls, scenario: Scenario, genes: Any, real_genes: Any = None, *, seed: int = 0) -> Result:

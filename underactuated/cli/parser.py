@@ -7,6 +7,7 @@ from typing import Any, NoReturn
 
 from ..trajectory_csv import CSV_LAYOUTS
 from .commands import cmd_bench, cmd_generate, cmd_info, cmd_polish, cmd_run, cmd_scenarios, cmd_show, cmd_sweep
+from .replay import cmd_replay
 
 
 def _floats(text: str) -> list[float]:
@@ -284,4 +285,26 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")
     w.add_argument("--hold", type=float, default=None, help="keep the viewer this many seconds (default: Ctrl-C)")
     w.set_defaults(func=cmd_show)
+
+    rp = sub.add_parser(
+        "replay", help="run a saved plan as a controller in the toolkit's simulator and in MuJoCo, side by side"
+    )
+    rp.add_argument(
+        "run_dir", help="a run directory written by 'run', or its polished/ folder (the polished controller)"
+    )
+    rp.add_argument(
+        "--engine",
+        choices=("toolkit", "mujoco"),
+        default="toolkit",
+        help="mujoco: also close the loop in MuJoCo on the run's robot.urdf (the [mujoco] extra)",
+    )
+    rp.add_argument(
+        "--dt", type=float, default=None, help="MuJoCo's step, s; must divide the scenario's dt (default: it)"
+    )
+    rp.add_argument("--hold", type=float, default=0.0, help="seconds after T in the LQR hold at the goal (default 0)")
+    rp.add_argument(
+        "--integrator", choices=("rk4", "implicit", "implicitfast"), default="rk4", help="MuJoCo's integrator"
+    )
+    rp.add_argument("--json", default=None, metavar="FILE", help="also write the figures as JSON")
+    rp.set_defaults(func=cmd_replay)
     return parser

@@ -16,7 +16,7 @@ from ..robot.collision import COAL_BOX_TOLERANCE
 from ..scenario import Scenario
 from ..sim.objectives import Evaluation, ObjectiveSettings
 from ..sim.simulate import Trajectory
-from .replay import violations
+from .replay import limit_violation, violations
 
 #: Largest difference allowed between the search engine's and the reference engine's metrics of
 #: the best sequence (relative above 1, absolute below: |a − b| / max(|a|, |b|, 1)).
@@ -129,7 +129,9 @@ def result_metrics(
     tolerances; not failed), whatever the constraint handling (in penalty mode the GA's own
     notion, ``search_feasible``, ignores the first two), and its replay at dt/10 passes;
     ``infeasible_reasons`` says why not. ``peak_torque`` (N m per joint) stands beside the URDF's
-    ``effort_limit``; ``effort_exceeded`` names the joints whose peak is above it."""
+    ``effort_limit``; ``effort_exceeded`` names the joints whose peak is above it.
+    ``limit_violation`` is ``{"position": rad, "velocity": rad/s}``, the largest excess over the
+    trajectory's samples of the scenario's joint limits (0 within them; null without ``limits``)."""
     name, reason = backend if backend is not None else (scenario.backend_used, scenario.backend_reason)
     reasons = violations(scenario, ev) + ([] if replay is None else list(replay["reasons"]))
     arm = scenario.arm
@@ -151,6 +153,7 @@ def result_metrics(
             "peak_torque": peak.tolist(),
             "effort_limit": [float(x) if math.isfinite(x) else None for x in effort],
             "effort_exceeded": over,
+            "limit_violation": limit_violation(ev.raw) if scenario.task.limits is not None else None,
             "wall_time_s": float(wall),
             "rollouts": int(rollouts),
             "diverged_fraction": float(diverged / rollouts) if rollouts else 0.0,

@@ -9,12 +9,14 @@ switching instants (each segment's first step times ``FACTOR``) — and compares
 
 - the largest difference of q (rad) and of q̇ (rad/s) at the common sample instants t_i = i dt,
   and the difference of the final joint angles q(T);
-- the task's metrics at both steps (final error, final velocity, clearance, path deviation, E,
-  singular steps, divergence). The fine replay measures clearance and deviation at ten times the
-  samples, so it also sees a link that crosses an obstacle between two coarse samples.
+- the task's metrics at both steps (final error, final velocity, clearance, path deviation, the
+  joint-limit violation when the scenario sets ``limits``, E, singular steps, divergence). The
+  fine replay measures clearance, deviation and limits at ten times the samples, so it also sees
+  a link that crosses an obstacle (or a joint that passes its limit) between two coarse samples.
 
 The plan passes when the fine replay meets every tolerance of the task (``violations``: not
-failed, clearance >= margin, deviation <= path tolerance, final and rest tolerances) and its
+failed, clearance >= margin, deviation <= path tolerance, within the joint limits, final and rest
+tolerances) and its
 final joint angles are within ``replay_tolerance`` (rad) of the plan's: where the arm ends must
 not depend on the step (what happens on the way is judged by the fine replay's own clearance and
 deviation; a singular step's fallback to the collocated PSC, taken one step earlier or later,
@@ -54,7 +56,7 @@ MAX_REPLAY_STEPS = 1_000_000
 def violations(scenario: Scenario, ev: Evaluation, row: int = 0) -> list[str]:
     """Which tolerances of the task row ``row`` of ``ev`` leaves, each as a short phrase (empty:
     it meets them all): a failed rollout, clearance below the margin, deviation above the path
-    tolerance, final error and final velocity above their tolerances."""
+    tolerance, joint limits exceeded, final error and final velocity above their tolerances."""
     s = scenario.objective
     out = []
     if bool(ev.raw.diverged[row]):
@@ -65,12 +67,34 @@ def violations(scenario: Scenario, ev: Evaluation, row: int = 0) -> list[str]:
         out.append(f"min clearance {ev.clearance[row]:.4g} m < margin {s.clearance_margin:g} m")
     if s.has_path and not ev.deviation[row] <= s.path_tolerance:
         out.append(f"max path deviation {ev.deviation[row]:.4g} m > tolerance {s.path_tolerance:g} m")
+    if s.has_limits:
+        reason = limit_reason(ev.raw.limit_position, ev.raw.limit_velocity, row)
+        if reason:
+            out.append(reason)
     if s.final_tolerance is not None and not ev.final_error[row] <= s.final_tolerance:
         out.append(f"final error {ev.final_error[row]:.4g} rad > final_tolerance {s.final_tolerance:g} rad")
     rest = float(np.abs(ev.raw.final_v[row]).max())
     if s.rest_tolerance is not None and not rest <= s.rest_tolerance:
         out.append(f"max |q̇(T)| {rest:.4g} rad/s > rest_tolerance {s.rest_tolerance:g} rad/s")
     return out
+
+
+def limit_reason(position: np.ndarray | None, velocity: np.ndarray | None, row: int = 0) -> str:
+    """The phrase of ``violations`` for joint limits exceeded by ``position[row]`` (rad) or
+    ``velocity[row]`` (rad/s); "" when within them (or not measured: None)."""
+    if position is None or velocity is None:
+        return ""
+    p, v = float(position[row]), float(velocity[row])
+    parts = [f"position limits by {p:.4g} rad"] * (not p <= 0) + [f"velocity limits by {v:.4g} rad/s"] * (not v <= 0)
+    return "joint limits exceeded: " + " and ".join(parts) if parts else ""
+
+
+def limit_violation(raw: Any, row: int = 0) -> dict[str, float] | None:
+    """``{"position": rad, "velocity": rad/s}``, the largest joint-limit violations of row ``row``
+    of raw scores (0 when within), or None when they were not measured (no limits)."""
+    if raw.limit_position is None or raw.limit_velocity is None:
+        return None
+    return {"position": float(raw.limit_position[row]), "velocity": float(raw.limit_velocity[row])}
 
 
 def _summary(scenario: Scenario, ev: Evaluation, E: float) -> dict[str, Any]:
@@ -81,6 +105,7 @@ def _summary(scenario: Scenario, ev: Evaluation, E: float) -> dict[str, Any]:
         "final_velocity_max": float(np.abs(ev.raw.final_v[0]).max()),
         "min_clearance": float(ev.clearance[0]) if scenario.obstacles else None,
         "max_path_deviation": float(ev.deviation[0]) if scenario.path is not None else None,
+        **({"limit_violation": limit_violation(ev.raw)} if scenario.task.limits is not None else {}),
         "E": E,
         "singular_events": int(ev.raw.singular_events[0]),
         "diverged": bool(ev.raw.diverged[0]),
@@ -99,6 +124,7 @@ def fine_task(task: Task, factor: int = FACTOR) -> Task:
         task.dt / factor,
         task.scene,
         task.path_points,
+        task.limits,
     )
 
 
@@ -106,7 +132,7 @@ def fine_engine(task: Task, searched_with: str) -> Engine:
     """The engine of the replay of ``task`` (already at the fine step): the compiled kernel when
     the search used it (``searched_with == "compiled"``), else (or if the kernel refuses, with
     a warning) the reference."""
-    if searched_with == "compiled":
+    if searched_with == "compiled" and task.limits is None:  # (the kernel does not model joint limits)
         from ..kernel import CompiledEngine
 
         try:

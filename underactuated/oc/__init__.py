@@ -60,7 +60,7 @@ stages, ``replay``, ``motion_metrics``, ``polish`` and its ``Polished``) and ``f
 """
 
 from ..exceptions import PolishError, PolishUnavailable
-from .files import POLISH_FILES, as_trajectory, both_motions, load_both, save_polished
+from .files import POLISH_FILES, PolishedPlan, as_trajectory, both_motions, load_both, load_plan, save_polished
 from .interrupts import Interrupts, PolishInterrupted
 from .problem import actuation_model, build_problem
 from .settings import INSTALL_HINT, KNOWN_GOOD, PolishSettings, require_crocoddyl
@@ -94,6 +94,8 @@ __all__ = [
     "closest_contact",
     "describe_contact",
     "load_both",
+    "load_plan",
+    "PolishedPlan",
     "motion_metrics",
     "polish",
     "replay",

@@ -1,11 +1,13 @@
 """The files of a polished motion: ``save_polished`` (``polish.json``, ``trajectory.npz``,
 ``trajectory.csv``, ``robot.urdf``, the figures and the HTML page, ``POLISH_FILES``),
-``load_both`` (read back without crocoddyl) and the motions as ``simulate.Trajectory``
+``load_both`` (read back without crocoddyl), ``load_plan`` (its controller, ``PolishedPlan``)
+and the motions as ``simulate.Trajectory``
 (``as_trajectory``, ``both_motions``: the switching motion, then the polished one).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -119,6 +121,44 @@ def load_both(out: Any) -> tuple[Any, Any]:
         )
     pol = _feedback_trajectory(result.scenario.arm, arrays["t"], arrays["q"], arrays["v"], arrays["tau"])
     return result, _one_after_the_other(result.trajectory, pol)
+
+
+@dataclass(frozen=True, eq=False)
+class PolishedPlan:
+    """The controller arrays of a saved polish (``load_plan``): ``u (N, m)``, ``K (N, m, 2n)``,
+    ``xs (N+1, 2n)`` and the ``active`` joints, as ``Polished`` has them."""
+
+    u: np.ndarray
+    K: np.ndarray
+    xs: np.ndarray
+    active: tuple[int, ...]
+
+    def controller(self, result: Any, hold: Any = True, convention: str | None = None, **lqr: Any) -> Any:
+        """``Polished.controller``: the saved feedback as a ``control.FeedbackController``."""
+        from ..control import feedback_controller
+
+        return feedback_controller(self, result.scenario, hold=hold, convention=convention, **lqr)
+
+
+def load_plan(out: Any) -> tuple[Any, PolishedPlan]:
+    """The run and the saved controller of a polished directory (checked as ``load_both`` checks
+    it: the run it was made from, each array's header before its data). Needs no crocoddyl."""
+    from pathlib import Path
+
+    from ..safe_read import read_npz
+
+    result, _ = load_both(out)
+    N, n, m = len(result.trajectory.t) - 1, result.scenario.arm.n, len(result.scenario.arm.active)
+    path = Path(out) / "trajectory.npz"
+    limits = {"u": (N, m), "K": (N, m, 2 * n), "xs": (N + 1, 2 * n), "active": (m,)}
+    try:
+        a = read_npz(path, limits, "a polish's")
+    except UnderactuatedError as exc:
+        raise PolishError(f"{out} holds no controller of this run: {exc}") from exc
+    shapes = {k: v.shape for k, v in a.items()}
+    if shapes != limits or [int(j) for j in a["active"]] != list(result.scenario.arm.active):
+        raise PolishError(f"{path}: the controller's arrays have shapes {shapes}; this run's polish has {limits}")
+    return result, PolishedPlan(a["u"], a["K"], a["xs"], tuple(int(j) for j in a["active"]))
 
 
 def _identity(result: Any) -> dict[str, Any]:

@@ -5,7 +5,8 @@ links and ``build_problem`` (the ``ShootingProblem`` and its cost sums).
 
 crocoddyl is optional, so its subclasses cannot be defined at import time: each is made by a
 small factory of its own (``_actuation_class``, ``_residual_data_class``, ``_path_residual_class``,
-``_distance_residual_class``), called with the module ``require_crocoddyl`` returned.
+``_distance_residual_class``), called with the module ``require_crocoddyl`` returned. A scenario's
+joint limits (``limits``) are crocoddyl's own quadratic barrier on the state (``_limit_bounds``).
 """
 
 from __future__ import annotations
@@ -55,8 +56,6 @@ def check_inputs(result: Any, settings: PolishSettings) -> dict[str, Any]:
         if not np.all(np.isfinite(a)):
             raise PolishError(f"result.trajectory.{key} contains NaN or inf: no warm start")
     cannot = []
-    if sc.controllers.torque_limit is not None:
-        cannot.append("torque_limit (FDDP here has no torque bounds; unset it or check peak_torque)")
     if np.any(arm.friction != 0):
         cannot.append(f"Coulomb friction {arm.friction.tolist()} N m of the URDF (F sign(v) is not smooth)")
     margin = sc.config.clearance_margin if settings.clearance_margin is None else settings.clearance_margin
@@ -80,10 +79,24 @@ def check_inputs(result: Any, settings: PolishSettings) -> dict[str, Any]:
         "margin": float(margin) + settings.clearance_buffer,
         "x_warm": np.concatenate([tr.q, tr.v], axis=1),
         "u_warm": np.asarray(tr.tau)[:N, list(arm.active)],
+        "box": _box(sc.controllers.torque_limit, arm),
     }
 
 
+def _box(limit: Any, arm: Arm) -> np.ndarray | None:
+    """The active joints' torque bounds ``(m,)`` (N m) of a scenario's ``torque_limit``, or None."""
+    if limit is None:
+        return None
+    return np.asarray(limit, dtype=float)[list(arm.active)].copy()
+
+
 # ---------------------------------------------------------------------------------- the problem
+def _put(target: np.ndarray, value: np.ndarray) -> None:
+    """Write a matrix into crocoddyl's array, which the bindings give as 1-D when a side is 1 (an
+    arm with one active joint: ``dtau_du`` (n, 1) comes as (n,))."""
+    target[...] = value.reshape(target.shape)
+
+
 def _actuation_class(crocoddyl: Any) -> type:
     class PassiveJointActuation(crocoddyl.ActuationModelAbstract):
         """τ = S u − D v: S ``(n, m)`` selects the active joints, D the viscous damping ``(n,)``.
@@ -110,21 +123,21 @@ def _actuation_class(crocoddyl: Any) -> type:
                 tau[self.active] = u
 
         def calcDiff(self, data: Any, x: np.ndarray, u: np.ndarray) -> None:  # noqa: N802 - crocoddyl's name
-            data.dtau_du[:, :] = self.S
-            data.dtau_dx[:, :] = self.dtau_dx
+            _put(data.dtau_du, self.S)
+            _put(data.dtau_dx, self.dtau_dx)
 
         def commands(self, data: Any, x: np.ndarray, tau: np.ndarray) -> None:
             data.u[:] = (tau + self.D * x[self.state.nq :])[self.active]
 
         def torqueTransform(self, data: Any, x: np.ndarray, u: np.ndarray) -> None:  # noqa: N802
-            data.Mtau[:, :] = self.S.T
+            _put(data.Mtau, self.S.T)
 
         def createData(self) -> Any:  # noqa: N802
             data = crocoddyl.ActuationDataAbstract(self)
             data.tau[:] = 0.0
-            data.dtau_du[:, :] = self.S
-            data.dtau_dx[:, :] = self.dtau_dx
-            data.Mtau[:, :] = self.S.T
+            _put(data.dtau_du, self.S)
+            _put(data.dtau_dx, self.dtau_dx)
+            _put(data.Mtau, self.S.T)
             return data
 
     return PassiveJointActuation
@@ -284,6 +297,19 @@ def _link_points(arm: Arm, scene: Any, spacing: float) -> list[tuple[int, np.nda
     return out
 
 
+def _limit_bounds(crocoddyl: Any, limits: Any, buffer: float) -> Any:
+    """The ``ActivationBounds`` of the state x = [q; v] ``(2n,)`` for ``task.JointLimits``: [lower,
+    upper] and [−velocity, velocity], each side moved ``buffer`` inside (to the middle at most);
+    ±inf where a joint has no limit."""
+    lb = np.concatenate([limits.lower, -limits.velocity])
+    ub = np.concatenate([limits.upper, limits.velocity])
+    with np.errstate(invalid="ignore"):
+        mid = np.where(np.isfinite(lb) & np.isfinite(ub), (lb + ub) / 2, np.where(np.isfinite(lb), np.inf, -np.inf))
+    lb = np.minimum(lb + buffer, np.where(np.isfinite(ub), mid, np.inf))
+    ub = np.maximum(ub - buffer, np.where(np.isfinite(lb), mid, -np.inf))
+    return crocoddyl.ActivationBounds(lb, ub)
+
+
 def build_problem(result: Any, settings: PolishSettings | None = None) -> tuple[Any, dict[str, Any], dict[str, Any]]:
     """The crocoddyl ``ShootingProblem`` of ``result``'s arm and task (the ``oc`` package doc) with the
     weights of the first continuation stage, its cost sums ``{"running": ..., "terminal": ...}``
@@ -310,6 +336,7 @@ def build_problem(result: Any, settings: PolishSettings | None = None) -> tuple[
     PathResidual, ConvexDistanceResidual = _residual_classes(crocoddyl)
     goal = np.asarray(task.goal, dtype=float)
     margin = inputs["margin"]
+    limit_bounds = None if task.limits is None else _limit_bounds(crocoddyl, task.limits, settings.limit_buffer)
 
     def geometric(costs: Any, scale: float) -> None:
         for k, ob in enumerate(sc.scene.obstacles):
@@ -333,6 +360,16 @@ def build_problem(result: Any, settings: PolishSettings | None = None) -> tuple[
                     crocoddyl.CostModelResidual(state, crocoddyl.ActivationModelQuadraticBarrier(bounds), res),
                     settings.clearance_weight * scale,
                 )
+        if task.limits is not None:  # the joint limits as a barrier on the state (zero inside the bounds)
+            costs.addCost(
+                "limits",
+                crocoddyl.CostModelResidual(
+                    state,
+                    crocoddyl.ActivationModelQuadraticBarrier(limit_bounds),
+                    crocoddyl.ResidualModelState(state, np.zeros(state.nx), nu),
+                ),
+                settings.limit_weight * scale,
+            )
         if task.path_points is not None:
             path = arm.from_plane(task.path_points) if arm.planar else np.asarray(task.path_points)
             res = PathResidual(state, nu, model.getFrameId(arm.tip_frame), np.asarray(path, dtype=float))
@@ -358,7 +395,12 @@ def build_problem(result: Any, settings: PolishSettings | None = None) -> tuple[
     geometric(terminal, dt)  # a node of the running cost's rate, so that x_N counts like the others
     dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, running)
     dam_T = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, actuation, terminal)
+    box = inputs["box"]
+    if box is not None:  # the torque box of SolverBoxFDDP (solve): |u| <= torque_limit on the active joints
+        dam.u_lb, dam.u_ub = -box, box
     step = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, dt)
+    if box is not None:
+        step.u_lb, step.u_ub = -box, box
     last = crocoddyl.IntegratedActionModelRK(dam_T, crocoddyl.RKType.four, 0.0)
     problem = crocoddyl.ShootingProblem(np.asarray(task.x0, dtype=float), [step] * N, last)
     inputs["points"] = sum(len(ids) for ids in frames)

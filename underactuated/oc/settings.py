@@ -114,6 +114,8 @@ MAX_COST_WINDOW = 10_000
 MAX_LINE_SEARCH = 30
 MAX_SUBSTEPS = 100
 MIN_POINT_SPACING = 1e-3
+#: Largest ``limit_buffer``, rad and rad/s (a buffer that wide would shut most joints' range).
+MAX_LIMIT_BUFFER = 1.0
 
 
 @dataclass(frozen=True)
@@ -141,6 +143,12 @@ class PolishSettings:
             ``MIN_POINT_SPACING``).
         clearance_margin: required link–obstacle clearance, m (None: the scenario's).
         clearance_buffer: added to the margin inside the problem, m (≥ 0).
+        limit_weight: weight of the joint-limit barrier per second (a scenario with ``limits``):
+            ½‖the state's excess over [lower + b, upper − b] and [−velocity + b, velocity − b]‖²,
+            b = ``limit_buffer``; (rad, rad/s)⁻².
+        limit_buffer: how far inside the joint limits the barrier starts, rad and rad/s (≥ 0;
+            the barrier is a quadratic penalty, so the optimum sits a little beyond where it
+            starts).
         max_iterations: FDDP iterations per continuation stage (1 to ``MAX_ITERATIONS``).
         stop_tolerance: FDDP's own stopping threshold on Σ_k ‖Q_u,k‖² (``solver.th_stop``).
         cost_tolerance: a stage also ends, converged, when its cost fell by less than this
@@ -169,6 +177,8 @@ class PolishSettings:
     point_spacing: float = 0.05
     clearance_margin: float | None = None
     clearance_buffer: float = 1e-3
+    limit_weight: float = 1e5
+    limit_buffer: float = 1e-3
     max_iterations: int = 200
     stop_tolerance: float = 1e-9
     cost_tolerance: float = 1e-3
@@ -195,6 +205,7 @@ class PolishSettings:
             "control_weight",
             "state_weight",
             "clearance_weight",
+            "limit_weight",
             "path_weight",
             "path_ramp",
             "point_spacing",
@@ -210,7 +221,7 @@ class PolishSettings:
                 or not (math.isfinite(value) and value > 0)
             ):
                 raise PolishError(f"PolishSettings.{key} = {value!r}: must be a finite number > 0")
-        for key in ("clearance_margin", "clearance_buffer", "cost_tolerance"):
+        for key in ("clearance_margin", "clearance_buffer", "limit_buffer", "cost_tolerance"):
             value = getattr(self, key)
             if value is None and key == "clearance_margin":
                 continue
@@ -237,6 +248,11 @@ class PolishSettings:
             raise PolishError(
                 f"PolishSettings.reg_raise_below = {self.reg_raise_below!r}: a step length in (0, 0.5) "
                 "(FDDP lowers the regularisation above 0.5)"
+            )
+        if self.limit_buffer > MAX_LIMIT_BUFFER:
+            raise PolishError(
+                f"PolishSettings.limit_buffer = {self.limit_buffer!r}: at most {MAX_LIMIT_BUFFER:g} rad, rad/s "
+                "(MAX_LIMIT_BUFFER)"
             )
         if self.path_ramp > 1:
             raise PolishError(f"PolishSettings.path_ramp = {self.path_ramp!r}: a fraction in (0, 1]")

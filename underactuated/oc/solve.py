@@ -77,7 +77,10 @@ class Polished:
         active: the active joints (0-based).
         metrics: the replay's metrics at dt (``final_error``, ``final_velocity_max``,
             ``min_clearance``, ``max_path_deviation``, ``peak_torque``, ``E``, ``feasible``, ...),
-            ``replay_gap`` (max |x − xs| of the replay at dt), ``fine`` (the same metrics of the
+            ``replay_gap`` (max |x − xs| of the replay at dt), ``torque_box`` (the active joints'
+            bounds, N m, of the scenario's ``torque_limit``: the solve is SolverBoxFDDP and the
+            replay clips to them; None without one), ``box_violation`` (how far the solver's own
+            u left the box, 0 when it held), ``fine`` (the same metrics of the
             replay at dt / substeps), ``integration_gap`` (max |x_dt − x_fine| at the samples) and
             ``contact`` (``closest_contact`` of the replay at dt where it enters an obstacle or the
             scenario's ``clearance_margin``, else None; ``describe_contact`` words it) and
@@ -104,6 +107,15 @@ class Polished:
     wall_time_s: float
     settings: PolishSettings = field(repr=False)
 
+    def controller(self, result: Any, hold: Any = True, convention: str | None = None, **lqr: Any) -> Any:
+        """This motion as a controller (``control.FeedbackController``): τ_A = u_k + K_k (x*_k − x)
+        with x sampled at t_k and held over the sample period, as ``replay`` integrates it, ending
+        in the LQR hold at the goal after T (``hold`` and ``convention`` as ``Result.controller``).
+        ``result``: the run it polishes (its scenario gives the goal, dt and torque limit)."""
+        from ..control import feedback_controller
+
+        return feedback_controller(self, result.scenario, hold=hold, convention=convention, **lqr)
+
     @property
     def iterations(self) -> int:
         """FDDP iterations over all stages."""
@@ -120,6 +132,7 @@ def replay(
     dt: float,
     substeps: int = 1,
     check: Callable[[], None] | None = None,
+    limit: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Integrate the arm under the sampled feedback controller (u_k, K_k, xs_k).
 
@@ -134,6 +147,8 @@ def replay(
         dt: sample period, s; substeps: RK4 steps per sample period.
         check: called before each sample period (``polish``: raises ``PolishInterrupted`` after
             a signal).
+        limit: the active torques' bounds ``(m,)``, N m: τ_A is clipped to them (the torque
+            box: the feedback may ask for more than the solver's u did); None: no clipping.
 
     Returns:
         q, v ``(N+1, n)`` at t_k = k dt, and the applied torques tau ``(N+1, n)`` (row N repeats
@@ -152,6 +167,8 @@ def replay(
             check()
         qk, vk = q[k], v[k]
         tau[k, act] = u[k] + K[k] @ (xs[k] - np.concatenate([qk, vk]))
+        if limit is not None:
+            tau[k, act] = np.clip(tau[k, act], -limit, limit)
         t = tau[k]
         for _ in range(substeps):
             a1 = fd(qk, vk, t)
@@ -174,8 +191,9 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
     makes under the scenario's objective, which imports its cost terms): ``final_error`` (rad),
     ``final_velocity_max`` (rad/s), ``min_clearance`` (coal, m; None without obstacles),
     ``max_path_deviation`` (m; None without a path), ``peak_torque`` per joint (N m), ``E``,
-    ``terminal_cost``, ``objective``, ``feasible`` (collision-free, on the path, within the final
-    and rest tolerances)."""
+    ``terminal_cost``, ``objective``, ``limit_violation`` (``{"position": rad, "velocity": rad/s}``
+    beyond the scenario's joint limits; None without ``limits``), ``feasible`` (collision-free, on
+    the path, within the joint limits and the final and rest tolerances)."""
     from ..search import result_metrics
     from ..sim.simulate import Trajectory
 
@@ -186,6 +204,9 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
     clearance = scenario.scene.clearance(q).min() if task.has_obstacles else np.inf
     tip = arm.tip_position(q)
     deviation = task.path_deviation(tip[None])[0] if task.path_points is not None else 0.0
+    limit_position, limit_velocity = (
+        task.limits.violation(q[None], v[None]) if task.limits is not None else (None, None)
+    )
     raw = RawScores(
         E=E,
         terminal=terminal,
@@ -199,6 +220,8 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
         stop=np.array([N]),
         singular_events=np.array([0]),
         saturated_events=np.array([0]),
+        limit_position=limit_position,
+        limit_velocity=limit_velocity,
     )
     tr = Trajectory(
         t=np.arange(N + 1) * task.dt,
@@ -234,6 +257,7 @@ def motion_metrics(scenario: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
         "peak_torque",
         "effort_limit",
         "effort_exceeded",
+        "limit_violation",
         "E",
         "terminal_cost",
         "objective",
@@ -473,13 +497,15 @@ def _polish(
     check("while building the problem")
     arm, task, sc = inputs["arm"], inputs["task"], inputs["scenario"]
     N, dt = task.N, task.dt
-    solver = crocoddyl.SolverFDDP(problem)
+    box = inputs["box"]
+    # with a torque limit the box-constrained FDDP (its QP clamps u to the box at every node)
+    solver = crocoddyl.SolverFDDP(problem) if box is None else crocoddyl.SolverBoxFDDP(problem)
     solver.th_stop = settings.stop_tolerance
     solver.alphas = list(settings.line_search)
     solver.th_stepInc = settings.reg_raise_below
     xs = [np.array(x) for x in inputs["x_warm"]]
     xs[0] = np.asarray(task.x0, dtype=float)
-    us = [np.array(u) for u in inputs["u_warm"]]
+    us = [np.array(u) if box is None else np.clip(u, -box, box) for u in inputs["u_warm"]]
     reg = settings.init_reg
     path = task.path_points is not None
     total = len(settings.terminal_weights)
@@ -521,13 +547,16 @@ def _polish(
         log.warning("polish: the gains of the last iterate could not be recomputed (%s); using the last ones", exc)
     X = np.array(xs)
     U = np.array(us)
-    K = np.array([np.array(k) for k in solver.K])
+    K = np.array([np.array(k).reshape(U.shape[1], X.shape[1]) for k in solver.K])  # (N, m, 2n); 1-D rows when m = 1
     x0 = np.asarray(task.x0, dtype=float)
     in_replay = lambda: check("in the replay, the solve done")  # noqa: E731
-    q, v, tau = replay(arm, x0, U, K, X, dt, check=in_replay)
-    qf, vf, tauf = replay(arm, x0, U, K, X, dt, settings.substeps, check=in_replay)
+    q, v, tau = replay(arm, x0, U, K, X, dt, check=in_replay, limit=box)
+    qf, vf, tauf = replay(arm, x0, U, K, X, dt, settings.substeps, check=in_replay, limit=box)
     metrics = motion_metrics(scoring, q, v, tau, result.genes)
     metrics["replay_gap"] = float(np.abs(np.concatenate([q, v], axis=1) - X).max())
+    metrics["torque_box"] = None if box is None else box.tolist()
+    # how far the solver's own u left its box (0 when its QP held: crocoddyl issue #1512 skipped it)
+    metrics["box_violation"] = None if box is None else float(np.maximum(np.abs(U) - box, 0.0).max())
     metrics["fine"] = motion_metrics(scoring, qf, vf, tauf, result.genes)
     metrics["integration_gap"] = float(max(np.abs(q - qf).max(), np.abs(v - vf).max()))
     if not metrics["integration_gap"] <= INTEGRATION_WARNING:

@@ -37,6 +37,18 @@ SPECS: dict[str, ArmSpec] = {
         radius=0.03,
         name="pendubot",
     ),
+    # double_pendulum's acrobot (design C.1, model 1.0): the benchmark of its public leaderboard.
+    # COM inertias (their joint-axis inertias minus m r²), link 1's COM at its end, elbow ±6 N m.
+    "acrobot-dfki": ArmSpec(
+        lengths=(0.2, 0.3),
+        masses=(0.5234602302310271, 0.6255677234174437),
+        coms=(0.2, 0.25569305436052964),
+        inertias=(0.010948790382272026, 0.009970894693799519),
+        passive=["joint1"],
+        effort=(0.0, 6.0),
+        plane="vertical",
+        name="acrobot_dfki",
+    ),
     "4r-2passive": ArmSpec.uniform(4, passive=["joint2", "joint4"], length=0.25, mass=0.25, name="arm_4r_2passive"),
     "5r": ArmSpec.uniform(5, passive=["joint5"], length=0.2, mass=0.2, name="arm_5r"),
     # A spatial arm with the paper's links: base yaw (z), a passive roll about link 1 (x), a pitch
@@ -118,7 +130,10 @@ def build(folder: str | Path) -> list[Path]:
         "(`arm.gravity`, `underactuated info NAME`).\n\n"
         + "\n".join(rows)
         + "\n\n`paper-3r` is the arm of the paper's Tab. 1. `acrobot` and `pendubot` use the "
-        "classic Spong parameters (l = 1, 2 m; m = 1, 1 kg; COM 0.5, 1 m) in a vertical plane.\n"
+        "classic Spong parameters (l = 1, 2 m; m = 1, 1 kg; COM 0.5, 1 m) in a vertical plane. "
+        "`acrobot-dfki` is the acrobot of dfki's double_pendulum benchmark (design C.1, model 1.0: "
+        "COM 0.2, 0.25569 m; COM inertias 0.010949, 0.0099709 kg m²; elbow ±6 N m; "
+        "scenario `acrobot-swingup`).\n"
     )
     written.append(readme)
     return written

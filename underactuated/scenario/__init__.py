@@ -8,8 +8,10 @@ W (2n,), ``terminal_weight`` [0], ``constraint`` ["feasibility" | "penalty"], ``
 ``final_tolerance`` [none; rad, a constraint on max |q(T) − q_goal|],
 ``[[obstacles]]`` (see ``collision.Obstacle``), ``path`` (``"tip-line"`` or a list of points),
 ``singular_policy`` ["infeasible"], ``singular_tol`` [1e-2], ``torque_limit`` [none],
-``gravity`` [what the robot declares: its spec, else Pinocchio's 9.81 m/s² along −z; a magnitude
-along −z or a world vector (3,), m/s²], ``replay_tolerance`` [0.01 rad; the largest difference of
+``limits`` [none; ``"urdf"`` or a table ``{lower, upper, velocity}`` of joint limits, rad and rad/s,
+constraints of the search and a barrier of the polish], ``gravity`` [what the robot declares: its
+spec, else Pinocchio's 9.81 m/s² along −z; a magnitude along −z or a world vector (3,), m/s²],
+``replay_tolerance`` [0.01 rad; the largest difference of
 the final joint angles allowed between the plan at dt and its replay at dt/10],
 ``backend`` ["auto" | "pinocchio" | "compiled"], ``seed`` [0], ``description``,
 ``package_dirs`` [the URDF's folder and parents; folders for ``package://`` meshes],
@@ -29,7 +31,8 @@ CMA-ES, polish) [the paper's: fixed gains, equal segments, the GA alone].
   constraint handling, the horizon, ...) reuses the parts of the runtime they do not touch.
 
 Modules, each using only the ones before it: ``space`` (``SearchSettings``, ``SearchSpace``: the
-``[search]`` table and the real genes beside the sequence) -> ``config`` (``GASettings``,
+``[search]`` table and the real genes beside the sequence) -> ``limits`` (``check_limits``,
+``resolve_limits``: the ``limits`` key) -> ``config`` (``GASettings``,
 ``ScenarioConfig``: the settings and their checks) -> ``runtime`` (``Runtime``: the arm loaded
 and the parts built from it) -> ``scenario`` (``Scenario``) -> ``files`` (``builtin_names``,
 ``load_scenario``, ``parse_overrides``: TOML files and ``--set`` overrides).

@@ -30,6 +30,7 @@ from ..sim.engines import BACKENDS
 from ..sim.objectives import CONSTRAINTS, ObjectiveSettings
 from ..sim.simulate import time_grid
 from .cost_terms import import_term, kept_term, reference, split_reference
+from .limits import LimitsTable, check_limits
 from .space import SEARCH_KEY_ALIASES, SEARCH_KEYS, SearchSettings, search_key
 
 #: Settings that must be finite numbers (TOML integers are taken as floats).
@@ -224,6 +225,7 @@ class ScenarioConfig:
     singular_policy: str = "infeasible"
     singular_tol: float = 1e-2
     torque_limit: tuple[float, ...] | str | None = None
+    limits: str | LimitsTable | None = None
     gravity: float | tuple[float, ...] | None = None
     replay_tolerance: float = 0.01
     backend: str = "auto"
@@ -268,6 +270,7 @@ class ScenarioConfig:
             clearance_margin=self.clearance_margin,
             final_tolerance=self.final_tolerance,
             rest_tolerance=self.rest_tolerance,
+            has_limits=self.limits is not None,
             cost_terms=tuple(t if callable(t) else import_term(t) for t in self.cost_terms),
         )
 
@@ -325,7 +328,7 @@ class ScenarioConfig:
             if (
                 f.name in _INTERNAL
                 or (f.name in ("cost_terms", "package_dirs") and not v)
-                or (f.name == "gravity" and v is None)
+                or (f.name in ("gravity", "limits") and v is None)
                 or (f.name == "replay_tolerance" and v == _REPLAY_TOLERANCE)
             ):
                 continue  # (defaults left out: the config of the paper's scenarios as before)
@@ -334,6 +337,8 @@ class ScenarioConfig:
             elif f.name == "ga":
                 v = dataclasses.asdict(v)
             elif f.name == "search":
+                v = v.to_dict()
+            elif isinstance(v, LimitsTable):
                 v = v.to_dict()
             elif f.name == "cost_terms":  # an in-process term by its name (require_portable refuses to save it)
                 v = [t if isinstance(t, str) else f"<in-process {getattr(t, '__qualname__', t)!s}>" for t in v]
@@ -454,7 +459,7 @@ def _check_sequences(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None
 
 def _check_world(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:
     """The obstacles as ``Obstacle`` objects, the torque limit and the path as finite floats,
-    the gravity as a magnitude or a vector."""
+    the gravity as a magnitude or a vector, the joint limits (``limits.check_limits``)."""
     if isinstance(c.obstacles, (str, bytes, Mapping)) or not isinstance(c.obstacles, (list, tuple)):
         raise ScenarioError(f"obstacles must be a list of [[obstacles]] tables, got {c.obstacles!r}")
     for o in c.obstacles:
@@ -467,6 +472,7 @@ def _check_world(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:
         put("path", _numbers("path", _tuple("path", c.path), depth=2))
     if c.gravity is not None:
         put("gravity", _gravity(c.gravity))
+    put("limits", check_limits(c.limits))
 
 
 def _check_tables(c: ScenarioConfig, put: Callable[[str, Any], None]) -> None:

@@ -21,6 +21,7 @@ from ..sim.controllers import PSCFamily, partly_stable_controllers
 from ..sim.engines import BACKENDS, Engine, PinocchioEngine
 from ..sim.task import Task
 from .config import ScenarioConfig
+from .limits import resolve_limits
 
 #: The config fields each part of the runtime is built from (a part is reused by ``replace``
 #: when these and the parts it is built on are unchanged).
@@ -30,7 +31,9 @@ ERD_PREFIX = "example-robot-data:"
 #: The ``robot`` of a scenario made from an ``Arm`` object (``Scenario(robot=arm)``).
 ARM_PREFIX = "arm:"
 _CONTROLLER_KEYS = ("kp", "kv", "singular_tol", "singular_policy", "torque_limit")
-_TASK_KEYS = ("x0", "goal", "weights", "T", "dt", "path", "obstacles")
+_TASK_KEYS = ("x0", "goal", "weights", "T", "dt", "path", "obstacles", "limits")
+#: Why ``make_engine`` does not take the compiled kernel for a task with joint limits.
+NO_KERNEL_LIMITS = "the compiled kernel does not model joint limits"
 
 
 def make_engine(task: Task, backend: str = "auto") -> tuple[Engine, str]:
@@ -44,6 +47,10 @@ def make_engine(task: Task, backend: str = "auto") -> tuple[Engine, str]:
         raise ScenarioError(f"backend = {backend!r}; allowed: {', '.join(BACKENDS)}")
     if backend == "pinocchio":
         return PinocchioEngine(task), "backend = 'pinocchio' was asked for"
+    if task.limits is not None:  # the kernel does not measure them (and is not changed to)
+        if backend == "compiled":
+            raise ScenarioError(f"backend = 'compiled' is not available: {NO_KERNEL_LIMITS} (limits is set)")
+        return PinocchioEngine(task), NO_KERNEL_LIMITS
     from ..kernel import CompiledEngine  # lazily: numba loads only when a scenario scores
 
     try:
@@ -176,6 +183,7 @@ class Runtime:
             else Scene.build(arm, config.obstacles)
         )
         path = _path_points(config, arm)
+        limits = resolve_limits(config.limits, arm, config.x0, config.goal)
         task = Task(
             arm,
             controllers,
@@ -186,6 +194,7 @@ class Runtime:
             config.dt,
             scene if config.obstacles else None,
             path,
+            limits,
         )
         return cls(arm, controllers, scene, path, task, config.backend)
 

@@ -21,6 +21,7 @@ from ..sim.engines import Engine
 from ..sim.objectives import Evaluation, ObjectiveSettings, evaluate
 from ..sim.simulate import BatchTrajectory, Trajectory
 from .config import SCENARIO_KEYS, ScenarioConfig
+from .limits import LimitsTable
 from .runtime import ARM_PREFIX, Runtime
 from .space import SearchSettings, SearchSpace
 
@@ -194,6 +195,12 @@ class Scenario:
     def torque_limit(self) -> tuple[float, ...] | str | None:
         """The torque limits as given (None: none)."""
         return self.config.torque_limit
+
+    @property
+    def limits(self) -> str | LimitsTable | None:
+        """The joint limits enforced, as given (None: none; ``"urdf"``; a ``limits.LimitsTable``);
+        ``task.limits`` holds them per joint."""
+        return self.config.limits
 
     @property
     def gravity(self) -> float | tuple[float, ...] | None:

@@ -15,7 +15,8 @@ by the engine, with ``Task.check_genes``.
 
 ``scenario.runtime.make_engine(task, backend)`` (a layer above the kernel, so this one never
 imports it) picks one: ``"pinocchio"``, ``"compiled"`` (or an error saying why not) or ``"auto"``
-(the kernel where it models the task, else the reference, with the reason).
+(the kernel where it models the task, else the reference, with the reason). The kernel does not
+model joint limits (``Task.limits``): only these engines measure them.
 """
 
 from __future__ import annotations
@@ -58,7 +59,8 @@ def raw_scores(task: Task, bt: BatchTrajectory) -> RawScores:
 
     E and the terminal term from the samples (``objectives.state_cost``), the clearance from
     coal over every sample and link–obstacle pair, the deviation from the tip positions (those
-    of ``bt`` if it has them, else Pinocchio's frame kinematics).
+    of ``bt`` if it has them, else Pinocchio's frame kinematics); the joint-limit violations over
+    every sample when the task has limits (``task.JointLimits.violation``).
     """
     n = task.n
     B = len(bt)
@@ -75,6 +77,10 @@ def raw_scores(task: Task, bt: BatchTrajectory) -> RawScores:
     else:
         deviation = np.zeros(B)
     final_error = np.abs(bt.q[:, -1] - task.goal[:n]).max(axis=1)
+    limit_position: np.ndarray | None = None
+    limit_velocity: np.ndarray | None = None
+    if task.limits is not None:
+        limit_position, limit_velocity = task.limits.violation(bt.q, bt.v)
     return RawScores(
         E=E,
         terminal=terminal,
@@ -88,6 +94,8 @@ def raw_scores(task: Task, bt: BatchTrajectory) -> RawScores:
         stop=bt.stop.copy(),
         singular_events=bt.singular_events.copy(),
         saturated_events=bt.saturated_events.copy(),
+        limit_position=limit_position,
+        limit_velocity=limit_velocity,
     )
 
 

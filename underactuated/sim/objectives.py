@@ -16,6 +16,10 @@ Constraint handling (``constraint``):
 - ``"penalty"``: the paper's penalties exactly, eq. (12) with its sign corrected (docs/errata.md):
   E + λ|d| if d ≤ 0, and eq. (13): E + λ₁|δ| if |δ| > ε.
 
+Option ``limits`` (a scenario's joint position and velocity limits, ``task.JointLimits``): the
+constraint max over samples and joints of max(q − upper, lower − q, |q̇| − velocity) ≤ 0 (rad and
+rad/s), in both modes (the paper has no penalty for it: a limit is the robot's, not a trade-off).
+
 Option ``final_tolerance`` (rad): the constraint max_j |q_j(T) − q_j,goal| ≤ tolerance, in both
 modes. The paper's E sums over all samples and is dominated by the first seconds, so it does not
 by itself make the arm end at the goal; this makes the end state a requirement.
@@ -32,7 +36,7 @@ Nothing else combines scores.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -61,6 +65,9 @@ class RawScores:
         stop: index of the last valid sample (N if the rollout ran to T).
         singular_events: RK4 stages where M[P,U] was ill-conditioned.
         saturated_events: RK4 stages where a torque limit clipped τ.
+        limit_position, limit_velocity: the largest violation of the task's joint position
+            limits (rad) and velocity limits (rad/s) over samples 0..N and joints, 0 when within;
+            None when the task has no limits (or the engine does not model them).
     """
 
     E: np.ndarray
@@ -75,9 +82,18 @@ class RawScores:
     stop: np.ndarray
     singular_events: np.ndarray
     saturated_events: np.ndarray
+    limit_position: np.ndarray | None = field(default=None, repr=False)
+    limit_velocity: np.ndarray | None = field(default=None, repr=False)
 
     def __repr__(self) -> str:
         return batch_repr(self)
+
+    @property
+    def limit_violation(self) -> np.ndarray | None:
+        """max(``limit_position``, ``limit_velocity``) ``(B,)`` (rad or rad/s), or None."""
+        if self.limit_position is None or self.limit_velocity is None:
+            return None
+        return np.maximum(self.limit_position, self.limit_velocity)
 
     @property
     def failed(self) -> np.ndarray:
@@ -94,12 +110,21 @@ class RawScores:
 
     def take(self, rows: np.ndarray | list[int] | slice) -> RawScores:
         """The scores of some rows, as a new ``RawScores``."""
-        return RawScores(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+        out = {f.name: None if getattr(self, f.name) is None else getattr(self, f.name)[rows] for f in fields(self)}
+        return RawScores(**out)  # type: ignore[arg-type]  # (None only where the field allows it)
 
     @staticmethod
     def concatenate(parts: list[RawScores]) -> RawScores:
-        """Rows of several ``RawScores`` in order."""
-        return RawScores(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(RawScores)})
+        """Rows of several ``RawScores`` in order (a field None in every part stays None; in some
+        parts only, it counts as 0 there)."""
+        out: dict[str, np.ndarray | None] = {}
+        for f in fields(RawScores):
+            values = [getattr(p, f.name) for p in parts]
+            if all(v is None for v in values):
+                out[f.name] = None
+                continue
+            out[f.name] = np.concatenate([np.zeros(len(p)) if v is None else v for p, v in zip(parts, values)])
+        return RawScores(**out)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -114,6 +139,8 @@ class ObjectiveSettings:
         path_tolerance: ε, m; clearance_margin: required clearance, m (feasibility mode).
         final_tolerance: max |q(T) − q_goal| allowed, rad, in both modes (None: no such constraint).
         rest_tolerance: max |q̇(T)| allowed, rad/s, in both modes (None: no such constraint).
+        has_limits: whether the task's joint position and velocity limits are a constraint (both
+            modes; the raw scores must then carry ``limit_position`` and ``limit_velocity``).
         cost_terms: callables ``term(raw: RawScores) -> (B,)`` whose values are added to the
             objective (a scenario's ``cost_terms``, ``"module:function"`` references).
     """
@@ -128,6 +155,7 @@ class ObjectiveSettings:
     clearance_margin: float = 0.0
     final_tolerance: float | None = None
     rest_tolerance: float | None = None
+    has_limits: bool = False
     cost_terms: tuple[Callable[[RawScores], np.ndarray], ...] = ()
 
     def __post_init__(self) -> None:
@@ -140,6 +168,8 @@ class ObjectiveSettings:
         cols = ["failed"]
         if self.constraint == "feasibility":
             cols += ["clearance"] * self.has_obstacles + ["deviation"] * self.has_path
+        if self.has_limits:
+            cols.append("limits")
         if self.final_tolerance is not None:
             cols.append("final_error")
         if self.rest_tolerance is not None:
@@ -211,6 +241,12 @@ def evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
 def _evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
     s = settings
     failed = raw.failed
+    limits = raw.limit_violation
+    if s.has_limits and limits is None:
+        raise ScenarioError(
+            "the scenario enforces joint limits (limits) but these raw scores do not measure them: score with "
+            "the Pinocchio reference engine (the compiled kernel does not model joint limits)"
+        )
     F = raw.E + s.terminal_weight * raw.terminal
     for term in s.cost_terms:  # the user's terms, (B,) each
         value = _term_value(term, raw)
@@ -229,6 +265,7 @@ def _evaluate(raw: RawScores, settings: ObjectiveSettings) -> Evaluation:
         "failed": lambda: np.where(failed, 1.0, 0.0),
         "clearance": lambda: s.clearance_margin - raw.clearance,
         "deviation": lambda: raw.deviation - s.path_tolerance,
+        "limits": lambda: limits,  # rad or rad/s beyond the joint limits, in both modes
         "final_error": lambda: raw.final_error - s.final_tolerance,  # an option in both modes
         "final_velocity": lambda: np.abs(raw.final_v).max(axis=1, initial=0.0) - s.rest_tolerance,  # at rest
     }

@@ -2,7 +2,8 @@
 
 A task is an arm with its PSC family, the start and goal states, the weights W of the state
 cost, the time grid and what to measure besides E: the link–obstacle scene and the desired tip
-path. Engines (``engines``, ``kernel``) take a ``Task`` and return ``objectives.RawScores``;
+path, and the joint limits a scenario enforces (``JointLimits``). Engines (``engines``,
+``kernel``) take a ``Task`` and return ``objectives.RawScores``;
 how the raw scores are combined is not part of the task (``objectives.ObjectiveSettings``).
 """
 
@@ -55,6 +56,63 @@ class Schedule:
 
 
 @dataclass(frozen=True, eq=False)
+class JointLimits:
+    """Position and velocity limits a task enforces, per joint ``(n,)`` each: ``lower``, ``upper``
+    (rad) and ``velocity`` (rad/s, on |q̇|); −inf, +inf and +inf where a joint has none.
+
+    The violation of a sample is max(q − upper, lower − q, 0) for the positions and
+    max(|q̇| − velocity, 0) for the velocities (``violation``).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+
+    def __repr__(self) -> str:
+        return record_repr(
+            "JointLimits",
+            lower=self.lower.tolist(),
+            upper=self.upper.tolist(),
+            velocity=self.velocity.tolist(),
+        )
+
+    def __post_init__(self) -> None:
+        arrays = {}
+        for name in ("lower", "upper", "velocity"):
+            value = np.array(getattr(self, name), dtype=float).reshape(-1)
+            if np.any(np.isnan(value)):
+                raise SimulationError(f"JointLimits.{name} = {value.tolist()} contains NaN")
+            value.setflags(write=False)
+            arrays[name] = value
+            object.__setattr__(self, name, value)
+        if not arrays["lower"].shape == arrays["upper"].shape == arrays["velocity"].shape:
+            raise SimulationError("JointLimits: lower, upper and velocity must have one entry per joint each")
+        if np.any(arrays["lower"] > arrays["upper"]):
+            raise SimulationError(f"JointLimits: lower {arrays['lower'].tolist()} > upper {arrays['upper'].tolist()}")
+        if np.any(arrays["velocity"] < 0):
+            raise SimulationError(f"JointLimits.velocity = {arrays['velocity'].tolist()}: must be >= 0 rad/s")
+
+    @property
+    def n(self) -> int:
+        return int(self.lower.shape[0])
+
+    def violation(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The largest position (rad) and velocity (rad/s) violations over the samples and joints
+        of trajectories ``q, v (B, S, n)``: ``(B,)`` each, 0 where every sample is within."""
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        B = q.shape[0]
+        with np.errstate(invalid="ignore", over="ignore"):  # inf − inf cannot occur: the state is finite
+            pos = np.maximum(q - self.upper, self.lower - q).reshape(B, -1)
+            vel = (np.abs(v) - self.velocity).reshape(B, -1)
+        return np.maximum(pos.max(axis=1, initial=0.0), 0.0), np.maximum(vel.max(axis=1, initial=0.0), 0.0)
+
+    def contains(self, q: np.ndarray, v: np.ndarray) -> bool:
+        """Whether the state ``q, v (n,)`` is within the limits."""
+        pos, vel = self.violation(np.asarray(q)[None, None], np.asarray(v)[None, None])
+        return bool(pos[0] <= 0 and vel[0] <= 0)
+
+
+@dataclass(frozen=True, eq=False)
 class Task:
     """A rollout task.
 
@@ -65,6 +123,8 @@ class Task:
         T, dt: horizon and RK4 step, s (T a multiple of dt).
         scene: link–obstacle scene, or None for no obstacles.
         path_points: desired tip path ``(P, d)`` (plane coordinates for planar arms), m, or None.
+        limits: the joint position and velocity limits the task enforces, or None (none: the
+            default; the compiled kernel does not model them).
     """
 
     arm: Arm
@@ -76,6 +136,7 @@ class Task:
     dt: float = 0.01
     scene: Scene | None = None
     path_points: np.ndarray | None = None
+    limits: JointLimits | None = None
 
     def __repr__(self) -> str:
         return record_repr(
@@ -86,6 +147,7 @@ class Task:
             dt=self.dt,
             obstacles=0 if self.scene is None else len(self.scene.obstacles),
             path=self.path_points is not None,
+            **({} if self.limits is None else {"limits": True}),
         )
 
     def __post_init__(self) -> None:
@@ -116,6 +178,11 @@ class Task:
                 )
             pts.setflags(write=False)
             object.__setattr__(self, "path_points", pts)
+        if self.limits is not None:
+            if not isinstance(self.limits, JointLimits):
+                raise SimulationError(f"limits must be a task.JointLimits or None, got {type(self.limits).__name__}")
+            if self.limits.n != n:
+                raise SimulationError(f"limits have {self.limits.n} entries per kind; the arm has n = {n} joints")
 
     @property
     def n(self) -> int:
