@@ -615,9 +615,12 @@ and `get_control_output(x, t)` in double_pendulum's argument order. After T it e
 **hold** at the goal. The loop is then closed in the toolkit's simulator and in **MuJoCo**
 compiling the run's own URDF (the `[mujoco]` extra)."""),
     code(SETUP),
-    code(BUDGET + """
+    code(
+        BUDGET
+        + """
 if budget == "small":
-    overrides = {**overrides, "search.cmaes_rollouts": 200}"""),
+    overrides = {**overrides, "search.cmaes_rollouts": 200}"""
+    ),
     code("""\
 from underactuated import robots
 from underactuated.control import convention, hanging_angle
@@ -708,6 +711,7 @@ viz.export_html(result, OUT / "09_acrobot.html")"""),
     md(CLOSE_MD),
     code("viewer.close()"),
 ]
+
 
 def build(out_dir: str | Path | None = None) -> list[Path]:
     """Write every notebook into ``out_dir`` (default: this folder); return the paths written."""

@@ -77,6 +77,7 @@ def test_the_unconstrained_answer_leaves_the_limits_and_is_infeasible_under_them
     assert back.scenario.task.limits is not None and back.scenario.config.limits == limited.config.limits
 
 
+@pytest.mark.slow  # a GA on the Pinocchio reference (~10 s)
 def test_the_search_under_limits_respects_them(free, tmp_path):
     limited = load_scenario("paper-4.1-free", **SHORT, limits=TABLE)
     res = optimize(limited, seed=0, progress=False)

@@ -138,6 +138,7 @@ def test_save_figures_makes_the_folder_it_is_given(result, tmp_path):
     assert not (tmp_path / "never").exists()
 
 
+@pytest.mark.slow  # ffmpeg encoding (~8 s)
 def test_an_mp4_of_the_motion_with_the_ffmpeg_of_a_wheel(result, tmp_path, capsys):
     """issue 30: ``show --movie x.mp4`` needed a system ffmpeg where the imageio-ffmpeg wheel does."""
     import os

@@ -12,6 +12,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # ~25 s of mypy: the slow tier (and pre-commit's ruff) keep it in CI
 def test_the_package_is_typed_and_mypy_is_clean(tmp_path):
     pytest.importorskip("mypy", reason='mypy comes with the test extra: pip install ".[test]"')
     assert (REPO / "underactuated" / "py.typed").is_file()
