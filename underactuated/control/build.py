@@ -24,12 +24,8 @@ def _hold(scenario: Any, hold: bool | Hold, **lqr: Any) -> Hold | None:
         return hold
     if not hold:
         return None
-    task = scenario.runtime.task
-    limit = task.controllers.torque_limit
-    if limit is not None:
-        limit = np.where(np.isfinite(limit), limit, np.inf)
-        limit[list(task.arm.passive)] = 0.0
-    return lqr_hold(task.arm, task.goal, scenario.dt, limit=limit, **lqr)
+    task = scenario.runtime.task  # the PSCs' torque limit (passive entries 0), else the URDF's efforts
+    return lqr_hold(task.arm, task.goal, scenario.dt, limit=task.controllers.torque_limit, **lqr)
 
 
 def switching_controller(

@@ -18,8 +18,8 @@ import numpy as np
 from .._repr import batch_repr
 from ..exceptions import SimulationError
 from ..robot.model import Arm
-from ..sim.simulate import DIVERGENCE_BOUND, PooledDynamics
-from .plan import PlanController, steps
+from ..sim.simulate import DIVERGENCE_BOUND, PooledDynamics, time_grid
+from .plan import PlanController
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,7 +67,7 @@ def closed_loop(
     if controller.n != n:
         raise SimulationError(f"the controller is for {controller.n} joints, the plant {plant.name} has {n}")
     dt = controller.dt if dt is None else float(dt)
-    N = steps(float(T), dt)
+    N = time_grid(float(T), dt)
     if int(substeps) != substeps or substeps < 1:
         raise SimulationError(f"substeps = {substeps!r}: must be a whole number >= 1")
     x0 = np.asarray(x0, dtype=float)

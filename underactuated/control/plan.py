@@ -15,7 +15,6 @@ start time; True (the polished controller) computes the torque at the step's sta
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -99,11 +98,3 @@ class PlanController:
 
     def _plan(self, k: int, X: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
-
-
-def steps(T: float, dt: float) -> int:
-    """N = T / dt, with the simulator's check that T is a multiple of dt."""
-    N = int(round(T / dt))
-    if not (math.isfinite(T) and math.isfinite(dt) and dt > 0 and N >= 1 and abs(N * dt - T) <= 1e-9 * max(T, 1.0)):
-        raise SimulationError(f"T = {T} s must be a positive multiple of dt = {dt} s")
-    return N

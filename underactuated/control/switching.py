@@ -18,11 +18,11 @@ import numpy as np
 from .._repr import record_repr
 from ..exceptions import SimulationError
 from ..sim.controllers import PSCFamily
-from ..sim.simulate import PooledDynamics
+from ..sim.simulate import PooledDynamics, time_grid
 from ..sim.task import Schedule
 from .convention import Convention
 from .hold import Hold
-from .plan import PlanController, steps
+from .plan import PlanController
 
 
 class SwitchingController(PlanController):
@@ -56,7 +56,7 @@ class SwitchingController(PlanController):
         arm = family.arm
         self.family, self.arm, self.n = family, arm, arm.n
         self.T, self.dt = float(T), float(dt)
-        self.N = steps(self.T, self.dt)
+        self.N = time_grid(self.T, self.dt)
         g = np.asarray(genes)
         if g.ndim != 1 or g.size < 1 or not np.issubdtype(g.dtype, np.integer) or g.min() < 0 or g.max() >= len(family):
             raise SimulationError(f"genes must be (K,) PSC indices in 0..{len(family) - 1}, got {g.tolist()!r:.80}")

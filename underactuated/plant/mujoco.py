@@ -22,10 +22,10 @@ import numpy as np
 
 from .._repr import record_repr
 from ..control.closed_loop import ClosedLoop
-from ..control.plan import PlanController, steps
+from ..control.plan import PlanController
 from ..exceptions import MissingDependency, SimulationError, URDFError
 from ..robot.model import Arm
-from ..sim.simulate import DIVERGENCE_BOUND
+from ..sim.simulate import DIVERGENCE_BOUND, time_grid
 
 INTEGRATORS = ("rk4", "implicit", "implicitfast")
 INSTALL = 'python3 -m pip install ".[mujoco]" in a source checkout of underactuated, or python3 -m pip install mujoco'
@@ -134,7 +134,7 @@ def run_mujoco(plant: MujocoPlant, controller: PlanController, x0: np.ndarray, T
     if x0.shape != (2 * n,) or not np.all(np.isfinite(x0)):
         raise SimulationError(f"x0 must be (2n,) = ({2 * n},) finite numbers, got shape {x0.shape}")
     dt = plant.dt
-    N = steps(float(T), dt)
+    N = time_grid(float(T), dt)
     m, d = plant.model, plant.data
     mujoco.mj_resetData(m, d)
     d.qpos[plant.qpos], d.qvel[plant.dof] = x0[:n], x0[n:]
