@@ -9,8 +9,9 @@
 - No private name crosses modules: ``from .x import _name`` and ``x._name`` on an imported
   module are refused (package-internal modules such as ``_resources`` may be imported; their
   names are public to the package).
-- The lower half is layered: robot < sim < control < kernel < scenario < measure < search. A module of one of these
-  folders imports nothing of a folder above it (nor of the run level: oc, sweep, cli, bench, runner).
+- The lower half is layered: robot < sim < control < kernel < scenario < measure < robustness <
+  search. A module of one of these folders imports nothing of a folder above it (nor of the run
+  level: oc, sweep, cli, bench, runner).
 - Frozen objects are not patched: ``object.__setattr__`` only inside ``__post_init__``.
 """
 
@@ -145,7 +146,7 @@ def test_the_views_never_import_the_run_record():
 
 
 #: The lower folders in the order of the data flow; a folder may import only those before it.
-LAYERS = ("robot", "sim", "control", "kernel", "scenario", "measure", "search")
+LAYERS = ("robot", "sim", "control", "kernel", "scenario", "measure", "robustness", "search")
 #: The run level, above every layer (the run record ``results`` is the search's output, so
 #: ``search`` may import it).
 RUN_LEVEL = ("oc", "sweep", "cli", "bench", "runner", "plant")

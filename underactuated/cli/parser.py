@@ -8,6 +8,7 @@ from typing import Any, NoReturn
 from ..trajectory_csv import CSV_LAYOUTS
 from .commands import cmd_bench, cmd_generate, cmd_info, cmd_polish, cmd_run, cmd_scenarios, cmd_show, cmd_sweep
 from .replay import cmd_replay
+from .robustness import add_parser as add_robustness
 
 
 def _floats(text: str) -> list[float]:
@@ -307,4 +308,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("--json", default=None, metavar="FILE", help="also write the figures as JSON")
     rp.set_defaults(func=cmd_replay)
+
+    add_robustness(sub)
     return parser

@@ -101,6 +101,16 @@ class SwitchingController(PlanController):
             convention=None if self.convention is None else self.convention.name,
         )
 
+    @property
+    def gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """The PD gains (KP, KV), each ``(C, n)`` per PSC: the searched ones, else the family's."""
+        C, n = len(self.family), self.n
+        if self._gains is None:
+            kp = np.broadcast_to(np.asarray(self.family.kp, dtype=float), (C, n))
+            kv = np.broadcast_to(np.asarray(self.family.kv, dtype=float), (C, n))
+            return kp.copy(), kv.copy()
+        return self._gains[0][0].copy(), self._gains[1][0].copy()
+
     def segment(self, t: float) -> int:
         """The segment index at time t s (the last one after T)."""
         return int(self.segments[min(int(self.step_of(t)), self.N)])
