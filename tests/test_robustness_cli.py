@@ -5,24 +5,18 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 
 import numpy as np
 import pytest
 
-from underactuated import load_scenario
 from underactuated.cli import main
-from underactuated.results import Result
 
 FAST = ["--engine", "pinocchio", "--levels", "2", "--reps", "2", "--perturbation-runs", "2", "--duration", "0.04"]
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    """A saved acrobot run whose goal is its start (hanging at rest)."""
-    sc = load_scenario("acrobot-swingup", T=0.2, segments=2, goal=[-math.pi / 2, 0.0, 0.0, 0.0])
-    result = Result.from_genes(sc, np.zeros(2, dtype=int), np.full(sc.space.n_real, 0.5))
-    return result.save(tmp_path_factory.mktemp("rob") / "run", figures=False)
+def run_dir(resting_acrobot_run):
+    return resting_acrobot_run
 
 
 def test_the_command_writes_its_three_files_and_prints_the_scores(run_dir, capsys):
@@ -107,3 +101,17 @@ def test_a_duration_off_the_time_grid_is_one_line_before_any_run(run_dir, tmp_pa
     assert not (tmp_path / "robustness.json").exists()
     assert main(["robustness", str(tmp_path / "missing"), "--engine", "pinocchio"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_an_observer_in_front_goes_to_its_own_folder_and_is_recorded(run_dir, capsys):
+    argv = ["robustness", str(run_dir), *FAST, "--categories", "measurement_noise", "--observer", "0.9,0.5,0.1"]
+    assert main(argv) == 0
+    doc = json.loads((run_dir / "robustness-observer" / "robustness.json").read_text())
+    assert doc["settings"]["observer"] == {"dt": 0.002, "alpha": 0.9, "beta": 0.5, "gamma": 0.1}
+    assert doc["settings"]["controller"] == "SwitchingController"
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["robustness", str(run_dir), *FAST, "--observer", "2,1,0"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) <= 2 and "alpha" in err[-1]

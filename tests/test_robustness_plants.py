@@ -242,7 +242,7 @@ def test_the_kernel_runs_equal_the_reference(name, over, hold):
 @pytest.mark.slow
 def test_the_kernel_runs_a_polished_style_feedback_controller_as_the_reference():
     from underactuated.control import FeedbackController, lqr_hold
-    from underactuated.kernel.perturbed import perturbed_trajectory
+    from underactuated.kernel.perturbed_runs import perturbed_trajectory
 
     arm = robots.load("acrobot-dfki")
     N, n, dt = 300, 2, 0.002
@@ -287,5 +287,27 @@ def test_the_kernel_runs_a_polished_style_feedback_controller_as_the_reference()
             dt,
             limit,
         )
+        assert np.abs(q - ref.q).max() < 1e-9 and np.abs(v - ref.v).max() < 1e-9
+        assert np.abs(tau - ref.tau).max() < 1e-9
+
+
+@pytest.mark.slow
+def test_the_kernel_runs_an_observed_controller_as_the_reference():
+    """A switching controller behind ``control.Observer`` (velocity noise, delay): the compiled
+    run equals the reference, which calls the Python observer."""
+    from underactuated.control import Observed, Observer
+    from underactuated.kernel.perturbed_runs import perturbed_trajectory
+
+    r = _random_result("paper-4.1-obstacle", T=2.0, segments=10)
+    sc, task = r.scenario, r.scenario.runtime.task
+    n, N = task.arm.n, sc.n_steps
+    rng = np.random.default_rng(8)
+    for gains in ((1.0, 1.0, 0.0), (0.8, 0.5, 0.2)):
+        ctrl = Observed(r.controller(hold=True), Observer(sc.dt, *gains))
+        d = Disturbance(delay=2, velocity_noise=0.05 * rng.standard_normal((N, n)))
+        p = plant(task.arm, PlantChange(lever=np.full(n, 1.05)))
+        limit = np.where(np.isin(np.arange(n), task.arm.passive), 0.0, 50.0)
+        ref = run_reference(ctrl, p, task.x0, N, sc.dt, limit, d)
+        q, v, tau = perturbed_trajectory(ctrl, p, d, task.x0, N, sc.dt, limit)
         assert np.abs(q - ref.q).max() < 1e-9 and np.abs(v - ref.v).max() < 1e-9
         assert np.abs(tau - ref.tau).max() < 1e-9

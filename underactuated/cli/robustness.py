@@ -1,8 +1,10 @@
 """``underactuated robustness RUN_DIR [--levels N] [--reps R] [--seed S] [--engine kernel|pinocchio]
 [--categories a,b] [--perturbation-runs K] [--final-tolerance X] [--rest-tolerance Y] [--duration S]
-[--out DIR] [--json]``: a run's plan (its switching controller with the hold, or for a polished
-folder its feedback controller) through double_pendulum's robustness benchmark
-(``robustness.suite``); writes ``robustness.json``, ``.csv`` and ``.png`` to ``RUN_DIR/robustness``."""
+[--observer [ALPHA,BETA,GAMMA]] [--scheduler ADDRESS|local] [--out DIR] [--json]``: a run's plan
+(its switching controller with the hold, or for a polished folder its feedback controller;
+``--observer``: behind a ``control.Observer``) through double_pendulum's robustness benchmark
+(``robustness.suite``; ``--scheduler``: one Dask task per category, ``sweep.robustness``);
+writes ``robustness.json``, ``.csv`` and ``.png`` to ``RUN_DIR/robustness``."""
 
 from __future__ import annotations
 
@@ -50,6 +52,25 @@ def category_list(text: str) -> list[str]:
     return names
 
 
+def observer_gains(text: str) -> tuple[float, float, float]:
+    """An argparse type: ``ALPHA,BETA,GAMMA`` of ``control.Observer``."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        gains = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give three numbers ALPHA,BETA,GAMMA, e.g. 1,1,0") from None
+    if len(gains) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r}: give three numbers ALPHA,BETA,GAMMA, e.g. 1,1,0")
+    from ..control.observer import Observer
+    from ..exceptions import SimulationError
+
+    try:
+        Observer(1.0, *gains)
+    except SimulationError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return gains[0], gains[1], gains[2]
+
+
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``robustness`` on the subcommands ``sub``."""
     p = sub.add_parser(
@@ -72,6 +93,24 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "--duration", type=positive, default=None, metavar="SECONDS", help="horizon, a multiple of dt (default: T)"
     )
     p.add_argument("--threads", type=whole(1), default=None, help="threads of the kernel engine (default: its own)")
+    p.add_argument(
+        "--observer",
+        nargs="?",
+        const="1,1,0",
+        default=None,
+        type=observer_gains,
+        metavar="ALPHA,BETA,GAMMA",
+        help="put control.Observer in front of the controller (default gains 1,1,0: the angles' backward "
+        "difference as the velocity); the files then go to RUN_DIR/robustness-observer",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run one Dask task per category on the scheduler at ADDRESS (tcp://HOST:PORT), or 'local' for an "
+        "embedded LocalCluster (the [sweep] extra); the workers read RUN_DIR",
+    )
+    p.add_argument("--workers", type=whole(1), default=None, help="processes of --scheduler local (default: cores)")
     p.add_argument("--out", default=None, help="output folder (default: RUN_DIR/robustness)")
     p.add_argument("--json", action="store_true", help="print one JSON object (scores, counts, files) instead")
     p.set_defaults(func=cmd_robustness)
@@ -80,34 +119,41 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def cmd_robustness(args: argparse.Namespace) -> int:
     """Run the suite on the folder's controller, write its files, print the scores."""
-    from ..results import load_result
     from ..robustness.files import write_report
     from ..robustness.suite import robustness
 
     folder = Path(args.run_dir)
-    if (folder / "polish.json").exists():  # a polished folder: its feedback controller
-        from ..oc.files import load_plan
+    settings = {
+        "levels": args.levels,
+        "reps": args.reps,
+        "perturbation_runs": args.perturbation_runs,
+        "seed": args.seed,
+        "engine": args.engine,
+        "final_tolerance": args.final_tolerance,
+        "rest_tolerance": args.rest_tolerance,
+        "duration": args.duration,
+        "threads": args.threads,
+    }
+    out = folder / "robustness" if args.out is None else Path(args.out)
+    if args.observer is not None and args.out is None:
+        out = folder / "robustness-observer"
+    if args.scheduler is not None:  # one Dask task per category (sweep.robustness)
+        from ..sweep.robustness import robustness_on_dask
 
-        result, plan = load_plan(folder)
-        controller = plan.controller(result, hold=True)
+        report = robustness_on_dask(
+            folder,
+            args.scheduler,
+            observer=args.observer,
+            categories=args.categories,
+            workers=args.workers,
+            **settings,
+        )
     else:
-        result = load_result(folder)
-        controller = result.controller(hold=True)
-    report = robustness(
-        result.scenario,
-        controller,
-        levels=args.levels,
-        reps=args.reps,
-        perturbation_runs=args.perturbation_runs,
-        seed=args.seed,
-        engine=args.engine,
-        categories=args.categories,
-        final_tolerance=args.final_tolerance,
-        rest_tolerance=args.rest_tolerance,
-        duration=args.duration,
-        threads=args.threads,
-    )
-    written = write_report(report, folder / "robustness" if args.out is None else args.out)
+        from ..sweep.robustness import plan_controller
+
+        scenario, controller = plan_controller(folder, args.observer)
+        report = robustness(scenario, controller, categories=args.categories, **settings)
+    written = write_report(report, out)
     counts = report.counts()
     if args.json:
         doc = {

@@ -2,9 +2,9 @@
 disturbances, each run the steps of ``robustness.reference`` (measure with delay and velocity
 noise, command, actuate with response, torque noise, clip and pulses, RK4 of the plant).
 
-The plant of run r is its own joint table (masses, COM, inertias, damping, friction: the kernel's
-``joint_table`` of the changed arm), plus a constant rotor matrix added to M(q) and a smooth
-Coulomb term cf atan(100 v) added to h. The controller keeps its nominal model:
+The plant of run r is its own joint table (masses, COM, inertias, damping, friction: the
+kernel's ``joint_table`` of the changed arm), plus a constant rotor matrix added to M(q) and a
+smooth Coulomb term cf atan(100 v) added to h. The controller keeps its nominal model:
 
 - a ``SwitchingController``: the PSC law of its segment on the nominal chain (the kernel's own
   ``psc_accelerations``, singular fallback to the collocated PSC), τ = M q̈ + h, τ_P = 0, the
@@ -14,46 +14,36 @@ Coulomb term cf atan(100 v) added to h. The controller keeps its nominal model:
   with a region, latched once (y ⊖ x*)ᵀ P (y ⊖ x*) ≤ region), else the last step's law goes on.
 
 The law is evaluated once per step on the measured state y (zero-order hold), as in the
-reference. Runs go in parallel over numba's threads, each worker with private copies of the
-shared tables (as ``rollout.score_batch``).
-"""
+reference; a ``continuous`` law (the robust search's) is evaluated at every RK4 stage on the
+plant's state, the simulator's own way, so that the unchanged plant gives the simulator's runs.
+Runs go in parallel over numba's threads, each worker with private copies of the shared tables
+(as ``rollout.score_batch``). ``perturbed_runs`` builds the tables and calls these."""
 
 from __future__ import annotations
 
 import math
 from collections import namedtuple
-from types import SimpleNamespace
-from typing import Any
 
 import numpy as np
 from numba import njit, prange
 
-from ..exceptions import FastPathUnavailable, SimulationError
 from ..sim.simulate import DIVERGENCE_BOUND
 from .dynamics import bias, is_singular, kinematics, ldl_solve, mass_matrix, psc_accelerations
 from .geometry import min_clearance, path_distance, tip_point
 from .params import (
     J_LIM,
     NS,
-    NT,
     NW,
     S_B,
     S_H,
     S_QDD,
     KernelChain,
     KernelScene,
-    SpatialParams,
-    chain_params,
-    controller_table,
-    geometry_params,
-    joint_table,
-    kernel_chain,
-    kernel_scene,
-    spatial_table,
 )
+from .rollout import sample_cost
 from .spatial import bias3, clearance3, kinematics3, mass_matrix3, path_distance3, tip3
 
-__all__ = ["Law", "Streams", "law_tables", "perturbed_outcomes", "perturbed_trajectory"]
+__all__ = ["LAW_FEEDBACK", "LAW_SWITCHING", "Law", "Streams", "perturbed_batch", "perturbed_row"]
 
 #: Law kinds.
 LAW_SWITCHING, LAW_FEEDBACK = 0, 1
@@ -64,8 +54,14 @@ ATAN_SLOPE = 100.0
 #: (N,) int64 and the PD gains ``KP, KV`` (C, n) (switching); ``U`` (N, n), ``KF`` (N, n, 2n),
 #: ``XS`` (N + 1, 2n), ``flim`` (n,) (feedback; zero rows on passive joints); the hold:
 #: ``has_hold``, ``hu`` (n,), ``hK`` (n, 2n), ``hx`` (2n,), ``hlim`` (n,), ``hP`` (2n, 2n) and
-#: ``hregion`` (< 0: none).
-Law = namedtuple("Law", "kind steps genes KP KV U KF XS flim has_hold hu hK hx hlim hP hregion")
+#: ``hregion`` (< 0: none); the observer in front of it (``control.Observed``): ``est`` and its
+#: ``edt``, ``ealpha``, ``ebeta``, ``egamma``; ``continuous``: the law at every RK4 stage on the
+#: plant's state (the simulator's own way, ``sim.simulate.rollout``) instead of once per step on
+#: the measurement (no disturbance then).
+Law = namedtuple(
+    "Law",
+    "kind steps genes KP KV U KF XS flim has_hold hu hK hx hlim hP hregion est edt ealpha ebeta egamma continuous",
+)
 #: The runs' plants and disturbances: ``JP`` (R, n, NJ), ``T3P`` (R, n, NT), ``rotor`` (R, n, n),
 #: ``coulomb`` (R, n), ``delay`` (R,) int64, ``response`` (R,), and the streams ``vnoise``,
 #: ``tnoise``, ``pulses`` (R, N, n) (or (R, 0, n): none).
@@ -195,7 +191,9 @@ def _sample_measures(q, chain, JP, T3P, scene, S, W, clr, dev):
 def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, rv, rtau):
     """Run r of the streams ``st`` (``Streams``) under ``law`` (``Law``) on the nominal ``chain``
     (``KernelChain``; its J for the controller, its gravity, tip and frames for the plant) and
-    ``scene`` (``KernelScene``) into ``res`` (2n + 3,): final x, clearance, deviation, diverged.
+    ``scene`` (``KernelScene``) into ``res`` (2n + 5,): final x, clearance, deviation, diverged,
+    E over samples 1..N and the terminal sample's cost (goal and weights of the chain's J; a
+    diverged run's later samples repeat its last state, as in ``rollout``).
     With ``record``: q, v (N+1, n) and the applied torques (N, n) into rq, rv, rtau."""
     n = x0.shape[0] // 2
     p = chain.passive.shape[0]
@@ -216,6 +214,7 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
     G = np.empty((max(p, 1), max(p, 1)))
     hist = np.empty((d + 1, 2 * n))
     y = np.empty(2 * n)
+    xh = np.empty(2 * n)
     e = np.zeros(2 * n)
     u = np.empty(n)
     a = np.zeros(n)
@@ -234,33 +233,50 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
     vn = np.empty(n)
     clr = np.inf
     dev = 0.0
+    E = 0.0
+    term = 0.0
     diverged = False
     latched = False
     h2 = 0.5 * dt
     if record:
         rq[0, :] = q
         rv[0, :] = v
+    cont = law.continuous
     for k in range(N):
-        slot = k % (d + 1)
-        hist[slot, :n] = q
-        hist[slot, n:] = v
-        src = max(k - d, 0) % (d + 1)
-        for j in range(2 * n):
-            y[j] = hist[src, j]
-        if has_vn:
+        if not cont:  # the measurement, the observer, the command and the actuator, once per step
+            slot = k % (d + 1)
+            hist[slot, :n] = q
+            hist[slot, n:] = v
+            src = max(k - d, 0) % (d + 1)
+            for j in range(2 * n):
+                y[j] = hist[src, j]
+            if has_vn:
+                for j in range(n):
+                    y[n + j] = y[n + j] + st.vnoise[r, k, j]
+            if law.est:  # control.Observer.update, the same operations
+                if k == 0:
+                    for j in range(2 * n):
+                        xh[j] = y[j]
+                else:
+                    for j in range(n):
+                        qp = xh[j] + law.edt * xh[n + j]
+                        vp = xh[n + j]
+                        rr = y[j] - qp
+                        xh[j] = qp + law.ealpha * rr
+                        xh[n + j] = vp + (law.ebeta / law.edt) * rr + law.egamma * (y[n + j] - vp)
+                for j in range(2 * n):
+                    y[j] = xh[j]
+            latched = _command(k, y, n, chain, law, latched, S, W, M, A, G, e, u)
             for j in range(n):
-                y[n + j] = y[n + j] + st.vnoise[r, k, j]
-        latched = _command(k, y, n, chain, law, latched, S, W, M, A, G, e, u)
-        for j in range(n):
-            aj = a[j] + kresp * (u[j] - a[j])
-            if has_tn:
-                aj = aj + st.tnoise[r, k, j]
-            aj = min(max(aj, -limit[j]), limit[j])
-            if has_pu:
-                aj = aj + st.pulses[r, k, j]
-            a[j] = aj
-        if record:
-            rtau[k, :] = a
+                aj = a[j] + kresp * (u[j] - a[j])
+                if has_tn:
+                    aj = aj + st.tnoise[r, k, j]
+                aj = min(max(aj, -limit[j]), limit[j])
+                if has_pu:
+                    aj = aj + st.pulses[r, k, j]
+                a[j] = aj
+            if record:
+                rtau[k, :] = a
         # RK4 of the plant with a held (the stages' pieces are calls: compiled once each)
         clr, dev = _sample_measures(q, chain, JP, T3P, scene, Sp, Wp, clr, dev)
         for stg in range(4):
@@ -283,6 +299,15 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
                     qs[j] = q[j] + dt * v3[j]
                     vs[j] = v[j] + dt * k3[j]
                     v4[j] = vs[j]
+            if cont:  # the plan's own law at every stage (no measurement, no actuator)
+                for j in range(n):
+                    y[j] = qs[j]
+                    y[n + j] = vs[j]
+                latched = _command(k, y, n, chain, law, latched, S, W, M, A, G, e, u)
+                for j in range(n):
+                    a[j] = min(max(u[j], -limit[j]), limit[j])
+                if record and stg == 0:
+                    rtau[k, :] = a
             _plant_forward(qs, vs, a, n, chain, JP, T3P, rot, cf, Sp, Wp, Mp, L)
             for j in range(n):
                 if stg == 0:
@@ -301,6 +326,8 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
                 bad = True
         if bad:
             diverged = True
+            term = sample_cost(q, v, chain.J)
+            E = E + (N - k) * term
             if record:
                 for i in range(k + 1, N + 1):
                     rq[i, :] = q
@@ -309,6 +336,10 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
         for j in range(n):
             q[j] = qn[j]
             v[j] = vn[j]
+        c = sample_cost(q, v, chain.J)
+        E = E + c
+        if k + 1 == N:
+            term = c
         if record:
             rq[k + 1, :] = q
             rv[k + 1, :] = v
@@ -319,6 +350,8 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
     res[2 * n] = clr
     res[2 * n + 1] = dev
     res[2 * n + 2] = 1.0 if diverged else 0.0
+    res[2 * n + 3] = E
+    res[2 * n + 4] = term
 
 
 @njit(cache=True, parallel=True)
@@ -362,6 +395,12 @@ def perturbed_batch(x0, N, dt, limit, chain, law, scene, st, res, threads):
             law.hlim.copy(),
             law.hP.copy(),
             law.hregion,
+            law.est,
+            law.edt,
+            law.ealpha,
+            law.ebeta,
+            law.egamma,
+            law.continuous,
         )
         scene_t = KernelScene(scene.links.copy(), scene.obs.copy(), scene.path.copy())
         x0_t = x0.copy()
@@ -371,190 +410,3 @@ def perturbed_batch(x0, N, dt, limit, chain, law, scene, st, res, threads):
         for r in range(t, R, threads):
             perturbed_row(r, x0_t, N, dt, lim_t, chain_t, law_t, scene_t, st, row, record, dummy, dummy, dummy)
             res[r] = row
-
-
-# ---------------------------------------------------------------------------------- Python side
-def _f(a: Any) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=float)
-
-
-def law_tables(controller: Any) -> tuple[Law, Any]:
-    """(``Law``, nominal arm) of a ``SwitchingController`` or ``FeedbackController``.
-
-    Raises:
-        FastPathUnavailable: another kind of controller, or one that takes another angle convention.
-    """
-    from ..control.feedback import FeedbackController
-    from ..control.switching import SwitchingController
-
-    if getattr(controller, "convention", None) is not None:
-        raise FastPathUnavailable("the kernel runs controllers in the toolkit's angles (convention=None)")
-    n = int(controller.n)
-    hold = controller.hold
-    if hold is not None:
-        hK = np.zeros((n, 2 * n))
-        hK[list(hold.active)] = hold.K
-        hparts = (
-            True,
-            _f(hold.u),
-            hK,
-            _f(hold.goal),
-            _f(hold.limit),
-            _f(hold.P),
-            -1.0 if hold.region is None else float(hold.region),
-        )
-    else:
-        hparts = (
-            False,
-            np.zeros(n),
-            np.zeros((n, 2 * n)),
-            np.zeros(2 * n),
-            np.zeros(n),
-            np.zeros((2 * n, 2 * n)),
-            -1.0,
-        )
-    Nc = int(controller.N)
-    if isinstance(controller, SwitchingController):
-        family = controller.family
-        C = len(family)
-        KP, KV = controller.gains
-        genes = np.ascontiguousarray(controller.genes[controller.segments[:Nc]], dtype=np.int64)
-        empty = (np.zeros((1, n)), np.zeros((1, n, 2 * n)), np.zeros((1, 2 * n)), np.zeros(n))
-        law = Law(LAW_SWITCHING, Nc, genes, _f(KP).reshape(C, n), _f(KV).reshape(C, n), *empty, *hparts)
-        return law, controller.arm
-    if isinstance(controller, FeedbackController):
-        act = list(controller.active)
-        U = np.zeros((Nc, n))
-        U[:, act] = controller.u
-        KF = np.zeros((Nc, n, 2 * n))
-        KF[:, act, :] = controller.K
-        flim = np.full(n, np.inf) if controller.limit is None else _f(controller.limit)
-        law = Law(
-            LAW_FEEDBACK,
-            Nc,
-            np.zeros(1, dtype=np.int64),
-            np.zeros((1, n)),
-            np.zeros((1, n)),
-            U,
-            KF,
-            _f(controller.xs),
-            flim,
-            *hparts,
-        )
-        return law, None
-    raise FastPathUnavailable(
-        f"the kernel runs switching and feedback plan controllers, not {type(controller).__name__}"
-    )
-
-
-#: A disturbance of nothing (the fields of ``robustness.reference.Disturbance``).
-_NOTHING = SimpleNamespace(delay=0, response=1.0, velocity_noise=None, torque_noise=None, pulses=None)
-
-
-def _streams(plants: Any, disturbances: Any, N: int, n: int, spatial: bool) -> Streams:
-    R = len(plants)
-    disturbances = [_NOTHING if d is None else d for d in disturbances]
-    tables: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    JP = np.empty((R, n, joint_table(chain_params(plants[0].arm)).shape[1]))
-    T3P = np.zeros((R, n, NT))
-    for r, p in enumerate(plants):
-        if id(p) not in tables:
-            ch = chain_params(p.arm)
-            if isinstance(ch, SpatialParams) != spatial:
-                raise FastPathUnavailable("a plant is of another kind of chain than the controller's model")
-            tables[id(p)] = (joint_table(ch), spatial_table(ch) if isinstance(ch, SpatialParams) else np.zeros((n, NT)))
-        JP[r], T3P[r] = tables[id(p)]
-    rotor = np.stack([_f(p.rotor) for p in plants])
-    coulomb = np.stack([_f(p.coulomb) for p in plants])
-    delay = np.array([int(d.delay) for d in disturbances], dtype=np.int64)
-    response = np.array([float(d.response) for d in disturbances])
-
-    def stream(name: str) -> np.ndarray:
-        got = [getattr(d, name) for d in disturbances]
-        if all(g is None for g in got):
-            return np.zeros((R, 0, n))
-        out = np.zeros((R, N, n))
-        for r, g in enumerate(got):
-            if g is not None:
-                out[r] = g
-        return out
-
-    return Streams(
-        JP, T3P, rotor, coulomb, delay, response, stream("velocity_noise"), stream("torque_noise"), stream("pulses")
-    )
-
-
-def _setup(controller: Any, plants: Any, x0: Any, N: int, limit: Any, scene: Any, task: Any) -> tuple:
-    law, model_arm = law_tables(controller)
-    arm = plants[0].arm if model_arm is None else model_arm
-    n = arm.n
-    chain = chain_params(arm)
-    spatial = isinstance(chain, SpatialParams)
-    if model_arm is not None:
-        family = controller.family
-        J = joint_table(chain, family, controller.goal)
-        kchain = kernel_chain(
-            chain,
-            J,
-            controller_table(family),
-            np.array(arm.passive, dtype=np.int64),
-            family.singular_tol,
-            False,
-            family.torque_limit is not None,
-        )
-    else:
-        kchain = kernel_chain(
-            chain,
-            joint_table(chain),
-            np.array([[1, *range(n)]], dtype=np.int64),
-            np.array(arm.passive, dtype=np.int64),
-            1e-2,
-        )
-    geometry = geometry_params(scene.arm, scene) if scene is not None and scene.obstacles else None
-    path = None if task is None else task.path_points
-    kscene = kernel_scene(geometry, n, path, spatial)
-    x0 = _f(np.asarray(x0).reshape(-1))
-    lim = _f(limit)
-    if x0.shape != (2 * n,) or lim.shape != (n,):
-        raise SimulationError(f"x0 must be (2n,) = ({2 * n},) and limit (n,) = ({n},); got {x0.shape}, {lim.shape}")
-    return law, kchain, kscene, x0, lim, spatial, n
-
-
-def perturbed_outcomes(
-    controller: Any,
-    plants: Any,
-    disturbances: Any,
-    x0: Any,
-    N: int,
-    dt: float,
-    limit: Any,
-    *,
-    scene: Any = None,
-    task: Any = None,
-    threads: int | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(final (R, 2n), clearance (R,), deviation (R,), diverged (R,)) of the runs
-    (``robustness.engine.simulate``'s arguments)."""
-    import numba
-
-    R = len(plants)
-    if R == 0:
-        raise SimulationError("no runs: give at least one plant and disturbance")
-    law, kchain, kscene, x0, lim, spatial, n = _setup(controller, plants, x0, N, limit, scene, task)
-    st = _streams(plants, disturbances, int(N), n, spatial)
-    res = np.empty((R, 2 * n + 3))
-    th = max(1, min(int(threads or numba.get_num_threads()), R))
-    perturbed_batch(x0, int(N), float(dt), lim, kchain, law, kscene, st, res, th)
-    return res[:, : 2 * n], res[:, 2 * n], res[:, 2 * n + 1], res[:, 2 * n + 2] > 0.5
-
-
-def perturbed_trajectory(
-    controller: Any, plant: Any, disturbance: Any, x0: Any, N: int, dt: float, limit: Any
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(q, v (N+1, n), applied τ (N, n)) of one run, for comparison with the reference."""
-    law, kchain, kscene, x0, lim, spatial, n = _setup(controller, [plant], x0, N, limit, None, None)
-    st = _streams([plant], [disturbance], int(N), n, spatial)
-    rq, rv, rtau = np.empty((N + 1, n)), np.empty((N + 1, n)), np.zeros((N, n))
-    res = np.empty(2 * n + 3)
-    perturbed_row(0, x0, int(N), float(dt), lim, kchain, law, kscene, st, res, True, rq, rv, rtau)
-    return rq, rv, rtau

@@ -72,7 +72,7 @@ from .params import (
 from .spatial import bias3, clearance3, kinematics3, mass_matrix3, path_distance3, tip3
 from .unrolled import bias_3, kinematics_3, mass_matrix_3, stage_3p1, torque_and_forward_3
 
-__all__ = ["probe", "record_trajectory", "rollout_row", "score_batch"]
+__all__ = ["probe", "record_trajectory", "rollout_row", "sample_cost", "score_batch"]
 
 
 @njit(cache=True)
@@ -156,7 +156,7 @@ def probe(q, v, index, chain, scene):
 
 
 @njit(cache=True, inline="always")
-def _sample_cost(q, v, J):
+def sample_cost(q, v, J):
     """e_iᵀ W e_i of one sample, in the order of ``objectives.state_cost``."""
     n = q.shape[0]
     s1 = 0.0
@@ -382,7 +382,7 @@ def rollout_row(genes, seg, KP, KV, start, i0, grid, chain, scene, res, rec, sto
             break
         # ---- sample i + 1: E (a frozen state's cost is computed once and repeated)
         if need_cost:
-            cost = _sample_cost(q, v, J)
+            cost = sample_cost(q, v, J)
             need_cost = alive
         E = E + cost
         if i + 1 == N:

@@ -45,6 +45,8 @@ __all__ = [
     "PULSES_PER_JOINT",
     "Protocol",
     "RunSpec",
+    "model_change",
+    "parameter_kind",
     "model_parameters",
     "pulses",
     "rng",
@@ -248,7 +250,7 @@ def model_parameters(n: int) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _kind(name: str) -> tuple[str, int]:
+def parameter_kind(name: str) -> tuple[str, int]:
     """A model parameter's grid kind ("Ir", "mr", "m", "I", "b", "cf") and 0-based link."""
     if name == "Ir":
         return "Ir", -1
@@ -261,8 +263,9 @@ def _kind(name: str) -> tuple[str, int]:
     raise SimulationError(f"model parameter {name!r}: not one of Ir, m<i>r<i>, m<i>, I<i>, b<i>, cf<i>")
 
 
-def _change(name: str, value: float, n: int) -> PlantChange:
-    kind, i = _kind(name)
+def model_change(name: str, value: float, n: int) -> PlantChange:
+    """The ``PlantChange`` of model parameter ``name`` (``model_parameters``) at ``value``."""
+    kind, i = parameter_kind(name)
     if kind == "Ir":
         return PlantChange(rotor=float(value))
     arr = np.ones(n) if kind in ("mr", "m", "I") else np.zeros(n)
@@ -306,9 +309,9 @@ def runs(protocol: Protocol, categories: object = None) -> list[RunSpec]:
     for category in check_categories(categories):
         if category == "model":
             for name in model_parameters(p.n):
-                kind, _ = _kind(name)
+                kind, _ = parameter_kind(name)
                 for level, value in enumerate(np.linspace(*GRIDS[kind], L)):
-                    add(category, name, level, value, change=_change(name, value, p.n))
+                    add(category, name, level, value, change=model_change(name, value, p.n))
         elif category in ("measurement_noise", "u_noise"):
             for level, value in enumerate(np.linspace(*GRIDS[category], L)):
                 for rep in range(p.reps):

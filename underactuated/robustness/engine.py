@@ -75,9 +75,9 @@ def simulate(
         if d is not None:
             d.check(N, n)
     if engine == "kernel":
-        from ..kernel.perturbed import perturbed_outcomes
+        from ..kernel.perturbed_runs import perturbed_outcomes
 
-        final, clearance, deviation, diverged = perturbed_outcomes(
+        final, clearance, deviation, diverged, _, _ = perturbed_outcomes(
             controller, plants, disturbances, x0, N, dt, limit, scene=scene, task=task, threads=threads
         )
         return Outcomes(final, clearance, deviation, diverged)

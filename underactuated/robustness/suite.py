@@ -24,6 +24,7 @@ from .._repr import record_repr
 from ..exceptions import ScenarioError, SimulationError
 from ..sim.simulate import time_grid
 from .categories import (
+    CATEGORIES,
     GRIDS,
     PULSE_AMPLITUDE,
     PULSE_SPACING,
@@ -38,7 +39,15 @@ from .engine import ENGINES, simulate
 from .plants import GEAR_RATIO, Plant, plant
 from .score import overall, scores, success
 
-__all__ = ["BATCH_BYTES", "DEFAULT_FINAL_TOLERANCE", "DEFAULT_REST_TOLERANCE", "Report", "robustness", "torque_limit"]
+__all__ = [
+    "BATCH_BYTES",
+    "DEFAULT_FINAL_TOLERANCE",
+    "DEFAULT_REST_TOLERANCE",
+    "Report",
+    "merge_reports",
+    "robustness",
+    "torque_limit",
+]
 
 #: The benchmark's final-angle tolerance, rad (used when neither argument nor scenario sets one).
 DEFAULT_FINAL_TOLERANCE = 0.35
@@ -149,14 +158,6 @@ def robustness(
     start = time.perf_counter()
     if engine not in ENGINES:
         raise SimulationError(f"engine = {engine!r}: choose one of {', '.join(ENGINES)}")
-    if engine == "kernel":
-        try:
-            from ..kernel import perturbed  # noqa: F401 - only whether it is there
-        except ImportError as exc:
-            raise SimulationError(
-                f"engine = 'kernel': the compiled runs (underactuated.kernel.perturbed) cannot be imported here "
-                f"({exc}); use engine='pinocchio'"
-            ) from None
     if threads is not None:
         _whole("threads", threads, 1)
     wanted = check_categories(categories)
@@ -285,7 +286,10 @@ def robustness(
         "torque_limit": [_plain(x) for x in limit],
         "x0": x0.tolist(),
         "goal": goal.tolist(),
-        "controller": type(controller).__name__,
+        "controller": type(getattr(controller, "controller", controller)).__name__,
+        "observer": None
+        if getattr(controller, "observer", None) is None
+        else {k: float(getattr(controller.observer, k)) for k in ("dt", "alpha", "beta", "gamma")},
         "grids": {k: list(v) for k, v in GRIDS.items()},
         "gear_ratio": GEAR_RATIO,
         "pulses": {
@@ -298,3 +302,23 @@ def robustness(
         "threads": threads,
     }
     return Report(tuple(rows), table, overall(table), settings, time.perf_counter() - start, engine)
+
+
+def merge_reports(reports: list[Report], wall_time: float) -> Report:
+    """One ``Report`` of the suites of disjoint categories (e.g. run as separate tasks): the rows
+    in ``CATEGORIES`` order, each category's score as its own suite computed it, their mean, the
+    first report's settings with every category listed, and ``wall_time`` s."""
+    if not reports:
+        raise SimulationError("no reports to merge")
+    order = {c: i for i, c in enumerate(CATEGORIES)}
+    reports = sorted(reports, key=lambda r: min(order[c] for c in r.scores))
+    table: dict[str, float] = {}
+    for r in reports:
+        twice = set(table) & set(r.scores)
+        if twice:
+            raise SimulationError(f"categories {sorted(twice)} are in more than one report")
+        table.update(r.scores)
+    settings = {**reports[0].settings, "categories": list(table)}
+    settings["refused_runs"] = sum(r.settings["refused_runs"] for r in reports)
+    rows = tuple(row for r in reports for row in r.rows)
+    return Report(rows, table, overall(table), settings, float(wall_time), reports[0].engine)

@@ -30,6 +30,7 @@ import numpy as np
 from .._repr import record_repr
 from ..exceptions import ScenarioError
 from ..sim.task import Schedule, Task
+from .robust import RobustSettings, robust_settings
 
 GAIN_MODES = ("fixed", "global", "per-psc")
 DURATION_MODES = ("equal", "free")
@@ -114,6 +115,8 @@ class SearchSettings:
         repeat_if_improved: a ``"cmaes"`` stage after an earlier one runs only if a refinement has
             changed the sequence since that one ran, or if it starts with a smaller step
             (``cmaes_sigma``) than that one ("if it pays"); else it is recorded as skipped.
+        robust: ``[search.robust]`` (``scenario.robust.RobustSettings``): score every candidate on
+            plants drawn around the model; None: on the model alone.
         ga_reals: the GA searches the real genes too (mixed-variable); False: the GA searches the
             sequence alone with the scenario's gains and equal segments (the paper's path, with
             the compiled kernel's prefix reuse), and the later stages start from the neutral reals.
@@ -135,9 +138,11 @@ class SearchSettings:
     refine_rounds: int = 10
     repeat_if_improved: bool = True
     ga_reals: bool = True
+    robust: RobustSettings | None = None
 
     def __post_init__(self) -> None:
         put = lambda key, value: object.__setattr__(self, key, value)  # noqa: E731
+        put("robust", robust_settings(self.robust))
         if self.gains not in GAIN_MODES:
             raise ScenarioError(f"search.gains = {self.gains!r}; allowed: {', '.join(GAIN_MODES)}")
         if self.durations not in DURATION_MODES:
@@ -229,7 +234,7 @@ class SearchSettings:
             "refine_rounds": self.refine_rounds,
             "repeat_if_improved": self.repeat_if_improved,
             "ga_reals": self.ga_reals,
-        }
+        } | ({} if self.robust is None else {"robust": self.robust.to_dict()})
 
 
 SEARCH_KEYS = tuple(SearchSettings.__dataclass_fields__)

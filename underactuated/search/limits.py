@@ -61,10 +61,13 @@ def _rollouts(scenario: Scenario) -> list[tuple[str, float]]:
 
 def work_estimate(scenario: Scenario) -> dict[str, float]:
     """What a run will cost at most: ``rollouts`` (population × generations and the budgets of
-    the later stages), ``rk4_steps`` (× T/dt) and ``memory`` (bytes: the largest batch's
-    trajectories and segment records: the GA's population, a CMA-ES generation with its samples
-    and covariance, or a refinement round)."""
+    the later stages; × (1 + samples) under ``search.robust``), ``rk4_steps`` (× T/dt) and
+    ``memory`` (bytes: the largest batch's trajectories and segment records: the GA's
+    population, a CMA-ES generation with its samples and covariance, or a refinement round)."""
     rollouts = sum(r for _, r in _rollouts(scenario))
+    robust = scenario.config.search.robust
+    if robust is not None:  # each candidate also runs on the drawn plants
+        rollouts *= 1 + robust.samples
     return {
         "rollouts": float(rollouts),
         "rk4_steps": float(rollouts * scenario.n_steps),
@@ -78,6 +81,8 @@ def check_work(scenario: Scenario, max_rk4_steps: float = MAX_RK4_STEPS, max_mem
     w = work_estimate(scenario)
     if w["rk4_steps"] > max_rk4_steps:
         most = max(_rollouts(scenario), key=lambda part: part[1])[0]
+        if scenario.config.search.robust is not None:
+            most += f", times 1 + search.robust.samples = {1 + scenario.config.search.robust.samples}"
         raise UnderactuatedError(
             f"the search's rollouts x T/dt = {w['rk4_steps']:.3g} RK4 steps exceeds the limit {max_rk4_steps:.3g} "
             f"(a paper run is 3e7; most from {most}); lower the budget, or pass limits=None (CLI: --no-limits) "

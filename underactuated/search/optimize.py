@@ -117,6 +117,27 @@ def _checkpoint_file(scenario: Scenario, checkpoint_dir: str | Path | None) -> P
     return Path(checkpoint_dir) / checkpoint.FILE if checkpoint_dir is not None else None
 
 
+def robust_metrics(engine: Any, scenario: Scenario, genes: np.ndarray, reals: np.ndarray | None) -> dict[str, Any]:
+    """The robust search's figures of the best row beside the nominal metrics: its settings, the
+    drawn plants, and per plant and as the measure E, the final error (rad) and, where the task
+    has them, the clearance (m) and the path deviation (m); the rollouts run on the drawn plants."""
+    from ..robustness.robust import aggregate
+
+    s = engine.settings
+    schedule = scenario.schedule(None if reals is None else reals[None, :], 1)
+    per = engine.plant_scores(genes[None, :], schedule)
+    out: dict[str, Any] = {**s.to_dict(), "plants": [{"parameter": p, "value": v} for p, v, _ in engine.draws]}
+    keys = [("E", "max"), ("final_error", "max")]
+    keys += [("clearance", "min")] if scenario.task.has_obstacles else []
+    keys += [("deviation", "max")] if scenario.task.path_points is not None else []
+    for key, worse in keys:
+        out[key] = float(aggregate(per[key], s.measure, s.cvar_fraction, worse)[0])
+        out[f"{key}_per_plant"] = [float(x) for x in per[key][0]]
+    out["diverged_plants"] = int((per["diverged"][0] > 0.5).sum())
+    out["rollouts"] = int(engine.rollouts)
+    return finite_or_null(out)
+
+
 def _prepared(scenario: Scenario, engine: Engine | None) -> tuple[Engine, bool]:
     """The search engine, compiled or loaded from numba's cache before the clock, and whether it
     was passed in (not the scenario's own); the log says which and why."""
@@ -134,6 +155,17 @@ def _prepared(scenario: Scenario, engine: Engine | None) -> tuple[Engine, bool]:
                 "compiling the numba kernel: about a minute on 2 cores, once; later runs load it from the "
                 "cache in about a second"
             )
+    robust = scenario.search.robust
+    if robust is not None:  # every candidate on plants drawn around the model (scenario.robust)
+        from ..robustness.robust import RobustEngine
+
+        engine = RobustEngine(scenario.task, engine, robust)
+        log.info(
+            "robust search: %d plants per candidate, measure %s (%s engine for the nominal scores)",
+            robust.samples,
+            robust.measure,
+            engine.inner.name,
+        )
     engine.warmup()
     return engine, passed
 
@@ -145,6 +177,9 @@ def _finish(run: RunState, engine: Engine, passed: bool, stopped: str, setup: fl
     assert state is not None
     genes = np.asarray(state["genes"], dtype=np.intp)
     reals = None if state["reals"] is None else np.asarray(state["reals"], dtype=float)
+    from ..robustness.robust import RobustEngine
+
+    robust_engine, engine = (engine, engine.inner) if isinstance(engine, RobustEngine) else (None, engine)
     searched = scenario.score(genes[None, :], engine, None if reals is None else reals[None, :])
     reference = scenario.runtime.reference
     answer = measure(
@@ -176,6 +211,8 @@ def _finish(run: RunState, engine: Engine, passed: bool, stopped: str, setup: fl
         same_engine=engine is reference,
     )
     metrics["cross_check"] = finite_or_null(check)  # (a disagreement's inf as null: the run is saved to inspect)
+    if robust_engine is not None:
+        metrics["robust"] = robust_metrics(robust_engine, scenario, genes, reals)
     result = Result(scenario, run.seed, genes, float(ev.fitness[0]), metrics, trajectory, tuple(run.history), reals)
     if not check["agree"]:
         worst = check["worst"]
