@@ -9,8 +9,9 @@ import math
 
 import numpy as np
 import pytest
+from answers import random_result
 
-from underactuated import load_scenario, robots
+from underactuated import robots
 from underactuated.control import (
     FeedbackController,
     SwitchingController,
@@ -27,18 +28,6 @@ from underactuated.results import Result
 TINY = {"T": 2.0, "segments": 10}
 
 
-def _result(name: str, seed: int = 0, **over) -> Result:
-    sc = load_scenario(name, **over)
-    rng = np.random.default_rng(seed)
-    for _ in range(50):  # an answer that runs to T (a singular stop freezes the state; no controller does)
-        genes = rng.integers(0, sc.n_psc, sc.segments)
-        reals = rng.uniform(0.2, 0.8, sc.space.n_real) if sc.space.n_real else None
-        r = Result.from_genes(sc, genes, reals)
-        if r.trajectory.stop == sc.n_steps and not r.trajectory.diverged:
-            return r
-    raise AssertionError("no answer ran to T")
-
-
 def _controller(r: Result, **kw) -> SwitchingController:
     sc = r.scenario
     task = sc.runtime.task
@@ -50,7 +39,7 @@ def _controller(r: Result, **kw) -> SwitchingController:
     [("paper-4.1-obstacle", TINY), ("paper-4.1-obstacle-precise", TINY), ("paper-4.2-tracking", TINY)],
 )
 def test_the_switching_controller_replays_the_saved_trajectory(name, over):
-    r = _result(name, **over)
+    r = random_result(name, **over)
     ctrl = _controller(r)
     task = r.scenario.runtime.task
     cl = closed_loop(task.arm, ctrl, task.x0, r.scenario.T)
@@ -64,7 +53,7 @@ def test_the_switching_controller_replays_the_saved_trajectory(name, over):
 
 
 def test_the_batched_form_equals_the_single_form():
-    r = _result("paper-4.1-obstacle-precise", seed=3, **TINY)
+    r = random_result("paper-4.1-obstacle-precise", seed=3, **TINY)
     ctrl = _controller(r)
     rng = np.random.default_rng(1)
     X = rng.normal(scale=0.5, size=(40, 6))
@@ -76,7 +65,7 @@ def test_the_batched_form_equals_the_single_form():
 
 
 def test_the_segment_follows_the_schedule():
-    r = _result("paper-4.1-obstacle", **TINY)
+    r = random_result("paper-4.1-obstacle", **TINY)
     ctrl = _controller(r)
     sc = r.scenario
     K, N = sc.segments, sc.n_steps
@@ -185,7 +174,7 @@ def test_the_double_pendulum_convention_measures_from_hanging_down():
     ],
 )
 def test_bad_controller_calls_are_clear_errors(call, match):
-    ctrl = _controller(_result("paper-4.1-obstacle", **TINY))
+    ctrl = _controller(random_result("paper-4.1-obstacle", **TINY))
     with pytest.raises(SimulationError, match=match):
         call(ctrl)
 
@@ -193,7 +182,7 @@ def test_bad_controller_calls_are_clear_errors(call, match):
 def test_cli_replay_prints_the_toolkits_figures_and_refuses_bad_settings(tmp_path, capsys):
     from underactuated.cli import main
 
-    r = _result("paper-4.1-obstacle", **TINY)
+    r = random_result("paper-4.1-obstacle", **TINY)
     run = r.save(tmp_path / "run", figures=False)
     assert main(["replay", str(run), "--hold", "1", "--json", str(tmp_path / "replay.json")]) == 0
     out = capsys.readouterr().out

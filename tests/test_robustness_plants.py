@@ -15,10 +15,10 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from answers import random_result
 
-from underactuated import load_scenario, robots
+from underactuated import robots
 from underactuated.exceptions import SimulationError
-from underactuated.results import Result
 from underactuated.robustness import Disturbance, PlantChange, plant, run_reference, simulate
 from underactuated.robustness.plants import ATAN_SLOPE, GEAR_RATIO
 
@@ -171,18 +171,6 @@ def test_the_reference_plant_conserves_energy_without_torque():
     assert np.abs(run.q[-1] - run.q[0]).max() > 0.1  # it did swing
 
 
-def _random_result(name: str, seed: int = 0, **over) -> Result:
-    sc = load_scenario(name, **over)
-    rng = np.random.default_rng(seed)
-    for _ in range(50):
-        genes = rng.integers(0, sc.n_psc, sc.segments)
-        reals = rng.uniform(0.2, 0.8, sc.space.n_real) if sc.space.n_real else None
-        r = Result.from_genes(sc, genes, reals)
-        if r.trajectory.stop == sc.n_steps and not r.trajectory.diverged:
-            return r
-    raise AssertionError("no answer ran to T")
-
-
 def _disturbances(N: int, n: int, active, rng) -> list[Disturbance]:
     tn = 0.2 * rng.standard_normal((N, n))
     tn[:, [j for j in range(n) if j not in active]] = 0.0
@@ -205,7 +193,7 @@ def _disturbances(N: int, n: int, active, rng) -> list[Disturbance]:
 def test_the_kernel_runs_equal_the_reference(name, over, hold):
     """Switching controllers on changed plants under every disturbance at once: the compiled
     runs' final states, clearances (coal) and deviations equal the reference's."""
-    r = _random_result(name, **over)
+    r = random_result(name, **over)
     sc, task = r.scenario, r.scenario.runtime.task
     arm = task.arm
     ctrl = r.controller(hold=hold)
@@ -259,34 +247,10 @@ def test_the_kernel_runs_a_polished_style_feedback_controller_as_the_reference()
         strict=True,
     ):
         p = plant(arm, change)
-        ref = run_reference(
-            ctrl,
-            p,
-            xs[0],
-            N + 100,
-            dt,
-            limit,
-            Disturbance(
-                delay=dist.delay,
-                velocity_noise=None
-                if dist.velocity_noise is None
-                else np.vstack([dist.velocity_noise, np.zeros((100, n))]),
-            ),
-        )
-        q, v, tau = perturbed_trajectory(
-            ctrl,
-            p,
-            Disturbance(
-                delay=dist.delay,
-                velocity_noise=None
-                if dist.velocity_noise is None
-                else np.vstack([dist.velocity_noise, np.zeros((100, n))]),
-            ),
-            xs[0],
-            N + 100,
-            dt,
-            limit,
-        )
+        vn = None if dist.velocity_noise is None else np.vstack([dist.velocity_noise, np.zeros((100, n))])
+        longer = Disturbance(delay=dist.delay, velocity_noise=vn)  # on into the hold
+        ref = run_reference(ctrl, p, xs[0], N + 100, dt, limit, longer)
+        q, v, tau = perturbed_trajectory(ctrl, p, longer, xs[0], N + 100, dt, limit)
         assert np.abs(q - ref.q).max() < 1e-9 and np.abs(v - ref.v).max() < 1e-9
         assert np.abs(tau - ref.tau).max() < 1e-9
 
@@ -298,7 +262,7 @@ def test_the_kernel_runs_an_observed_controller_as_the_reference():
     from underactuated.control import Observed, Observer
     from underactuated.kernel.perturbed_runs import perturbed_trajectory
 
-    r = _random_result("paper-4.1-obstacle", T=2.0, segments=10)
+    r = random_result("paper-4.1-obstacle", T=2.0, segments=10)
     sc, task = r.scenario, r.scenario.runtime.task
     n, N = task.arm.n, sc.n_steps
     rng = np.random.default_rng(8)

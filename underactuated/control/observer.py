@@ -23,6 +23,7 @@ import numpy as np
 
 from .._repr import record_repr
 from ..exceptions import SimulationError
+from .plan import PlanController
 
 __all__ = ["Observed", "Observer"]
 
@@ -71,9 +72,9 @@ class Observer:
         return out
 
 
-class Observed:
-    """A plan controller fed by an ``Observer``'s estimate (module doc); the calls of
-    ``control.plan`` (``ctrl(t, x)``, ``batch``, ``get_control_output``, ``reset``)."""
+class Observed(PlanController):
+    """A plan controller fed by an ``Observer``'s estimate (module doc); ``ctrl(t, x)`` and
+    ``get_control_output`` come from ``PlanController``, ``batch`` and ``reset`` are its own."""
 
     def __init__(self, controller: Any, observer: Observer):
         if not isinstance(observer, Observer):
@@ -103,11 +104,3 @@ class Observed:
             self._x = None  # another batch: start again
         self._x = self.observer.update(self._x, Y)
         return self.controller.batch(t, self._x)
-
-    def __call__(self, t: float, x: Any) -> np.ndarray:
-        """τ ``(n,)`` for one measurement ``(2n,)``."""
-        return self.batch(t, np.asarray(x, dtype=float)[None])[0]
-
-    def get_control_output(self, x: Any, t: float) -> np.ndarray:
-        """``self(t, x)``: double_pendulum's argument order."""
-        return self(t, x)

@@ -203,6 +203,7 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
     has_vn = st.vnoise.shape[1] > 0
     has_tn = st.tnoise.shape[1] > 0
     has_pu = st.pulses.shape[1] > 0
+    measured = scene.obs.shape[0] > 0 or scene.path.shape[0] >= 2  # else clearance and deviation stay inf, 0
     S = np.empty((NS, n))
     W = np.empty((NW, n))
     Sp = np.empty((NS, n))
@@ -278,7 +279,8 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
             if record:
                 rtau[k, :] = a
         # RK4 of the plant with a held (the stages' pieces are calls: compiled once each)
-        clr, dev = _sample_measures(q, chain, JP, T3P, scene, Sp, Wp, clr, dev)
+        if measured:
+            clr, dev = _sample_measures(q, chain, JP, T3P, scene, Sp, Wp, clr, dev)
         for stg in range(4):
             if stg == 0:
                 for j in range(n):
@@ -343,7 +345,7 @@ def perturbed_row(r, x0, N, dt, limit, chain, law, scene, st, res, record, rq, r
         if record:
             rq[k + 1, :] = q
             rv[k + 1, :] = v
-    if not diverged:  # sample N's measures
+    if measured and not diverged:  # sample N's measures
         clr, dev = _sample_measures(q, chain, JP, T3P, scene, Sp, Wp, clr, dev)
     res[:n] = q
     res[n : 2 * n] = v
